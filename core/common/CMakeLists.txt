@@ -1,0 +1,1 @@
+otquad_stage(otquad_common stats.cpp)

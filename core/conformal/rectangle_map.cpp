@@ -1,0 +1,3 @@
+#include "core/conformal/rectangle_map.h"
+
+// Implementation pending (being written in this session).

@@ -1,0 +1,69 @@
+#pragma once
+// Conformal map of a topological disk onto a planar rectangle with four boundary corners
+// (discrete Ricci flow for extremal length: Newton on the convex vertex-scaling energy of
+// Springborn-Schroeder-Pinkall 2008, target angle sums 2pi inside, pi on the sides, pi/2 at the
+// corners), with an automatic fallback that always gives a bijective map.
+#include <array>
+#include <optional>
+#include <stop_token>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "core/common/progress.h"
+#include "core/common/stats.h"
+#include "core/mesh/tri_mesh.h"
+
+namespace otquad {
+
+struct ConformalOptions {
+  std::optional<std::array<int, 4>> corners;  // boundary vertex ids in loop order; automatic if empty
+  double angle_tolerance = 1e-10;             // stop at max |target - angle sum| below this (radians)
+  int max_iterations = 60;                    // Newton iterations before falling back
+  bool force_fallback = false;                // skip Newton (tests of the fallback path)
+};
+
+struct ConformalReport {
+  std::string path;             // "cetm-newton", "harmonic" or "harmonic+floater"
+  std::string fallback_reason;  // why Newton was abandoned (empty when it succeeded)
+  std::string corner_method;    // "user" or how the automatic choice was made
+  std::array<int, 4> corners{};
+  double width = 0, height = 0, modulus = 0;  // modulus = width / height
+  int iterations = 0;
+  double max_angle_error = 0;      // radians, of the metric the layout used
+  Summary quasi_conformal;         // per triangle, ratio of singular values of the affine map (>= 1)
+  Summary log_area_ratio;          // per triangle, log(param area / surface area), areas normalised
+  double log_scale_spread = 0;     // max u - min u of the conformal factors
+  int split_ears = 0, split_chords = 0;  // edges split before mapping
+  int inverted_triangles = 0;      // after the final layout, checked exactly (0 on success)
+  double seconds = 0;
+};
+
+struct RectangleMap {
+  // The input mesh, refined where needed (ears and same-side chords are split at edge midpoints):
+  // input vertices keep their ids; added vertex num_input_vertices + k is the midpoint of
+  // added_vertex_parents[k]. Faces not touched keep their order.
+  TriMesh mesh;
+  int num_input_vertices = 0;
+  std::vector<std::array<int, 2>> added_vertex_parents;
+  std::vector<Eigen::Vector2d> uv;  // per vertex of `mesh`, inside [0, width] x [0, height]
+  double width = 0, height = 0;
+  std::array<int, 4> corners{};     // corners[k] maps to (0,0), (W,0), (W,H), (0,H) for k = 0..3
+  std::array<std::vector<int>, 4> sides;  // side k: corners[k] .. corners[k+1], inclusive, in order
+  ConformalReport report;
+};
+
+// Four boundary corners for a disk. On boundaries with sharp turns, the four largest turns that
+// are well apart; otherwise the points splitting the boundary into quarters of equal harmonic
+// measure seen from the surface's centre (the corners of a near-square conformal image), rotated
+// to sit where the boundary turns most. `method` says which rule chose them.
+std::array<int, 4> choose_rectangle_corners(const TriMesh& mesh, std::string* method = nullptr);
+
+// Throws InputError for corners that are not four distinct boundary vertices in loop order, and
+// Cancelled when `stop` fires. Never returns a map with an inverted triangle: throws SolverError
+// if even the fallback fails.
+RectangleMap map_to_rectangle(const TriMesh& mesh, const ConformalOptions& options = {},
+                              const ProgressSink& progress = {}, std::stop_token stop = {});
+
+}  // namespace otquad

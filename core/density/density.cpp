@@ -1,0 +1,3 @@
+#include "core/density/density.h"
+
+// Implementation pending (being written in this session).

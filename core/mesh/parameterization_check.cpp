@@ -1,0 +1,3 @@
+#include "core/mesh/parameterization_check.h"
+
+// Implementation pending (being written in this session).

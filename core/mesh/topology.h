@@ -1,0 +1,26 @@
+#pragma once
+// Connectivity queries on a manifold, consistently oriented triangle mesh.
+#include <array>
+#include <vector>
+
+#include "core/mesh/tri_mesh.h"
+
+namespace otquad {
+
+struct EdgeTopology {
+  std::vector<std::array<int, 2>> edge_vertices;  // #E, (a, b) with a < b
+  std::vector<std::array<int, 3>> face_edges;     // #F, edge opposite corner k of the face
+  std::vector<std::array<int, 2>> edge_faces;     // #E, incident faces; [1] == -1 on the boundary
+};
+
+EdgeTopology build_edge_topology(const TriMesh& mesh);
+
+// Boundary vertices of a disk in loop order, oriented so the surface lies to the left (the order
+// of the face's own edges). Empty for a closed mesh.
+std::vector<int> boundary_loop(const TriMesh& mesh);
+
+// Per-face area and per-vertex area (one third of the incident faces' areas).
+std::vector<double> face_areas(const TriMesh& mesh);
+std::vector<double> vertex_areas(const TriMesh& mesh);
+
+}  // namespace otquad

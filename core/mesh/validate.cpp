@@ -1,0 +1,3 @@
+#include "core/mesh/validate.h"
+
+// Implementation pending (being written in this session).

@@ -1,0 +1,3 @@
+#include "core/ot/power_diagram.h"
+
+// Implementation pending (being written in this session).

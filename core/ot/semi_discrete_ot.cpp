@@ -1,0 +1,3 @@
+#include "core/ot/semi_discrete_ot.h"
+
+// Implementation pending (being written in this session).

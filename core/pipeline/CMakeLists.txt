@@ -1,0 +1,4 @@
+otquad_stage(otquad_pipeline
+  pipeline.cpp
+)
+target_link_libraries(otquad_pipeline PUBLIC otquad_conformal otquad_density otquad_ot otquad_quad)

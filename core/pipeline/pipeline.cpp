@@ -1,0 +1,3 @@
+#include "core/pipeline/pipeline.h"
+
+// Implementation pending (being written in this session).

@@ -1,0 +1,99 @@
+#pragma once
+// The whole job: a validated disk mesh and a density spec in, a density-controlled quad mesh and
+// its report and convergence trace out. Composes conformal -> density -> ot -> quad.
+#include <array>
+#include <functional>
+#include <optional>
+#include <stop_token>
+#include <string>
+#include <vector>
+
+#include "core/common/progress.h"
+#include "core/common/stats.h"
+#include "core/conformal/rectangle_map.h"
+#include "core/density/density.h"
+#include "core/mesh/tri_mesh.h"
+#include "core/ot/semi_discrete_ot.h"
+#include "core/quad/quad_mesh.h"
+
+namespace otquad {
+
+struct QuadTarget {
+  int target_count = 4000;                      // used when resolution is empty
+  std::optional<std::array<int, 2>> resolution; // [nx, ny]
+};
+
+struct PipelineSpec {
+  DensityField density;
+  std::optional<std::array<int, 4>> corners;  // input vertex ids; automatic if empty
+  QuadTarget quads;
+  OtOptions solver;           // tolerance, max_iterations
+  double domain_scale = 1.1;  // OT source = conformal rectangle scaled about its centre
+};
+
+struct StageSeconds {
+  double load = 0, check = 0, conformal = 0, density = 0, ot = 0, quads = 0, write = 0, total = 0;
+};
+
+// The paper's Figure 9 measure over the mesh's triangles:
+// r_t = log((|t_2D| / |Omega|) / (rho_t |t_3D| / integral of rho)), rho_t the mean of its corners.
+struct AreaFidelity {
+  Summary conformal;  // the conformal map alone
+  Summary after_ot;   // the final parameterisation
+};
+
+// Regression of log(quad surface area) on log(rho at the quad): the promise is slope -1, R^2 1.
+struct DensityFidelity {
+  double slope = 0, intercept = 0, r_squared = 0;
+  long quads = 0;
+};
+
+struct PipelineReport {
+  int input_vertices = 0, input_faces = 0;
+  StageSeconds seconds;
+  ConformalReport conformal;
+  std::string layout = "rectangle";
+  Box2 domain;
+  int ot_iterations = 0, ot_evaluations = 0;
+  bool ot_converged = false;
+  double ot_final_max_rel_error = 0;
+  double rho_min = 0, rho_max = 0;
+  AreaFidelity area_fidelity;
+  int inverted_before_repair = 0, inverted_after_repair = 0;
+  int nx = 0, ny = 0, num_quads = 0, num_nodes = 0;
+  PullbackStats pullback;
+  QuadQuality quality;
+  DensityFidelity density_fidelity;
+};
+
+struct PipelineTrace {
+  ConformalReport conformal;
+  std::vector<OtIteration> ot;
+};
+
+struct PipelineResult {
+  QuadMesh quads;
+  PipelineReport report;
+  PipelineTrace trace;
+  // For pictures: the final parameterisation and rho per vertex of the refined mesh.
+  TriMesh mesh;
+  std::vector<Eigen::Vector2d> uv;
+  std::vector<double> rho;
+};
+
+// Called every `every` accepted Newton steps with the quad mesh pulled back through the current
+// (centroid) parameterisation, like the paper's Figures 1 and 11.
+struct SnapshotRequest {
+  int every = 0;  // 0: none
+  std::function<void(int iteration, const QuadMesh&)> write;
+};
+
+// `soup` is the mesh as read; spec vertex ids, corners and vertex_scale use its numbering.
+// Callers normally validate first (validate_mesh) to answer bad meshes with the report; here an
+// invalid mesh throws InputError("invalid-mesh") and a spec that does not fit the mesh
+// InputError("invalid-spec") naming the JSON pointer. Also throws SolverError and Cancelled.
+PipelineResult run_pipeline(const PolygonSoup& soup, const PipelineSpec& spec,
+                            const ProgressSink& progress = {}, std::stop_token stop = {},
+                            const SnapshotRequest& snapshots = {});
+
+}  // namespace otquad

@@ -1,0 +1,3 @@
+#include "core/quad/quad_mesh.h"
+
+// Implementation pending (being written in this session).

@@ -1,0 +1,1 @@
+# Tests of conformal/ (added with the stage's implementation).

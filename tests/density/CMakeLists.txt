@@ -1,0 +1,1 @@
+# Tests of density/ (added with the stage's implementation).

@@ -1,0 +1,1 @@
+# Tests of mesh/ (added with the stage's implementation).

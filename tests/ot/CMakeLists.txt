@@ -1,0 +1,1 @@
+# Tests of ot/ (added with the stage's implementation).

@@ -1,0 +1,1 @@
+# Tests of quad/ (added with the stage's implementation).

@@ -1,0 +1,1 @@
+# Tests of server/ (added with the stage's implementation).

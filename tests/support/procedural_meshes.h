@@ -1,0 +1,20 @@
+#pragma once
+// Small meshes built in code, for tests whose answer is known.
+#include <functional>
+
+#include "core/mesh/tri_mesh.h"
+
+namespace otquad::testing {
+
+// An nx x ny grid of squares on [0, width] x [0, height] (z = 0), each square split into two
+// counter-clockwise triangles. Vertex (i, j) has id j * (nx + 1) + i.
+TriMesh grid_mesh(int nx, int ny, double width, double height);
+
+// The same grid lifted to z = height_field(x, y).
+TriMesh height_field_mesh(int nx, int ny, double width, double height,
+                          const std::function<double(double, double)>& height_field);
+
+// A flat unit disk: `rings` concentric rings, ring r with 6 r vertices, plus the centre.
+TriMesh disk_mesh(int rings);
+
+}  // namespace otquad::testing
