@@ -1,0 +1,8 @@
+#include "cli/args.h"
+#include "cli/commands.h"
+
+namespace otquad::cli {
+
+int check_command(const Args&) { throw UsageError{"this command is not built yet"}; }
+
+}  // namespace otquad::cli

@@ -1,0 +1,17 @@
+#pragma once
+// Reports and traces of core as JSON (proto/schemas/report.schema.json, trace.schema.json).
+#include <nlohmann/json.hpp>
+
+#include "core/conformal/rectangle_map.h"
+#include "core/pipeline/pipeline.h"
+
+namespace otquad::codec {
+
+nlohmann::json to_json(const Summary& summary);
+nlohmann::json to_json(const ConformalReport& report);
+nlohmann::json to_json(const OtIteration& record);
+nlohmann::json to_json(const QuadQuality& quality);
+nlohmann::json to_json(const PipelineReport& report);
+nlohmann::json to_json(const PipelineTrace& trace);
+
+}  // namespace otquad::codec
