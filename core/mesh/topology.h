@@ -13,10 +13,14 @@ struct EdgeTopology {
   std::vector<std::array<int, 2>> edge_faces;     // #E, incident faces; [1] == -1 on the boundary
 };
 
+// Edges sorted by (a, b); edge_faces lists the lower face id first. Built by bucketing on the
+// smaller vertex: O(V + F) for bounded vertex degree.
+
 EdgeTopology build_edge_topology(const TriMesh& mesh);
 
 // Boundary vertices of a disk in loop order, oriented so the surface lies to the left (the order
-// of the face's own edges). Empty for a closed mesh.
+// of the face's own edges). Empty for a closed mesh; with several loops, the longest one.
+// O(V + F) for bounded vertex degree.
 std::vector<int> boundary_loop(const TriMesh& mesh);
 
 // Per-face area and per-vertex area (one third of the incident faces' areas).
