@@ -1,4 +1,11 @@
 otquad_stage(otquad_conformal
   rectangle_map.cpp
+  corners.cpp
+  disk_sides.cpp
+  refine.cpp
+  laplacian_system.cpp
+  cetm_newton.cpp
+  layout.cpp
+  harmonic_fallback.cpp
 )
 target_link_libraries(otquad_conformal PUBLIC otquad_mesh PRIVATE otquad_cholmod)

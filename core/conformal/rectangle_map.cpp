@@ -1,3 +1,259 @@
 #include "core/conformal/rectangle_map.h"
 
-// Implementation pending (being written in this session).
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include <Eigen/Geometry>
+#include <Eigen/LU>
+
+#include "core/common/errors.h"
+#include "core/common/timer.h"
+#include "core/conformal/cetm_newton.h"
+#include "core/conformal/disk_sides.h"
+#include "core/conformal/harmonic_fallback.h"
+#include "core/conformal/layout.h"
+#include "core/conformal/refine.h"
+#include "core/conformal/triangle_metric.h"
+#include "core/mesh/parameterization_check.h"
+#include "core/mesh/topology.h"
+
+namespace otquad {
+
+namespace {
+
+using namespace conformal_detail;
+
+constexpr int kMaxFlatRounds = 4;  // refinement rounds for triangles flat in the conformal metric
+
+double triangle_area_2d(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen::Vector2d& c) {
+  return 0.5 * ((b - a).x() * (c - a).y() - (b - a).y() * (c - a).x());
+}
+
+// Ratio of singular values of the affine map from the 3D triangle to its image (>= 1; 1 = conformal).
+double quasi_conformal_ratio(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1, const Eigen::Vector3d& p2,
+                             const Eigen::Vector2d& q0, const Eigen::Vector2d& q1, const Eigen::Vector2d& q2) {
+  const Eigen::Vector3d e1 = p1 - p0, e2 = p2 - p0;
+  const double l1 = e1.norm();
+  const double x2 = e1.dot(e2) / l1, y2 = e1.cross(e2).norm() / l1;
+  Eigen::Matrix2d source, image;
+  source << l1, x2, 0, y2;
+  image << (q1 - q0).x(), (q2 - q0).x(), (q1 - q0).y(), (q2 - q0).y();
+  const Eigen::Matrix2d j = image * source.inverse();
+  // J = conformal part + anti-conformal part, with |J|'s singular values Q + R and |Q - R|; this
+  // stays accurate near 1, where (r + sqrt(r^2 - 4)) / 2 of r = |J|_F^2 / det loses half the digits.
+  const double q = 0.5 * std::hypot(j(0, 0) + j(1, 1), j(1, 0) - j(0, 1));
+  const double r = 0.5 * std::hypot(j(0, 0) - j(1, 1), j(1, 0) + j(0, 1));
+  if (!(q > r)) return std::numeric_limits<double>::infinity();  // flat or orientation-reversing
+  return (q + r) / (q - r);
+}
+
+// Max |target - angle sum| of the planar image (used for the fallback paths).
+double planar_angle_error(const TriMesh& mesh, const std::vector<Eigen::Vector2d>& uv,
+                          const std::vector<double>& target) {
+  std::vector<double> sum(mesh.num_vertices(), 0.0);
+  for (const auto& t : mesh.faces) {
+    std::array<double, 3> l;
+    for (int k = 0; k < 3; ++k) l[k] = (uv[t[(k + 1) % 3]] - uv[t[(k + 2) % 3]]).norm();
+    const auto a = triangle_angles(l);
+    for (int k = 0; k < 3; ++k) sum[t[k]] += a.angle[k];
+  }
+  double err = 0;
+  for (int v = 0; v < mesh.num_vertices(); ++v) err = std::max(err, std::abs(target[v] - sum[v]));
+  return err;
+}
+
+void fill_distortion(const TriMesh& mesh, const std::vector<Eigen::Vector2d>& uv, ConformalReport& report) {
+  const int m = mesh.num_faces();
+  std::vector<double> area3(m), area2(m), qc(m);
+  double total3 = 0, total2 = 0;
+  for (int f = 0; f < m; ++f) {
+    const auto& t = mesh.faces[f];
+    const auto &p0 = mesh.positions[t[0]], &p1 = mesh.positions[t[1]], &p2 = mesh.positions[t[2]];
+    area3[f] = 0.5 * (p1 - p0).cross(p2 - p0).norm();
+    area2[f] = triangle_area_2d(uv[t[0]], uv[t[1]], uv[t[2]]);
+    qc[f] = quasi_conformal_ratio(p0, p1, p2, uv[t[0]], uv[t[1]], uv[t[2]]);
+    total3 += area3[f];
+    total2 += area2[f];
+  }
+  std::vector<double> log_ratio(m);
+  for (int f = 0; f < m; ++f) log_ratio[f] = std::log((area2[f] / total2) / (area3[f] / total3));
+  report.quasi_conformal = summarize(std::move(qc));
+  report.log_area_ratio = summarize(std::move(log_ratio));
+}
+
+// Log scale factors of a planar map from vertex area ratios (when no metric u exists).
+double area_scale_spread(const TriMesh& mesh, const std::vector<Eigen::Vector2d>& uv) {
+  std::vector<double> a3(mesh.num_vertices(), 0.0), a2(mesh.num_vertices(), 0.0);
+  for (const auto& t : mesh.faces) {
+    const auto &p0 = mesh.positions[t[0]], &p1 = mesh.positions[t[1]], &p2 = mesh.positions[t[2]];
+    const double s3 = 0.5 * (p1 - p0).cross(p2 - p0).norm();
+    const double s2 = triangle_area_2d(uv[t[0]], uv[t[1]], uv[t[2]]);
+    for (int v : t) a3[v] += s3, a2[v] += s2;
+  }
+  double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+  for (int v = 0; v < mesh.num_vertices(); ++v) {
+    if (!(a3[v] > 0) || !(a2[v] > 0)) continue;
+    const double u = 0.5 * std::log(a2[v] / a3[v]);  // area scales by e^{2u}
+    lo = std::min(lo, u), hi = std::max(hi, u);
+  }
+  return hi >= lo ? hi - lo : 0.0;
+}
+
+std::string inverted_message(const std::vector<int>& bad) {
+  return std::to_string(bad.size()) + " inverted or flat triangle(s) in the layout (first: face " +
+         std::to_string(bad.front()) + ")";
+}
+
+}  // namespace
+
+RectangleMap map_to_rectangle(const TriMesh& input, const ConformalOptions& options, const ProgressSink& progress,
+                              std::stop_token stop) {
+  const Timer timer;
+  RectangleMap out;
+  ConformalReport& report = out.report;
+  out.num_input_vertices = input.num_vertices();
+
+  const std::vector<int> loop = boundary_loop(input);
+  if (loop.empty()) throw InputError("boundary-loops", "the mesh has no boundary (a disk has one boundary loop)");
+  std::array<int, 4> corners;
+  if (options.corners) {
+    corners = *options.corners;
+    report.corner_method = "user";
+  } else {
+    corners = choose_rectangle_corners(input, &report.corner_method);
+  }
+  DiskSides sides = make_disk_sides(input.num_vertices(), loop, corners);
+  throw_if_stopped(stop);
+
+  out.mesh = input;
+  TriMesh& mesh = out.mesh;
+  std::vector<double> u0;  // warm start of the Newton re-solves, per vertex (empty: zero)
+  auto record_added = [&](const std::vector<std::array<int, 2>>& parents, const std::vector<double>& weights) {
+    for (size_t k = 0; k < parents.size(); ++k) {
+      out.added_vertex_parents.push_back(parents[k]);
+      out.added_vertex_weights.push_back(weights[k]);
+      if (!u0.empty()) u0.push_back((1 - weights[k]) * u0[parents[k][0]] + weights[k] * u0[parents[k][1]]);
+    }
+  };
+  auto split_elements = [&] {
+    RefineResult refined = split_ears_and_chords(mesh, sides);
+    report.split_ears += refined.split_ears;
+    report.split_chords += refined.split_chords;
+    record_added(refined.added_vertex_parents, std::vector<double>(refined.added_vertex_parents.size(), 0.5));
+  };
+  split_elements();
+
+  double surface_area = 0;  // splits do not change it
+  for (const auto& t : mesh.faces)
+    surface_area += 0.5 * (mesh.positions[t[1]] - mesh.positions[t[0]])
+                              .cross(mesh.positions[t[2]] - mesh.positions[t[0]])
+                              .norm();
+  EdgeTopology topology;
+  std::vector<double> target;
+  auto rebuild = [&] {
+    topology = build_edge_topology(mesh);
+    target.assign(mesh.num_vertices(), 2.0 * std::numbers::pi);
+    for (int v = 0; v < mesh.num_vertices(); ++v)
+      if (sides.is_corner(v)) target[v] = 0.5 * std::numbers::pi;
+      else if (sides.is_boundary(v)) target[v] = std::numbers::pi;
+  };
+  rebuild();
+
+  std::vector<Eigen::Vector2d> uv;
+  RectangleFit fit;
+  bool mapped = false;
+  if (options.force_fallback) {
+    report.fallback_reason = "fallback forced by the options";
+  } else {
+    // Unit total area keeps the Hessian and the angle tolerance independent of the mesh's units.
+    const double scale = 1.0 / std::sqrt(surface_area);
+    CetmOptions cetm_options;
+    cetm_options.angle_tolerance = options.angle_tolerance;
+    cetm_options.max_iterations = options.max_iterations;
+    cetm_options.fixed_vertex = corners[0];
+    CetmResult cetm;
+    for (int round = 0;; ++round) {
+      std::vector<double> lengths0(topology.edge_vertices.size());
+      for (size_t e = 0; e < lengths0.size(); ++e) {
+        const auto [a, b] = topology.edge_vertices[e];
+        lengths0[e] = scale * (mesh.positions[a] - mesh.positions[b]).norm();
+      }
+      cetm = solve_cetm(mesh, topology, lengths0, target, u0, cetm_options, progress, stop);
+      report.iterations += cetm.iterations;
+      if (!cetm.converged || cetm.flat_corners.empty() || round >= kMaxFlatRounds) break;
+      // A triangle (nearly) flat in the conformal metric cannot be laid out: split the edge opposite
+      // its flat corner where that corner projects onto it (clamped away from the ends), which gives
+      // the conformal factor room to vary across the old triangle; then re-solve from the old u.
+      std::vector<EdgeSplit> splits;
+      for (const auto& [f, k] : cetm.flat_corners) {
+        const auto& t = mesh.faces[f];
+        const auto& fe = topology.face_edges[f];
+        const double l_ab = cetm.lengths[fe[k]], l_ca = cetm.lengths[fe[(k + 2) % 3]],
+                     l_bc = cetm.lengths[fe[(k + 1) % 3]];
+        const double foot = (l_ab * l_ab + l_ca * l_ca - l_bc * l_bc) / (2 * l_ab * l_ab);
+        splits.push_back({t[(k + 1) % 3], t[(k + 2) % 3], std::clamp(foot, 0.2, 0.8)});
+      }
+      u0 = cetm.u;
+      std::vector<double> weights;
+      const auto parents = split_edges(mesh, splits, &weights);
+      report.split_flat += static_cast<int>(parents.size());
+      record_added(parents, weights);
+      sides = make_disk_sides(mesh.num_vertices(), boundary_loop(mesh), corners);
+      split_elements();
+      rebuild();
+    }
+    report.max_angle_error = cetm.max_angle_error;
+    if (!cetm.converged) {
+      report.fallback_reason = "Newton: " + cetm.failure;
+    } else if (cetm.degenerate_faces > 0) {
+      report.fallback_reason = "Newton: " + std::to_string(cetm.degenerate_faces) +
+                               " triangle(s) degenerate in the flat metric";
+    } else {
+      uv = layout_from_lengths(mesh, topology, cetm.lengths);
+      fit = fit_rectangle(uv, sides, surface_area);
+      if (!fit.ok) {
+        report.fallback_reason = "layout: " + fit.failure;
+      } else if (const auto bad = non_positive_faces(mesh.faces, uv); !bad.empty()) {
+        report.fallback_reason = "layout: " + inverted_message(bad);
+      } else {
+        mapped = true;
+        report.path = "cetm-newton";
+        const auto [lo, hi] = std::minmax_element(cetm.u.begin(), cetm.u.end());
+        report.log_scale_spread = *hi - *lo;
+      }
+    }
+  }
+
+  if (!mapped) {
+    throw_if_stopped(stop);
+    report.path = "harmonic";
+    uv = mixed_harmonic_rectangle(mesh, topology, sides);
+    fit = fit_rectangle(uv, sides, surface_area);
+    std::vector<int> bad = fit.ok ? non_positive_faces(mesh.faces, uv) : std::vector<int>{};
+    if (!fit.ok || !bad.empty()) {
+      throw_if_stopped(stop);
+      report.path = "harmonic+floater";
+      floater_interior(mesh, topology, sides, uv);
+      fit = fit_rectangle(uv, sides, surface_area);
+      if (!fit.ok) throw SolverError("conformal", "Floater fallback: " + fit.failure);
+      bad = non_positive_faces(mesh.faces, uv);
+      if (!bad.empty()) throw SolverError("conformal", "Floater fallback: " + inverted_message(bad));
+    }
+    report.max_angle_error = planar_angle_error(mesh, uv, target);
+    report.log_scale_spread = area_scale_spread(mesh, uv);
+  }
+
+  out.uv = std::move(uv);
+  out.width = report.width = fit.width;
+  out.height = report.height = fit.height;
+  report.modulus = fit.width / fit.height;
+  out.corners = report.corners = corners;
+  out.sides = sides.sides;
+  report.inverted_triangles = 0;
+  fill_distortion(mesh, out.uv, report);
+  report.seconds = timer.seconds();
+  return out;
+}
+
+}  // namespace otquad

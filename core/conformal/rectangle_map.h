@@ -36,18 +36,24 @@ struct ConformalReport {
   Summary log_area_ratio;          // per triangle, log(param area / surface area), areas normalised
   double log_scale_spread = 0;     // max u - min u of the conformal factors
   int split_ears = 0, split_chords = 0;  // edges split before mapping
+  int split_flat = 0;                    // edges split because a triangle became flat in the metric
   int inverted_triangles = 0;      // after the final layout, checked exactly (0 on success)
   double seconds = 0;
 };
 
 struct RectangleMap {
-  // The input mesh, refined where needed (ears and same-side chords are split at edge midpoints):
-  // input vertices keep their ids; added vertex num_input_vertices + k is the midpoint of
-  // added_vertex_parents[k]. Faces not touched keep their order.
+  // The input mesh, refined where needed (ears and same-side chords are split at edge midpoints;
+  // edges opposite an angle that becomes flat in the conformal metric are split where the flat
+  // corner projects onto them): input vertices keep their ids; added vertex num_input_vertices + k
+  // lies at (1 - t) a + t b with (a, b) = added_vertex_parents[k], t = added_vertex_weights[k]
+  // (0.5 for midpoints). A split face keeps its index for one half; the other halves are appended.
   TriMesh mesh;
   int num_input_vertices = 0;
   std::vector<std::array<int, 2>> added_vertex_parents;
-  std::vector<Eigen::Vector2d> uv;  // per vertex of `mesh`, inside [0, width] x [0, height]
+  std::vector<double> added_vertex_weights;
+  // Per vertex of `mesh`, inside [0, width] x [0, height]; scaled so width x height equals the
+  // surface area (uv in the mesh's length units).
+  std::vector<Eigen::Vector2d> uv;
   double width = 0, height = 0;
   std::array<int, 4> corners{};     // corners[k] maps to (0,0), (W,0), (W,H), (0,H) for k = 0..3
   std::array<std::vector<int>, 4> sides;  // side k: corners[k] .. corners[k+1], inclusive, in order

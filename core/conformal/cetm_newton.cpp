@@ -1,0 +1,169 @@
+#include "core/conformal/cetm_newton.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include "core/conformal/laplacian_system.h"
+#include "core/conformal/triangle_metric.h"
+
+namespace otquad::conformal_detail {
+
+namespace {
+
+constexpr double kMaxLogStep = 4.0;
+
+struct Evaluation {
+  std::vector<double> residual;  // Theta - angle sum, per vertex
+  double max_error = 0, norm2 = 0;
+  int degenerate_faces = 0;
+};
+
+class CetmProblem {
+ public:
+  CetmProblem(const TriMesh& mesh, const EdgeTopology& topology, const std::vector<double>& lengths0,
+              const std::vector<double>& target, int fixed_vertex)
+      : mesh_(mesh), topology_(topology), lengths0_(lengths0), target_(target), fixed_(fixed_vertex) {
+    std::vector<int> column(mesh.num_vertices());
+    int next = 0;
+    for (int v = 0; v < mesh.num_vertices(); ++v) column[v] = v == fixed_ ? -1 : next++;
+    system_ = std::make_unique<LaplacianSystem>(topology.edge_vertices, std::move(column));
+  }
+
+  // Angle sums at u (and the Hessian into the system when asked).
+  Evaluation evaluate(const std::vector<double>& u, bool hessian) {
+    const int n = mesh_.num_vertices();
+    scale_.resize(n);
+    for (int v = 0; v < n; ++v) scale_[v] = std::exp(0.5 * u[v]);
+    Evaluation ev;
+    ev.residual = target_;
+    if (hessian) system_->clear();
+    for (int f = 0; f < mesh_.num_faces(); ++f) {
+      const auto& t = mesh_.faces[f];
+      const auto& fe = topology_.face_edges[f];
+      std::array<double, 3> l;
+      for (int k = 0; k < 3; ++k) l[k] = lengths0_[fe[k]] * scale_[t[(k + 1) % 3]] * scale_[t[(k + 2) % 3]];
+      const TriangleAngles a = triangle_angles(l);
+      ev.degenerate_faces += a.degenerate;
+      for (int k = 0; k < 3; ++k) ev.residual[t[k]] -= a.angle[k];
+      if (hessian)
+        for (int k = 0; k < 3; ++k) system_->add_edge(fe[k], 0.5 * a.cot[k]);
+    }
+    for (int v = 0; v < n; ++v) {
+      ev.max_error = std::max(ev.max_error, std::abs(ev.residual[v]));
+      if (v != fixed_) ev.norm2 += ev.residual[v] * ev.residual[v];
+    }
+    ev.norm2 = std::sqrt(ev.norm2);
+    return ev;
+  }
+
+  LaplacianSystem& system() { return *system_; }
+
+  Eigen::VectorXd free_part(const std::vector<double>& per_vertex) const {
+    Eigen::VectorXd x(system_->size());
+    const auto& column = system_->column();
+    for (size_t v = 0; v < per_vertex.size(); ++v)
+      if (column[v] >= 0) x[column[v]] = per_vertex[v];
+    return x;
+  }
+
+  std::vector<double> lengths(const std::vector<double>& u) const {
+    std::vector<double> out(lengths0_.size());
+    for (size_t e = 0; e < out.size(); ++e) {
+      const auto [a, b] = topology_.edge_vertices[e];
+      out[e] = lengths0_[e] * std::exp(0.5 * (u[a] + u[b]));
+    }
+    return out;
+  }
+
+ private:
+  const TriMesh& mesh_;
+  const EdgeTopology& topology_;
+  const std::vector<double>& lengths0_;
+  const std::vector<double>& target_;
+  int fixed_;
+  std::unique_ptr<LaplacianSystem> system_;
+  std::vector<double> scale_;
+};
+
+}  // namespace
+
+CetmResult solve_cetm(const TriMesh& mesh, const EdgeTopology& topology, const std::vector<double>& lengths0,
+                      const std::vector<double>& target, const std::vector<double>& initial_u,
+                      const CetmOptions& options, const ProgressSink& progress, const std::stop_token& stop) {
+  CetmProblem problem(mesh, topology, lengths0, target, options.fixed_vertex);
+  CetmResult result;
+  const int n = mesh.num_vertices();
+  std::vector<double> u = initial_u.empty() ? std::vector<double>(n, 0.0) : initial_u, trial(n);
+  u[options.fixed_vertex] = 0.0;
+  Evaluation ev = problem.evaluate(u, true);
+  const auto& column = problem.system().column();
+
+  for (int it = 0;; ++it) {
+    result.iterations = it;
+    report_progress(progress, {"conformal", it, ev.max_error});
+    throw_if_stopped(stop);
+    if (!std::isfinite(ev.max_error)) {
+      result.failure = "non-finite angle sums";
+      break;
+    }
+    if (ev.max_error < options.angle_tolerance) {
+      result.converged = true;
+      break;
+    }
+    if (it >= options.max_iterations) {
+      result.failure = "no convergence in " + std::to_string(it) + " Newton iterations (max angle error " +
+                       std::to_string(ev.max_error) + ")";
+      break;
+    }
+    if (problem.system().factorize() < 0) {
+      result.failure = "Hessian not positive definite even with a diagonal shift";
+      break;
+    }
+    const Eigen::VectorXd d = -problem.system().solve(problem.free_part(ev.residual));
+    if (!d.allFinite()) {
+      result.failure = "non-finite Newton step";
+      break;
+    }
+
+    // Backtracking: accept a step when the residual norm drops, or when the directional derivative
+    // of the convex energy, residual . d, is still <= 0 (the energy then decreased).
+    // A step that rescales some edge by more than e^{kMaxLogStep} is cut back first: far from the
+    // solution a nearly singular Hessian can propose steps that overflow the lengths.
+    const double largest = d.cwiseAbs().maxCoeff();
+    double step = largest > kMaxLogStep ? kMaxLogStep / largest : 1.0;
+    bool accepted = false;
+    Evaluation next;
+    for (int halving = 0; halving < 40; ++halving, step *= 0.5) {
+      for (int v = 0; v < n; ++v) trial[v] = column[v] >= 0 ? u[v] + step * d[column[v]] : u[v];
+      next = problem.evaluate(trial, true);  // the accepted trial leaves its Hessian in place
+      if (!std::isfinite(next.norm2)) continue;
+      double slope = 0;
+      for (int v = 0; v < n; ++v)
+        if (column[v] >= 0) slope += next.residual[v] * d[column[v]];
+      if (next.norm2 < ev.norm2 || slope <= 0) {
+        accepted = true;
+        break;
+      }
+    }
+    if (!accepted) {
+      result.failure = "line search stalled at max angle error " + std::to_string(ev.max_error);
+      break;
+    }
+    u.swap(trial);
+    ev = std::move(next);
+  }
+  result.max_angle_error = ev.max_error;
+  result.degenerate_faces = ev.degenerate_faces;
+  result.lengths = problem.lengths(u);
+  for (int f = 0; f < mesh.num_faces(); ++f) {
+    const auto& fe = topology.face_edges[f];
+    const TriangleAngles a = triangle_angles({result.lengths[fe[0]], result.lengths[fe[1]], result.lengths[fe[2]]});
+    for (int k = 0; k < 3; ++k)
+      if (a.angle[k] > std::numbers::pi - kNearFlatAngle) result.flat_corners.push_back({f, k});
+  }
+  result.u = std::move(u);
+  return result;
+}
+
+}  // namespace otquad::conformal_detail

@@ -1,0 +1,43 @@
+#pragma once
+// Damped Newton on the convex vertex-scaling (CETM, discrete Yamabe) energy of
+// Springborn-Schroeder-Pinkall 2008: lengths l'_ij = l_ij exp((u_i + u_j) / 2), gradient
+// Theta - angle sum, Hessian the cotangent Laplacian of the current metric.
+#include <array>
+#include <stop_token>
+#include <string>
+#include <vector>
+
+#include "core/common/progress.h"
+#include "core/mesh/topology.h"
+#include "core/mesh/tri_mesh.h"
+
+namespace otquad::conformal_detail {
+
+struct CetmOptions {
+  double angle_tolerance = 1e-10;  // max |Theta_i - angle sum_i|, radians
+  int max_iterations = 60;
+  int fixed_vertex = 0;            // its u stays 0 (the energy is invariant under a common shift)
+};
+
+struct CetmResult {
+  bool converged = false;
+  std::string failure;             // why not (empty when converged)
+  std::vector<double> u;           // per vertex
+  std::vector<double> lengths;     // per edge, final metric (scaled to unit input area)
+  int iterations = 0;
+  double max_angle_error = 0;      // of `lengths`
+  int degenerate_faces = 0;        // faces breaking the triangle inequality under `lengths`
+  // Faces that are flat or nearly so (an angle above pi - kNearFlatAngle) under `lengths`, with the
+  // corner holding that angle: the edge opposite is where a split helps.
+  std::vector<std::array<int, 2>> flat_corners;  // (face, corner)
+};
+
+inline constexpr double kNearFlatAngle = 1e-6;  // radians
+
+// `lengths0` per edge (edge ids of `topology`), `target` per vertex (radians).
+// `initial_u` per vertex (empty: all 0) warm-starts a re-solve after refinement.
+CetmResult solve_cetm(const TriMesh& mesh, const EdgeTopology& topology, const std::vector<double>& lengths0,
+                      const std::vector<double>& target, const std::vector<double>& initial_u,
+                      const CetmOptions& options, const ProgressSink& progress, const std::stop_token& stop);
+
+}  // namespace otquad::conformal_detail

@@ -1,0 +1,146 @@
+#include "core/conformal/harmonic_fallback.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <Eigen/SparseLU>
+
+#include "core/common/errors.h"
+#include "core/conformal/laplacian_system.h"
+#include "core/conformal/triangle_metric.h"
+
+namespace otquad::conformal_detail {
+
+namespace {
+
+std::array<double, 3> face_lengths(const TriMesh& mesh, int f) {
+  const auto& t = mesh.faces[f];
+  std::array<double, 3> l;
+  for (int k = 0; k < 3; ++k) l[k] = (mesh.positions[t[(k + 1) % 3]] - mesh.positions[t[(k + 2) % 3]]).norm();
+  return l;
+}
+
+// One harmonic coordinate: `low` side at 0, `high` side at 1, the others free. Returns the values
+// and the Dirichlet energy sum_e w_e (x_a - x_b)^2.
+std::pair<std::vector<double>, double> harmonic_coordinate(const TriMesh& mesh, const EdgeTopology& topology,
+                                                           const std::vector<double>& weights,
+                                                           const DiskSides& sides, int low, int high) {
+  const int n = mesh.num_vertices();
+  std::vector<double> value(n, 0.0);
+  std::vector<int> column(n, 0);
+  for (int v : sides.sides[low]) column[v] = -1;
+  for (int v : sides.sides[high]) column[v] = -1, value[v] = 1.0;
+  int next = 0;
+  for (int v = 0; v < n; ++v)
+    if (column[v] >= 0) column[v] = next++;
+  LaplacianSystem system(topology.edge_vertices, column);
+  system.clear();
+  Eigen::VectorXd rhs = Eigen::VectorXd::Zero(system.size());
+  for (size_t e = 0; e < weights.size(); ++e) {
+    system.add_edge(static_cast<int>(e), weights[e]);
+    const auto [a, b] = topology.edge_vertices[e];
+    if (column[a] >= 0 && column[b] < 0) rhs[column[a]] += weights[e] * value[b];
+    if (column[b] >= 0 && column[a] < 0) rhs[column[b]] += weights[e] * value[a];
+  }
+  if (system.factorize() < 0) throw SolverError("conformal", "harmonic fallback: Laplacian not positive definite");
+  const Eigen::VectorXd x = system.solve(rhs);
+  for (int v = 0; v < n; ++v)
+    if (column[v] >= 0) value[v] = x[column[v]];
+  double energy = 0;
+  for (size_t e = 0; e < weights.size(); ++e) {
+    const auto [a, b] = topology.edge_vertices[e];
+    energy += weights[e] * (value[a] - value[b]) * (value[a] - value[b]);
+  }
+  return {std::move(value), energy};
+}
+
+}  // namespace
+
+std::vector<double> clamped_cotan_weights(const TriMesh& mesh, const EdgeTopology& topology) {
+  std::vector<double> w(topology.edge_vertices.size(), 0.0);
+  for (int f = 0; f < mesh.num_faces(); ++f) {
+    const TriangleAngles a = triangle_angles(face_lengths(mesh, f));
+    for (int k = 0; k < 3; ++k) w[topology.face_edges[f][k]] += 0.5 * a.cot[k];
+  }
+  double mean = 0;
+  for (double x : w) mean += std::abs(x);
+  mean /= std::max<size_t>(w.size(), 1);
+  const double floor = 1e-6 * mean;
+  for (double& x : w) x = std::max(x, floor);
+  return w;
+}
+
+std::vector<Eigen::Vector2d> mixed_harmonic_rectangle(const TriMesh& mesh, const EdgeTopology& topology,
+                                                      const DiskSides& sides) {
+  const std::vector<double> w = clamped_cotan_weights(mesh, topology);
+  const auto [x, energy_x] = harmonic_coordinate(mesh, topology, w, sides, 3, 1);
+  const auto [y, energy_y] = harmonic_coordinate(mesh, topology, w, sides, 0, 2);
+  // For a W x H rectangle E_x = H / W and E_y = W / H.
+  const double aspect = std::sqrt(energy_x / energy_y);  // H / W
+  std::vector<Eigen::Vector2d> uv(mesh.num_vertices());
+  for (int v = 0; v < mesh.num_vertices(); ++v) uv[v] = {x[v], aspect * y[v]};
+  return uv;
+}
+
+void floater_interior(const TriMesh& mesh, const EdgeTopology& topology, const DiskSides& sides,
+                      std::vector<Eigen::Vector2d>& uv) {
+  (void)topology;
+  const int n = mesh.num_vertices();
+  // Boundary: keep the free coordinate along each side unless it is out of order; then use the
+  // side's arc length between its two corners.
+  for (int k = 0; k < 4; ++k) {
+    const auto& side = sides.sides[k];
+    const int coordinate = k % 2 == 0 ? 0 : 1;
+    const double sign = k < 2 ? 1.0 : -1.0;
+    bool ordered = true;
+    for (size_t i = 1; i < side.size(); ++i)
+      ordered = ordered && sign * uv[side[i]][coordinate] > sign * uv[side[i - 1]][coordinate];
+    if (ordered) continue;
+    std::vector<double> arc(side.size(), 0.0);
+    for (size_t i = 1; i < side.size(); ++i)
+      arc[i] = arc[i - 1] + (mesh.positions[side[i]] - mesh.positions[side[i - 1]]).norm();
+    const double from = uv[side.front()][coordinate], to = uv[side.back()][coordinate];
+    for (size_t i = 1; i + 1 < side.size(); ++i)
+      uv[side[i]][coordinate] = from + (to - from) * arc[i] / arc.back();
+  }
+
+  std::vector<int> row(n, -1);
+  int next = 0;
+  for (int v = 0; v < n; ++v)
+    if (!sides.is_boundary(v)) row[v] = next++;
+  std::vector<Eigen::Triplet<double>> triplets;
+  triplets.reserve(12 * mesh.num_faces());
+  Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(next, 2);
+  for (int f = 0; f < mesh.num_faces(); ++f) {
+    const auto& t = mesh.faces[f];
+    const auto l = face_lengths(mesh, f);
+    const TriangleAngles a = triangle_angles(l);
+    for (int k = 0; k < 3; ++k) {
+      const int i = t[k];
+      if (row[i] < 0) continue;
+      // tan(theta/2) of the 3D angle, bounded for (invalid) flat triangles.
+      const double half = std::min(std::tan(0.5 * a.angle[k]), 1e8);
+      for (int step = 1; step <= 2; ++step) {
+        const int j = t[(k + step) % 3];
+        const double len = l[(k + 3 - step) % 3];  // edge i-j is opposite the third corner
+        const double weight = half / std::max(len, 1e-300);
+        triplets.emplace_back(row[i], row[i], weight);
+        if (row[j] >= 0)
+          triplets.emplace_back(row[i], row[j], -weight);
+        else
+          rhs.row(row[i]) += weight * uv[j].transpose();
+      }
+    }
+  }
+  Eigen::SparseMatrix<double> matrix(next, next);
+  matrix.setFromTriplets(triplets.begin(), triplets.end());
+  matrix.makeCompressed();
+  Eigen::SparseLU<Eigen::SparseMatrix<double>> lu;
+  lu.compute(matrix);
+  if (lu.info() != Eigen::Success) throw SolverError("conformal", "Floater fallback: sparse LU failed");
+  const Eigen::MatrixXd solution = lu.solve(rhs);
+  for (int v = 0; v < n; ++v)
+    if (row[v] >= 0) uv[v] = solution.row(row[v]).transpose();
+}
+
+}  // namespace otquad::conformal_detail

@@ -1,0 +1,29 @@
+#pragma once
+// The fallback map that is always bijective: the mixed-boundary harmonic pair (Gu's extremal
+// length; notes A.3) and, if that folds, Floater's mean-value map with the same boundary.
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "core/conformal/disk_sides.h"
+#include "core/mesh/topology.h"
+#include "core/mesh/tri_mesh.h"
+
+namespace otquad::conformal_detail {
+
+// Non-negative cotangent weights per edge ((cot a + cot b) / 2, clamped to a small positive floor
+// so the discrete maximum principle holds and the graph stays connected).
+std::vector<double> clamped_cotan_weights(const TriMesh& mesh, const EdgeTopology& topology);
+
+// x: 0 on side 3, 1 on side 1, natural (Neumann) on sides 0 and 2; y likewise with sides 0 and 2.
+// Returns positions (x, (H/W) y) with H/W = sqrt(E_x / E_y) from the Dirichlet energies, so the
+// sides are exactly on the lines x = 0, x = 1, y = 0, y = H/W.
+std::vector<Eigen::Vector2d> mixed_harmonic_rectangle(const TriMesh& mesh, const EdgeTopology& topology,
+                                                      const DiskSides& sides);
+
+// Keeps the boundary positions of `uv` (made strictly monotone along each side if needed) and
+// re-solves the interior with Floater's mean-value weights (positive for any triangle shape).
+void floater_interior(const TriMesh& mesh, const EdgeTopology& topology, const DiskSides& sides,
+                      std::vector<Eigen::Vector2d>& uv);
+
+}  // namespace otquad::conformal_detail

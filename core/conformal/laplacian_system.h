@@ -1,0 +1,61 @@
+#pragma once
+// A Laplacian-shaped symmetric system over the free vertices of a mesh: a fixed sparsity pattern
+// (lower triangle, one entry per free vertex and per edge between free vertices) whose values are
+// refilled in place, factorized by CHOLMOD supernodal LLT with the symbolic analysis done once.
+#include <array>
+#include <memory>
+#include <vector>
+
+#include <Eigen/Core>
+#include <Eigen/SparseCore>
+
+namespace otquad::conformal_detail {
+
+class LaplacianSystem {
+ public:
+  // `column[v]` is the unknown index of vertex v, or -1 when v is eliminated (fixed).
+  LaplacianSystem(const std::vector<std::array<int, 2>>& edge_vertices, std::vector<int> column);
+  ~LaplacianSystem();
+  LaplacianSystem(const LaplacianSystem&) = delete;
+  LaplacianSystem& operator=(const LaplacianSystem&) = delete;
+
+  int size() const { return num_free_; }
+  const std::vector<int>& column() const { return column_; }
+
+  // Zeroes the values, then adds weight w of edge e: +w to both free diagonals, -w off-diagonal.
+  void clear();
+  void add_edge(int e, double w) {
+    const auto [a, b] = edge_vertices_[e];
+    double* x = matrix_.valuePtr();
+    if (diag_[a] >= 0) x[diag_[a]] += w;
+    if (diag_[b] >= 0) x[diag_[b]] += w;
+    if (offdiag_[e] >= 0) x[offdiag_[e]] -= w;
+  }
+  void add_diagonal(int v, double value) {
+    if (diag_[v] >= 0) matrix_.valuePtr()[diag_[v]] += value;
+  }
+
+  // Numeric factorization (analysis on the first call). On failure to be positive definite, retries
+  // with a growing diagonal shift; returns the shift used (0 normally), or a negative value if
+  // even a large shift failed.
+  double factorize();
+  // Solves with the last factorization; rhs and result indexed by column.
+  Eigen::VectorXd solve(const Eigen::VectorXd& rhs) const;
+  Eigen::MatrixXd solve(const Eigen::MatrixXd& rhs) const;
+
+  // y = A x for the current values (x by column).
+  Eigen::VectorXd multiply(const Eigen::VectorXd& x) const;
+
+ private:
+  struct Solver;
+  std::vector<std::array<int, 2>> edge_vertices_;
+  std::vector<int> column_;
+  int num_free_ = 0;
+  Eigen::SparseMatrix<double> matrix_;  // lower triangle, column-major
+  std::vector<long> diag_;              // per vertex: value index of its diagonal, -1 if fixed
+  std::vector<long> offdiag_;           // per edge: value index, -1 if an endpoint is fixed
+  std::unique_ptr<Solver> solver_;
+  bool analysed_ = false;
+};
+
+}  // namespace otquad::conformal_detail

@@ -1,0 +1,134 @@
+#include "core/conformal/refine.h"
+
+#include <algorithm>
+
+#include "core/common/errors.h"
+
+namespace otquad::conformal_detail {
+
+namespace {
+
+// Vertex -> incident faces, kept up to date through the splits (the number of splits is small, so
+// a full topology rebuild per split would dominate on large meshes).
+class FaceIncidence {
+ public:
+  explicit FaceIncidence(const TriMesh& mesh) : faces_of_(mesh.num_vertices()) {
+    for (int f = 0; f < mesh.num_faces(); ++f)
+      for (int v : mesh.faces[f]) faces_of_[v].push_back(f);
+  }
+  const std::vector<int>& faces_of(int v) const { return faces_of_[v]; }
+  void add_vertex() { faces_of_.emplace_back(); }
+  void add(int v, int f) { faces_of_[v].push_back(f); }
+  void remove(int v, int f) {
+    auto& list = faces_of_[v];
+    list.erase(std::remove(list.begin(), list.end(), f), list.end());
+  }
+
+ private:
+  std::vector<std::vector<int>> faces_of_;
+};
+
+// Index of v in face f, or -1.
+int corner_of(const std::array<int, 3>& face, int v) {
+  for (int k = 0; k < 3; ++k)
+    if (face[k] == v) return k;
+  return -1;
+}
+
+// Faces holding the directed edge a->b and b->a (either may be -1).
+std::array<int, 2> edge_faces(const TriMesh& mesh, const FaceIncidence& inc, int a, int b) {
+  std::array<int, 2> out = {-1, -1};
+  for (int f : inc.faces_of(a)) {
+    const auto& t = mesh.faces[f];
+    const int k = corner_of(t, a);
+    if (t[(k + 1) % 3] == b) out[0] = f;
+    if (t[(k + 2) % 3] == b) out[1] = f;
+  }
+  return out;
+}
+
+// Splits edge (a, b) at (1 - t) a + t b. Face (a, b, c) becomes (a, m, c) in place plus (m, b, c);
+// face (b, a, d), when the edge is interior, becomes (b, m, d) in place plus (m, a, d).
+void split_edge(TriMesh& mesh, FaceIncidence& inc, int a, int b, double t = 0.5) {
+  const auto [f1, f2] = edge_faces(mesh, inc, a, b);
+  if (f1 < 0 && f2 < 0) throw SolverError("conformal", "internal: split of a missing edge requested");
+  const int m = mesh.num_vertices();
+  mesh.positions.push_back((1.0 - t) * mesh.positions[a] + t * mesh.positions[b]);
+  inc.add_vertex();
+  auto split_face = [&](int f, int from, int to) {
+    auto& tri = mesh.faces[f];
+    const int k = corner_of(tri, from);
+    const int c = tri[(k + 2) % 3];
+    tri = {from, m, c};
+    const int g = mesh.num_faces();
+    mesh.faces.push_back({m, to, c});
+    inc.remove(to, f);
+    inc.add(to, g);
+    inc.add(c, g);
+    inc.add(m, f);
+    inc.add(m, g);
+  };
+  if (f1 >= 0) split_face(f1, a, b);
+  if (f2 >= 0) split_face(f2, b, a);
+}
+
+}  // namespace
+
+RefineResult split_ears_and_chords(TriMesh& mesh, DiskSides& sides) {
+  RefineResult result;
+  FaceIncidence inc(mesh);
+
+  // Ears first: the split edge of an ear is itself a chord, counted as an ear.
+  for (int v : sides.loop) {
+    if (sides.is_corner(v) || inc.faces_of(v).size() != 1) continue;
+    const auto& t = mesh.faces[inc.faces_of(v)[0]];
+    const int k = corner_of(t, v);
+    const int a = t[(k + 1) % 3], b = t[(k + 2) % 3];
+    if (const auto ef = edge_faces(mesh, inc, a, b); ef[0] < 0 || ef[1] < 0)
+      throw InputError("too-small", "the mesh is a single triangle at boundary vertex " + std::to_string(v));
+    split_edge(mesh, inc, a, b);
+    result.added_vertex_parents.push_back({a, b});
+    extend_roles(sides, mesh.num_vertices());
+    ++result.split_ears;
+  }
+
+  // Chords: interior edges between two vertices of one side. Splits only add interior vertices, so
+  // one scan over the boundary vertices' edges finds them all.
+  for (int a : sides.loop) {
+    std::vector<int> neighbours;
+    for (int f : inc.faces_of(a)) {
+      const auto& t = mesh.faces[f];
+      const int k = corner_of(t, a);
+      neighbours.push_back(t[(k + 1) % 3]);
+    }
+    for (int b : neighbours) {
+      if (b <= a || !sides.is_boundary(b) || !sides.share_side(a, b)) continue;
+      const auto ef = edge_faces(mesh, inc, a, b);
+      if (ef[0] < 0 || ef[1] < 0) continue;  // a boundary edge
+      split_edge(mesh, inc, a, b);
+      result.added_vertex_parents.push_back({a, b});
+      extend_roles(sides, mesh.num_vertices());
+      ++result.split_chords;
+    }
+  }
+  return result;
+}
+
+}  // namespace otquad::conformal_detail
+
+namespace otquad::conformal_detail {
+
+std::vector<std::array<int, 2>> split_edges(TriMesh& mesh, const std::vector<EdgeSplit>& splits,
+                                            std::vector<double>* weights) {
+  FaceIncidence inc(mesh);
+  std::vector<std::array<int, 2>> parents;
+  for (const EdgeSplit& s : splits) {
+    if (const auto ef = edge_faces(mesh, inc, s.a, s.b); ef[0] < 0 && ef[1] < 0) continue;  // already split
+    split_edge(mesh, inc, s.a, s.b, s.t);
+    parents.push_back({s.a, s.b});
+    if (weights) weights->push_back(s.t);
+  }
+  return parents;
+}
+
+}  // namespace otquad::conformal_detail

@@ -1,0 +1,34 @@
+#pragma once
+// Splits the elements a rectangle cannot hold: boundary "ears" (a non-corner boundary vertex with a
+// single triangle would need that triangle's angle to be pi) and interior chords (an interior edge
+// whose two endpoints lie on one side would bound a zero-area region). Each is removed by splitting
+// an interior edge at its midpoint, which keeps the surface unchanged.
+#include <array>
+#include <vector>
+
+#include "core/conformal/disk_sides.h"
+#include "core/mesh/tri_mesh.h"
+
+namespace otquad::conformal_detail {
+
+struct RefineResult {
+  int split_ears = 0, split_chords = 0;
+  std::vector<std::array<int, 2>> added_vertex_parents;  // new vertex n0 + k = midpoint of parents[k]
+};
+
+// Modifies `mesh` in place (vertices appended, split faces replaced in place plus appended) and
+// extends `sides.role` for the new (interior) vertices.
+RefineResult split_ears_and_chords(TriMesh& mesh, DiskSides& sides);
+
+struct EdgeSplit {
+  int a = 0, b = 0;  // the edge's vertices (interior or boundary edge)
+  double t = 0.5;    // new vertex at (1 - t) a + t b
+};
+
+// Splits each listed edge that still exists (a repeated edge is split once). Returns the parents of
+// the appended vertices; their t values are appended to `weights` when given. The caller rebuilds
+// the sides when a boundary edge was split.
+std::vector<std::array<int, 2>> split_edges(TriMesh& mesh, const std::vector<EdgeSplit>& splits,
+                                            std::vector<double>* weights);
+
+}  // namespace otquad::conformal_detail
