@@ -15,3 +15,5 @@ file(GENERATE OUTPUT "${_embedded}" CONTENT "${_content}")
 add_library(otquad_codec STATIC spec_json.cpp report_json.cpp validation_json.cpp ${_embedded})
 target_include_directories(otquad_codec PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(otquad_codec PUBLIC otquad_core nlohmann_json::nlohmann_json PRIVATE valijson otquad_flags)
+# GCC 12 reports a false -Wrestrict inside valijson's json_pointer.hpp (GCC bug 105651).
+set_source_files_properties(spec_json.cpp PROPERTIES COMPILE_OPTIONS -Wno-restrict)

@@ -1,3 +1,83 @@
 #include "codec/report_json.h"
 
-// Implementation pending (being written in this session).
+namespace otquad::codec {
+
+using nlohmann::json;
+
+json to_json(const Summary& s) {
+  return {{"count", s.count}, {"mean", s.mean}, {"std", s.std}, {"min", s.min}, {"max", s.max},
+          {"p01", s.p01},     {"p05", s.p05},   {"p50", s.p50}, {"p95", s.p95}, {"p99", s.p99}};
+}
+
+json to_json(const ConformalReport& r) {
+  return {{"path", r.path},
+          {"fallback_reason", r.fallback_reason},
+          {"corner_method", r.corner_method},
+          {"corners", r.corners},
+          {"width", r.width},
+          {"height", r.height},
+          {"modulus", r.modulus},
+          {"iterations", r.iterations},
+          {"max_angle_error", r.max_angle_error},
+          {"quasi_conformal", to_json(r.quasi_conformal)},
+          {"log_area_ratio", to_json(r.log_area_ratio)},
+          {"log_scale_spread", r.log_scale_spread},
+          {"split_ears", r.split_ears},
+          {"split_chords", r.split_chords},
+          {"inverted_triangles", r.inverted_triangles},
+          {"seconds", r.seconds}};
+}
+
+json to_json(const OtIteration& it) {
+  return {{"iteration", it.iteration},
+          {"max_rel_error", it.max_rel_error},
+          {"l1_rel_error", it.l1_rel_error},
+          {"step", it.step},
+          {"halvings", it.halvings},
+          {"min_cell_over_target", it.min_cell_over_target},
+          {"empty_cells", it.empty_cells},
+          {"seconds", it.seconds}};
+}
+
+json to_json(const QuadQuality& q) {
+  return {{"scaled_jacobian", to_json(q.scaled_jacobian)},
+          {"non_positive_jacobian", q.non_positive_jacobian},
+          {"min_angle_deg", to_json(q.min_angle_deg)},
+          {"max_angle_deg", to_json(q.max_angle_deg)},
+          {"edge_ratio", to_json(q.edge_ratio)},
+          {"warp_deg", to_json(q.warp_deg)},
+          {"worst_quad", q.worst_quad}};
+}
+
+json to_json(const PipelineReport& r) {
+  const auto& t = r.seconds;
+  return {
+      {"input", {{"vertices", r.input_vertices}, {"faces", r.input_faces}}},
+      {"seconds",
+       {{"load", t.load}, {"check", t.check}, {"conformal", t.conformal}, {"density", t.density},
+        {"ot", t.ot}, {"quads", t.quads}, {"write", t.write}, {"total", t.total}}},
+      {"layout", r.layout},
+      {"conformal", to_json(r.conformal)},
+      {"domain", {{"x0", r.domain.lo.x()}, {"y0", r.domain.lo.y()}, {"x1", r.domain.hi.x()}, {"y1", r.domain.hi.y()}}},
+      {"ot",
+       {{"converged", r.ot_converged}, {"iterations", r.ot_iterations}, {"evaluations", r.ot_evaluations},
+        {"final_max_rel_error", r.ot_final_max_rel_error}}},
+      {"density", {{"rho_min", r.rho_min}, {"rho_max", r.rho_max}}},
+      {"area_fidelity", {{"conformal", to_json(r.area_fidelity.conformal)}, {"after_ot", to_json(r.area_fidelity.after_ot)}}},
+      {"inverted_triangles", {{"before_repair", r.inverted_before_repair}, {"after_repair", r.inverted_after_repair}}},
+      {"quads",
+       {{"nx", r.nx}, {"ny", r.ny}, {"count", r.num_quads}, {"nodes", r.num_nodes},
+        {"nodes_outside", r.pullback.nodes_outside}, {"quality", to_json(r.quality)}}},
+      {"density_fidelity",
+       {{"slope", r.density_fidelity.slope}, {"intercept", r.density_fidelity.intercept},
+        {"r_squared", r.density_fidelity.r_squared}, {"quads", r.density_fidelity.quads}}},
+  };
+}
+
+json to_json(const PipelineTrace& trace) {
+  json ot = json::array();
+  for (const auto& it : trace.ot) ot.push_back(to_json(it));
+  return {{"conformal", to_json(trace.conformal)}, {"ot", ot}};
+}
+
+}  // namespace otquad::codec

@@ -1,7 +1,7 @@
 #pragma once
 // The density spec (proto/schemas/density_spec.schema.json) from JSON into core's PipelineSpec.
 #include <string>
-#include <variant>
+#include <optional>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -14,10 +14,16 @@ namespace otquad::codec {
 // Errors located by JSON pointer, e.g. {"/density/bumps/0/sigma", "must be > 0"}.
 using SpecErrors = std::vector<FieldError>;
 
-// Parses and checks the spec's shape against the schema (types, unknown keys, ranges).
-// Returns the spec, or the errors (a malformed document is one error at pointer "").
-std::variant<PipelineSpec, SpecErrors> parse_spec(const std::string& json_text);
-std::variant<PipelineSpec, SpecErrors> parse_spec(const nlohmann::json& document);
+struct SpecParse {
+  std::optional<PipelineSpec> spec;  // set when there are no errors
+  bool malformed_json = false;       // the text is not JSON at all (HTTP 400 rather than 422)
+  SpecErrors errors;                 // schema and value errors, each at its JSON pointer
+};
+
+// Parses the spec and checks it against proto/schemas/density_spec.schema.json (types, unknown
+// keys, ranges) and the finite-value rules that need no mesh.
+SpecParse parse_spec(const std::string& json_text);
+SpecParse parse_spec(const nlohmann::json& document);
 
 // The checks that need the mesh: vertex ids in range, vertex_scale length, rho > 0 everywhere.
 SpecErrors check_spec_against_mesh(const PipelineSpec& spec, const PolygonSoup& soup);

@@ -32,9 +32,13 @@ struct FieldError {
   std::string message;
 };
 
-// Checks the field against a mesh of `num_input_vertices` input vertices (ids as in the file)
-// whose positions are `positions`: finite numbers, sigma > 0, vertex ids in range, vertex_scale
-// length and positivity, and rho > 0 at every vertex (naming the first vertex where it is not).
+// The rules that need no mesh: finite numbers, sigma > 0, one of center/vertex per bump,
+// vertex_scale values > 0.
+std::vector<FieldError> check_density_values(const DensityField& field);
+
+// check_density_values, then the field against a mesh of `num_input_vertices` input vertices (ids as in the file)
+// whose positions are `positions`: vertex ids in range, vertex_scale length, and rho > 0 at
+// every vertex (naming the first vertex where it is not).
 std::vector<FieldError> check_density_field(const DensityField& field,
                                             const std::vector<Eigen::Vector3d>& positions);
 

@@ -1,1 +1,2 @@
-# Tests of density/ (added with the stage's implementation).
+otquad_test(test_density density_test.cpp spec_json_test.cpp)
+target_link_libraries(test_density PRIVATE otquad_density otquad_codec)

@@ -1,0 +1,78 @@
+#include <doctest/doctest.h>
+
+#include "codec/spec_json.h"
+
+using namespace otquad;
+
+namespace {
+bool has_error_at(const codec::SpecParse& parsed, const std::string& pointer) {
+  for (const auto& e : parsed.errors)
+    if (e.pointer == pointer) return true;
+  return false;
+}
+}  // namespace
+
+TEST_CASE("parse_spec: empty object gives the documented defaults") {
+  const auto parsed = codec::parse_spec(std::string("{}"));
+  REQUIRE(parsed.spec.has_value());
+  CHECK(parsed.spec->density.base == 1.0);
+  CHECK(parsed.spec->quads.target_count == 4000);
+  CHECK(parsed.spec->solver.tolerance == 1e-3);
+  CHECK(parsed.spec->solver.max_iterations == 200);
+  CHECK(parsed.spec->domain_scale == 1.1);
+  CHECK_FALSE(parsed.spec->corners.has_value());
+}
+
+TEST_CASE("parse_spec: a full spec is read member by member") {
+  const auto parsed = codec::parse_spec(std::string(R"({
+    "density": {"base": 0.5, "bumps": [{"center": [1, 2, 3], "sigma": 2, "amplitude": 4},
+                                        {"vertex": 7, "sigma": 1, "amplitude": -0.2}],
+                "vertex_scale": [1, 2, 3]},
+    "corners": [4, 3, 2, 1],
+    "quads": {"resolution": [30, 20]},
+    "solver": {"tolerance": 1e-6, "max_iterations": 50, "domain_scale": 1.2}})"));
+  REQUIRE(parsed.spec.has_value());
+  const auto& s = *parsed.spec;
+  CHECK(s.density.base == 0.5);
+  REQUIRE(s.density.bumps.size() == 2);
+  CHECK(s.density.bumps[0].center->z() == 3);
+  CHECK(*s.density.bumps[1].vertex == 7);
+  CHECK(s.density.bumps[1].amplitude == -0.2);
+  CHECK(s.density.vertex_scale.size() == 3);
+  CHECK((*s.corners)[0] == 4);
+  CHECK((*s.quads.resolution)[1] == 20);
+  CHECK(s.solver.tolerance == 1e-6);
+  CHECK(s.solver.max_iterations == 50);
+  CHECK(s.domain_scale == 1.2);
+}
+
+TEST_CASE("parse_spec: malformed JSON is flagged as such") {
+  const auto parsed = codec::parse_spec(std::string("{\"density\": "));
+  CHECK(parsed.malformed_json);
+  CHECK_FALSE(parsed.spec.has_value());
+}
+
+TEST_CASE("parse_spec: schema violations are located by JSON pointer") {
+  CHECK(has_error_at(codec::parse_spec(std::string(R"({"density": {"bumps": [{"center": [0,0,0], "sigma": -1, "amplitude": 1}]}})")),
+                     "/density/bumps/0/sigma"));
+  CHECK(has_error_at(codec::parse_spec(std::string(R"({"density": {"base": "1"}})")), "/density/base"));
+  CHECK(has_error_at(codec::parse_spec(std::string(R"({"quads": {"target_count": 2.5}})")), "/quads/target_count"));
+  CHECK(has_error_at(codec::parse_spec(std::string(R"({"density": {"vertex_scale": [1, 0]}})")), "/density/vertex_scale/1"));
+  CHECK(has_error_at(codec::parse_spec(std::string(R"({"corners": [1, 2, 3]})")), "/corners"));
+  const auto unknown = codec::parse_spec(std::string(R"({"densty": {}})"));
+  CHECK_FALSE(unknown.spec.has_value());
+  CHECK_FALSE(unknown.errors.empty());
+  const auto infinite = codec::parse_spec(std::string(R"({"density": {"base": 1e999}})"));
+  CHECK_FALSE(infinite.spec.has_value());
+}
+
+TEST_CASE("check_spec_against_mesh: ids out of range and rho <= 0 need the mesh") {
+  PolygonSoup soup;
+  for (int i = 0; i < 4; ++i) soup.positions.emplace_back(i, 0, 0);
+  auto parsed = codec::parse_spec(std::string(R"({"density": {"bumps": [{"vertex": 9, "sigma": 1, "amplitude": 1}]}, "corners": [0, 1, 2, 8]})"));
+  REQUIRE(parsed.spec.has_value());
+  const auto errors = codec::check_spec_against_mesh(*parsed.spec, soup);
+  CHECK(errors.size() == 2);
+  CHECK(codec::describe(errors).find("/density/bumps/0/vertex") != std::string::npos);
+  CHECK(codec::describe(errors).find("/corners/3") != std::string::npos);
+}
