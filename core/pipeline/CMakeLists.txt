@@ -1,4 +1,6 @@
 otquad_stage(otquad_pipeline
   pipeline.cpp
+  boundary_conform.cpp
+  fidelity.cpp
 )
 target_link_libraries(otquad_pipeline PUBLIC otquad_conformal otquad_density otquad_ot otquad_quad)

@@ -1,3 +1,192 @@
 #include "core/pipeline/pipeline.h"
 
-// Implementation pending (being written in this session).
+#include <algorithm>
+#include <sstream>
+
+#include "core/common/timer.h"
+#include "core/mesh/topology.h"
+#include "core/mesh/validate.h"
+#include "core/pipeline/boundary_conform.h"
+#include "core/pipeline/fidelity.h"
+
+namespace otquad {
+namespace {
+
+std::string describe_invalid_mesh(const ValidationReport& report) {
+  std::ostringstream out;
+  out << "the mesh is not a valid topological disk:";
+  for (const auto& issue : report.issues)
+    if (issue.severity == Severity::error) out << " [" << issue.code << "] " << issue.message << ";";
+  return out.str();
+}
+
+std::string describe(const std::vector<FieldError>& errors) {
+  std::string out;
+  for (const auto& e : errors) out += (out.empty() ? "" : "; ") + (e.pointer.empty() ? "/" : e.pointer) + ": " + e.message;
+  return out;
+}
+
+// The field in the numbering of the refined mesh: vertex-centred bumps become explicit centres,
+// vertex_scale follows the compaction, and an added (edge-midpoint) vertex takes the mean factor
+// of its edge's ends.
+DensityField field_on_refined_mesh(const DensityField& field, const PolygonSoup& soup,
+                                   const std::vector<int>& input_vertex, const RectangleMap& map) {
+  DensityField out = field;
+  for (auto& bump : out.bumps)
+    if (bump.vertex) bump.center = soup.positions[*bump.vertex], bump.vertex.reset();
+  if (!field.vertex_scale.empty()) {
+    out.vertex_scale.resize(map.mesh.num_vertices());
+    for (int i = 0; i < map.num_input_vertices; ++i) out.vertex_scale[i] = field.vertex_scale[input_vertex[i]];
+    for (size_t k = 0; k < map.added_vertex_parents.size(); ++k) {
+      const auto [a, b] = map.added_vertex_parents[k];
+      out.vertex_scale[map.num_input_vertices + k] = 0.5 * (out.vertex_scale[a] + out.vertex_scale[b]);
+    }
+  }
+  return out;
+}
+
+std::vector<char> boundary_flags(const RectangleMap& map) {
+  std::vector<char> flags(map.mesh.num_vertices(), 0);
+  for (const auto& side : map.sides)
+    for (int v : side) flags[v] = 1;
+  return flags;
+}
+
+std::array<int, 2> resolution_for(const QuadTarget& target, const Box2& domain) {
+  if (target.resolution) return *target.resolution;
+  return grid_resolution(target.target_count, domain.width() / domain.height());
+}
+
+}  // namespace
+
+PreparedProblem prepare_ot_problem(const PolygonSoup& soup, const PipelineSpec& spec,
+                                   const ProgressSink& progress, std::stop_token stop) {
+  PreparedProblem out;
+  Timer check_timer;
+  report_progress(progress, {"check", 0, 0});
+  const ValidationReport validation = validate_mesh(soup);
+  if (!validation.is_valid_disk()) throw InputError("invalid-mesh", describe_invalid_mesh(validation));
+  std::vector<FieldError> spec_errors = check_density_field(spec.density, soup.positions);
+  if (spec.corners)
+    for (int k = 0; k < 4; ++k)
+      if ((*spec.corners)[k] < 0 || (*spec.corners)[k] >= soup.num_vertices())
+        spec_errors.push_back({"/corners/" + std::to_string(k), "vertex id out of range"});
+  if (!spec_errors.empty()) throw InputError("invalid-spec", describe(spec_errors));
+  std::vector<int> input_vertex;
+  const TriMesh mesh = to_tri_mesh(soup, &input_vertex);
+  out.seconds.check = check_timer.seconds();
+
+  Timer conformal_timer;
+  ConformalOptions conformal;
+  if (spec.corners) {
+    std::vector<int> compact(soup.num_vertices(), -1);
+    for (int i = 0; i < mesh.num_vertices(); ++i) compact[input_vertex[i]] = i;
+    std::array<int, 4> corners{};
+    for (int k = 0; k < 4; ++k) {
+      corners[k] = compact[(*spec.corners)[k]];
+      if (corners[k] < 0)
+        throw InputError("invalid-spec", "/corners/" + std::to_string(k) + ": vertex " +
+                                             std::to_string((*spec.corners)[k]) + " is not used by any face");
+    }
+    conformal.corners = corners;
+  }
+  report_progress(progress, {"conformal", 0, 0});
+  out.map = map_to_rectangle(mesh, conformal, progress, stop);
+  for (int k = 0; k < 4; ++k) out.map.report.corners[k] = input_vertex[out.map.corners[k]];  // file numbering
+  out.seconds.conformal = conformal_timer.seconds();
+
+  Timer density_timer;
+  const DensityField field = field_on_refined_mesh(spec.density, soup, input_vertex, out.map);
+  out.rho = evaluate_density(field, out.map.mesh.positions);
+  const Box2 rectangle{Eigen::Vector2d::Zero(), Eigen::Vector2d(out.map.width, out.map.height)};
+  out.problem.domain = rectangle.scaled(spec.domain_scale);
+  out.problem.points = out.map.uv;
+  out.problem.masses = target_masses(out.rho, vertex_areas(out.map.mesh), out.problem.domain.area());
+  out.seconds.density = density_timer.seconds();
+  return out;
+}
+
+PipelineResult run_pipeline(const PolygonSoup& soup, const PipelineSpec& spec,
+                            const ProgressSink& progress, std::stop_token stop,
+                            const SnapshotRequest& snapshots) {
+  Timer total;
+  PipelineResult result;
+  PipelineReport& report = result.report;
+  report.input_vertices = soup.num_vertices();
+  report.input_faces = soup.num_faces();
+
+  PreparedProblem prepared = prepare_ot_problem(soup, spec, progress, stop);
+  const RectangleMap& map = prepared.map;
+  const Box2 domain = prepared.problem.domain;
+  const auto [nx, ny] = resolution_for(spec.quads, domain);
+  report.seconds = prepared.seconds;
+  report.conformal = map.report;
+  report.domain = domain;
+  report.rho_min = *std::min_element(prepared.rho.begin(), prepared.rho.end());
+  report.rho_max = *std::max_element(prepared.rho.begin(), prepared.rho.end());
+  report.area_fidelity.conformal = area_log_ratio(map.mesh, map.uv, prepared.rho);
+  const std::vector<char> on_boundary = boundary_flags(map);
+
+  // Centroids -> boundary-conforming, untangled parameterisation.
+  auto conform = [&](std::vector<Eigen::Vector2d> uv, UntangleResult* untangled) {
+    snap_to_domain_boundary(uv, domain, map.sides);
+    const UntangleResult u = untangle(map.mesh, on_boundary, uv);
+    if (untangled) *untangled = u;
+    return uv;
+  };
+
+  Timer ot_timer;
+  OtIterationHook hook;
+  if (snapshots.every > 0 && snapshots.write)
+    hook = [&](const OtIteration& it, const std::vector<Eigen::Vector2d>& centroids) {
+      if (it.iteration % snapshots.every != 0) return;
+      const auto uv = conform(centroids, nullptr);
+      snapshots.write(it.iteration, pull_back_grid(map.mesh, uv, domain, map.sides, nx, ny));
+    };
+  report_progress(progress, {"ot", 0, 0});
+  const OtResult ot = solve_semi_discrete_ot(prepared.problem, spec.solver, progress, stop, hook);
+  report.seconds.ot = ot_timer.seconds();
+  report.ot_iterations = static_cast<int>(ot.trace.size());
+  report.ot_evaluations = ot.evaluations;
+  report.ot_converged = ot.converged;
+  report.ot_final_max_rel_error = ot.trace.empty() ? ot.initial_max_rel_error : ot.trace.back().max_rel_error;
+  if (!ot.converged) {
+    std::ostringstream msg;
+    msg << "optimal transport did not reach the tolerance " << spec.solver.tolerance << " within "
+        << spec.solver.max_iterations << " Newton iterations (max relative cell-area error "
+        << report.ot_final_max_rel_error << "); raise solver.max_iterations or smooth the density";
+    throw SolverError("ot", msg.str());
+  }
+  throw_if_stopped(stop);
+
+  Timer quad_timer;
+  report_progress(progress, {"quads", 0, 0});
+  UntangleResult untangled;
+  std::vector<Eigen::Vector2d> uv = conform(ot.centroids, &untangled);
+  report.inverted_before_repair = untangled.inverted_before;
+  report.inverted_after_repair = untangled.inverted_after;
+  if (untangled.inverted_after > 0)
+    throw SolverError("quads", std::to_string(untangled.inverted_after) +
+                                   " triangles stay inverted after moving vertices to their cell centroids "
+                                   "and untangling; the grid cannot be pulled back");
+  result.quads = pull_back_grid(map.mesh, uv, domain, map.sides, nx, ny, &report.pullback);
+  report.seconds.quads = quad_timer.seconds();
+
+  report.area_fidelity.after_ot = area_log_ratio(map.mesh, uv, prepared.rho);
+  report.nx = nx;
+  report.ny = ny;
+  report.num_quads = static_cast<int>(result.quads.quads.size());
+  report.num_nodes = static_cast<int>(result.quads.nodes.size());
+  report.quality = measure_quad_quality(result.quads);
+  report.density_fidelity = density_fidelity(result.quads, rho_at_nodes(result.quads, map.mesh, uv, prepared.rho));
+
+  result.trace.conformal = map.report;
+  result.trace.ot = ot.trace;
+  result.mesh = map.mesh;
+  result.uv = std::move(uv);
+  result.rho = std::move(prepared.rho);
+  report.seconds.total = total.seconds();
+  return result;
+}
+
+}  // namespace otquad

@@ -88,6 +88,18 @@ struct SnapshotRequest {
   std::function<void(int iteration, const QuadMesh&)> write;
 };
 
+// The stages up to the OT problem: validated mesh, conformal map, rho and the target masses.
+struct PreparedProblem {
+  RectangleMap map;          // the refined mesh and its conformal rectangle
+  std::vector<double> rho;   // per vertex of map.mesh
+  OtProblem problem;         // points = map.uv, masses = rho * vertex area, domain = scaled rectangle
+  StageSeconds seconds;      // check, conformal, density filled
+};
+
+// Same contract as run_pipeline below, stopping before the OT solve (`otquad ot --dump`).
+PreparedProblem prepare_ot_problem(const PolygonSoup& soup, const PipelineSpec& spec,
+                                   const ProgressSink& progress = {}, std::stop_token stop = {});
+
 // `soup` is the mesh as read; spec vertex ids, corners and vertex_scale use its numbering.
 // Callers normally validate first (validate_mesh) to answer bad meshes with the report; here an
 // invalid mesh throws InputError("invalid-mesh") and a spec that does not fit the mesh
