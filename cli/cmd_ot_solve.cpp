@@ -1,8 +1,93 @@
+// otquad ot-solve PROBLEM.txt [--trace T.json] [--tolerance X] [--max-iterations N]
+#include <charconv>
+#include <cstdio>
+#include <fstream>
+
+#include <nlohmann/json.hpp>
+
 #include "cli/args.h"
 #include "cli/commands.h"
+#include "core/common/errors.h"
+#include "core/common/timer.h"
+#include "core/ot/ot_problem_io.h"
+#include "core/ot/semi_discrete_ot.h"
 
 namespace otquad::cli {
+namespace {
 
-int ot_solve_command(const Args&) { throw UsageError{"this command is not built yet"}; }
+template <class T>
+T parse_number(const std::string& option, const std::string& text) {
+  T value{};
+  const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
+  if (ec != std::errc() || end != text.data() + text.size())
+    throw UsageError{"option " + option + " expects a number, got '" + text + "'"};
+  return value;
+}
+
+// The trace encoder lives here until the lead moves it into codec/report_json.cpp.
+nlohmann::json trace_json(const OtProblem& problem, const OtOptions& options, const OtResult& result) {
+  nlohmann::json iterations = nlohmann::json::array();
+  for (const OtIteration& it : result.trace)
+    iterations.push_back({{"iteration", it.iteration},
+                          {"max_rel_error", it.max_rel_error},
+                          {"l1_rel_error", it.l1_rel_error},
+                          {"step", it.step},
+                          {"halvings", it.halvings},
+                          {"min_cell_over_target", it.min_cell_over_target},
+                          {"empty_cells", it.empty_cells},
+                          {"seconds", it.seconds}});
+  return {{"points", problem.points.size()},
+          {"tolerance", options.tolerance},
+          {"converged", result.converged},
+          {"initial_max_rel_error", result.initial_max_rel_error},
+          {"evaluations", result.evaluations},
+          {"analyses", result.analyses},
+          {"seconds", result.seconds},
+          {"triangulation_seconds", result.triangulation_seconds},
+          {"integration_seconds", result.integration_seconds},
+          {"factorization_seconds", result.factorization_seconds},
+          {"iterations", std::move(iterations)}};
+}
+
+}  // namespace
+
+int ot_solve_command(const Args& args) {
+  const ParsedArgs parsed(args, {"--trace", "--tolerance", "--max-iterations"}, {});
+  const std::string& path = parsed.only_positional("problem file");
+  OtOptions options;
+  if (auto v = parsed.value("--tolerance")) {
+    options.tolerance = parse_number<double>("--tolerance", *v);
+    if (!(options.tolerance > 0)) throw UsageError{"--tolerance must be > 0"};
+  }
+  if (auto v = parsed.value("--max-iterations")) {
+    options.max_iterations = parse_number<int>("--max-iterations", *v);
+    if (options.max_iterations < 1) throw UsageError{"--max-iterations must be >= 1"};
+  }
+
+  Timer read_timer;
+  const OtProblem problem = read_ot_problem(path);
+  const double read_seconds = read_timer.seconds();
+  const OtResult result = solve_semi_discrete_ot(problem, options);
+
+  if (auto trace_path = parsed.value("--trace")) {
+    std::ofstream out(*trace_path);
+    out << trace_json(problem, options, result).dump(2) << '\n';
+    if (!out) throw InputError("io-error", "cannot write the trace '" + *trace_path + "'");
+  }
+  const double final_error = result.trace.empty() ? result.initial_max_rel_error : result.trace.back().max_rel_error;
+  std::printf("%s: %zu points, read in %.3f s\n", path.c_str(), problem.points.size(), read_seconds);
+  std::printf("%s after %zu Newton iterations, %d evaluations, %d analyses: max relative error %.3g "
+              "(start %.3g, tolerance %.3g)\n",
+              result.converged ? "converged" : "NOT converged", result.trace.size(), result.evaluations,
+              result.analyses, final_error, result.initial_max_rel_error, options.tolerance);
+  std::printf("%.3f s (triangulation %.3f, integration %.3f, factorisation %.3f)\n", result.seconds,
+              result.triangulation_seconds, result.integration_seconds, result.factorization_seconds);
+  if (!result.converged) {
+    std::fprintf(stderr, "otquad ot-solve: ot stage failed: no convergence within %d iterations\n",
+                 options.max_iterations);
+    return 2;
+  }
+  return 0;
+}
 
 }  // namespace otquad::cli

@@ -1,3 +1,254 @@
 #include "core/ot/power_diagram.h"
 
-// Implementation pending (being written in this session).
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <utility>
+
+#include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
+#include <CGAL/Regular_triangulation_2.h>
+#include <CGAL/Regular_triangulation_face_base_2.h>
+#include <CGAL/Regular_triangulation_vertex_base_2.h>
+#include <CGAL/Spatial_sort_traits_adapter_2.h>
+#include <CGAL/Triangulation_data_structure_2.h>
+#include <CGAL/Triangulation_vertex_base_with_info_2.h>
+#include <CGAL/property_map.h>
+#include <CGAL/spatial_sort.h>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include "core/common/timer.h"
+#include "core/ot/power_diagram_engine.h"
+
+namespace otquad {
+namespace detail {
+namespace {
+
+// Epick: filtered exact predicates (power tests, orientations) with double constructions; we
+// never construct anything with CGAL, only read the combinatorics.
+using Kernel = CGAL::Exact_predicates_inexact_constructions_kernel;
+using VertexBase = CGAL::Triangulation_vertex_base_with_info_2<int, Kernel,
+                                                               CGAL::Regular_triangulation_vertex_base_2<Kernel>>;
+using FaceBase = CGAL::Regular_triangulation_face_base_2<Kernel>;
+using Tds = CGAL::Triangulation_data_structure_2<VertexBase, FaceBase>;
+using RegularTriangulation = CGAL::Regular_triangulation_2<Kernel, Tds>;
+using WeightedPoint = RegularTriangulation::Weighted_point;
+
+// A convex polygon in coordinates local to its site; edge k runs from vertex k to k+1 and
+// carries `tag[k]`: -1 for a domain side, else the adjacency slot of the neighbour whose
+// bisector it lies on.
+struct Polygon {
+  std::vector<Eigen::Vector2d> vertex;
+  std::vector<int> tag;
+  void clear() {
+    vertex.clear();
+    tag.clear();
+  }
+  void push(const Eigen::Vector2d& v, int t) {
+    vertex.push_back(v);
+    tag.push_back(t);
+  }
+};
+
+// Sutherland-Hodgman against {z : a.z <= b}; the new edge along the line gets `label`.
+void clip_polygon(const Polygon& in, const Eigen::Vector2d& a, double b, int label, Polygon& out) {
+  out.clear();
+  const std::size_t m = in.vertex.size();
+  if (m == 0) return;
+  double s_prev = a.dot(in.vertex[m - 1]) - b;
+  for (std::size_t k = 0; k < m; ++k) {
+    const std::size_t prev = (k + m - 1) % m;
+    const Eigen::Vector2d& p = in.vertex[prev];
+    const Eigen::Vector2d& q = in.vertex[k];
+    const double s_q = a.dot(q) - b;
+    const bool p_in = s_prev <= 0, q_in = s_q <= 0;
+    if (p_in && q_in) {
+      out.push(p, in.tag[prev]);
+    } else if (p_in && !q_in) {
+      const double t = s_prev / (s_prev - s_q);
+      out.push(p, in.tag[prev]);
+      out.push(p + t * (q - p), label);
+    } else if (!p_in && q_in) {
+      const double t = s_prev / (s_prev - s_q);
+      out.push(p + t * (q - p), in.tag[prev]);
+    }
+    s_prev = s_q;
+  }
+}
+
+}  // namespace
+
+struct PowerDiagramEngine::Impl {
+  std::vector<Eigen::Vector2d> points;
+  Box2 domain;
+  std::vector<Kernel::Point_2> cgal_points;
+  std::vector<std::size_t> order;  // Hilbert (spatial sort) insertion order, computed once
+  std::vector<char> present;
+  std::vector<int> degree;
+  std::vector<std::pair<int, int>> edges;
+  std::vector<double> facet_lengths;  // per adjacency slot, as seen from the slot's row cell
+};
+
+PowerDiagramEngine::PowerDiagramEngine(const std::vector<Eigen::Vector2d>& points, const Box2& domain)
+    : impl_(std::make_unique<Impl>()) {
+  Impl& s = *impl_;
+  s.points = points;
+  s.domain = domain;
+  s.cgal_points.reserve(points.size());
+  for (const auto& p : points) s.cgal_points.emplace_back(p.x(), p.y());
+  s.order.resize(points.size());
+  for (std::size_t i = 0; i < points.size(); ++i) s.order[i] = i;
+  using SortTraits = CGAL::Spatial_sort_traits_adapter_2<
+      Kernel, CGAL::Pointer_property_map<Kernel::Point_2>::const_type>;
+  CGAL::spatial_sort(s.order.begin(), s.order.end(),
+                     SortTraits(CGAL::make_property_map(std::as_const(s.cgal_points))));
+}
+
+PowerDiagramEngine::~PowerDiagramEngine() = default;
+
+void PowerDiagramEngine::evaluate(const std::vector<double>& weights, PowerEvaluation& out) {
+  Impl& s = *impl_;
+  const int n = static_cast<int>(s.points.size());
+  Timer triangulation_timer;
+
+  // --- regular triangulation: combinatorics only ---
+  RegularTriangulation rt;
+  {
+    RegularTriangulation::Face_handle hint;
+    for (std::size_t idx : s.order) {
+      auto v = rt.insert(WeightedPoint(s.cgal_points[idx], weights[idx]), hint);
+      if (v != RegularTriangulation::Vertex_handle()) {
+        v->info() = static_cast<int>(idx);
+        hint = v->face();
+      }
+    }
+  }
+  s.present.assign(n, 0);
+  for (auto v = rt.finite_vertices_begin(); v != rt.finite_vertices_end(); ++v) s.present[v->info()] = 1;
+  out.hidden_points = n - static_cast<int>(rt.number_of_vertices());
+
+  s.degree.assign(n, 0);
+  s.edges.clear();
+  if (rt.dimension() >= 1) {
+    for (auto e = rt.finite_edges_begin(); e != rt.finite_edges_end(); ++e) {
+      const int a = e->first->vertex(RegularTriangulation::cw(e->second))->info();
+      const int b = e->first->vertex(RegularTriangulation::ccw(e->second))->info();
+      s.edges.emplace_back(a, b);
+      ++s.degree[a];
+      ++s.degree[b];
+    }
+  }
+  out.offsets.assign(n + 1, 0);
+  for (int i = 0; i < n; ++i) out.offsets[i + 1] = out.offsets[i] + s.degree[i];
+  out.neighbours.resize(out.offsets[n]);
+  {
+    std::vector<int>& fill = s.degree;  // reused as the fill cursor
+    for (int i = 0; i < n; ++i) fill[i] = out.offsets[i];
+    for (const auto& [a, b] : s.edges) {
+      out.neighbours[fill[a]++] = b;
+      out.neighbours[fill[b]++] = a;
+    }
+  }
+  triangulation_seconds_ += triangulation_timer.seconds();
+
+  // --- per-cell clipping and integration, in parallel ---
+  Timer integration_timer;
+  out.areas.assign(n, 0.0);
+  out.centroids.resize(n);
+  s.facet_lengths.assign(out.offsets[n], 0.0);
+  out.coefficients.resize(out.offsets[n]);
+  const Box2 domain = s.domain;
+  tbb::parallel_for(tbb::blocked_range<int>(0, n), [&](const tbb::blocked_range<int>& range) {
+    Polygon a_poly, b_poly;
+    for (int i = range.begin(); i != range.end(); ++i) {
+      const int begin = out.offsets[i], end = out.offsets[i + 1];
+      std::sort(out.neighbours.begin() + begin, out.neighbours.begin() + end);
+      const Eigen::Vector2d yi = s.points[i];
+      out.centroids[i] = yi;
+      if (!s.present[i]) continue;
+      // Local coordinates z = x - y_i keep the precision of tiny cells far from the origin.
+      a_poly.clear();
+      for (int c = 0; c < 4; ++c) a_poly.push(domain.corner(c) - yi, -1);
+      Polygon* cur = &a_poly;
+      Polygon* next = &b_poly;
+      for (int k = begin; k < end && !cur->vertex.empty(); ++k) {
+        const int j = out.neighbours[k];
+        const Eigen::Vector2d d = s.points[j] - yi;
+        // |z|^2 - w_i <= |z - d|^2 - w_j  <=>  2 z.d <= |d|^2 - (w_j - w_i)
+        clip_polygon(*cur, d, 0.5 * (d.squaredNorm() - (weights[j] - weights[i])), k, *next);
+        std::swap(cur, next);
+      }
+      const std::size_t m = cur->vertex.size();
+      double twice_area = 0;
+      Eigen::Vector2d moment = Eigen::Vector2d::Zero();
+      for (std::size_t k = 0; k < m; ++k) {
+        const Eigen::Vector2d& p = cur->vertex[k];
+        const Eigen::Vector2d& q = cur->vertex[(k + 1) % m];
+        const double cross = p.x() * q.y() - p.y() * q.x();
+        twice_area += cross;
+        moment += cross * (p + q);
+        if (cur->tag[k] >= 0) s.facet_lengths[cur->tag[k]] = (q - p).norm();
+      }
+      if (twice_area > 0) {
+        out.areas[i] = 0.5 * twice_area;
+        out.centroids[i] = yi + moment / (3.0 * twice_area);
+      }
+    }
+  });
+  // Emit each coefficient from both sides' facet lengths so that J is exactly symmetric.
+  tbb::parallel_for(tbb::blocked_range<int>(0, n), [&](const tbb::blocked_range<int>& range) {
+    for (int i = range.begin(); i != range.end(); ++i) {
+      for (int k = out.offsets[i]; k < out.offsets[i + 1]; ++k) {
+        const int j = out.neighbours[k];
+        const auto row_begin = out.neighbours.begin() + out.offsets[j];
+        const auto row_end = out.neighbours.begin() + out.offsets[j + 1];
+        const int back = static_cast<int>(std::lower_bound(row_begin, row_end, i) - out.neighbours.begin());
+        const double length = 0.5 * (s.facet_lengths[k] + s.facet_lengths[back]);
+        out.coefficients[k] = length / (2.0 * (s.points[j] - s.points[i]).norm());
+      }
+    }
+  });
+  out.empty_cells = 0;
+  for (int i = 0; i < n; ++i)
+    if (out.areas[i] <= 0) ++out.empty_cells;
+  integration_seconds_ += integration_timer.seconds();
+}
+
+Eigen::SparseMatrix<double> assemble_area_jacobian(const PowerEvaluation& evaluation) {
+  const int n = static_cast<int>(evaluation.areas.size());
+  Eigen::SparseMatrix<double> jacobian(n, n);
+  jacobian.reserve(Eigen::VectorXi::Constant(n, 1) +
+                   Eigen::Map<const Eigen::VectorXi>(evaluation.offsets.data() + 1, n) -
+                   Eigen::Map<const Eigen::VectorXi>(evaluation.offsets.data(), n));
+  for (int i = 0; i < n; ++i) {
+    double diagonal = 0;
+    for (int k = evaluation.offsets[i]; k < evaluation.offsets[i + 1]; ++k) {
+      jacobian.insert(evaluation.neighbours[k], i) = -evaluation.coefficients[k];
+      diagonal += evaluation.coefficients[k];
+    }
+    jacobian.insert(i, i) = diagonal;
+  }
+  jacobian.makeCompressed();
+  return jacobian;
+}
+
+}  // namespace detail
+
+PowerCells compute_power_cells(const std::vector<Eigen::Vector2d>& points,
+                               const std::vector<double>& weights, const Box2& domain,
+                               bool with_jacobian) {
+  detail::PowerDiagramEngine engine(points, domain);
+  detail::PowerEvaluation evaluation;
+  engine.evaluate(weights, evaluation);
+  PowerCells cells;
+  cells.areas = std::move(evaluation.areas);
+  cells.centroids = std::move(evaluation.centroids);
+  cells.empty_cells = evaluation.empty_cells;
+  if (with_jacobian) {
+    evaluation.areas.assign(cells.areas.size(), 0.0);  // only its size is read
+    cells.area_jacobian = detail::assemble_area_jacobian(evaluation);
+  }
+  return cells;
+}
+
+}  // namespace otquad

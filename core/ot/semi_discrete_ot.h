@@ -45,6 +45,12 @@ struct OtResult {
   double initial_max_rel_error = 0;           // of the Voronoi start (w = 0)
   int evaluations = 0;                        // power diagrams computed
   double seconds = 0;
+  // Wall-time split of `seconds` (cumulative): regular triangulation, cell clipping and
+  // integration, Cholesky analysis + factorisation + solves.
+  double triangulation_seconds = 0;
+  double integration_seconds = 0;
+  double factorization_seconds = 0;
+  int analyses = 0;                           // symbolic Cholesky analyses (pattern changes)
 };
 
 // Called after every accepted Newton step with the current cell centroids (snapshots).

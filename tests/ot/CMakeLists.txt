@@ -1,1 +1,2 @@
-# Tests of ot/ (added with the stage's implementation).
+otquad_test(test_ot test_ot.cpp)
+target_link_libraries(test_ot PRIVATE otquad_ot)

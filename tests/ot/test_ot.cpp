@@ -1,0 +1,284 @@
+// Semi-discrete OT: power diagram invariants, Newton convergence, input checks, problem files.
+#include <doctest/doctest.h>
+
+#include <cmath>
+#include <numeric>
+#include <random>
+#include <stop_token>
+#include <string>
+
+#include "core/common/errors.h"
+#include "core/ot/ot_problem_io.h"
+#include "core/ot/power_diagram.h"
+#include "core/ot/semi_discrete_ot.h"
+
+namespace otquad {
+namespace {
+
+const Box2 kDomain{{-0.2, -0.1}, {1.3, 0.9}};
+
+double sum(const std::vector<double>& v) { return std::accumulate(v.begin(), v.end(), 0.0); }
+
+// Random points with a smooth (non-uniform) density inside `domain`, by rejection.
+std::vector<Eigen::Vector2d> random_points(int n, const Box2& domain, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::vector<Eigen::Vector2d> points;
+  while (static_cast<int>(points.size()) < n) {
+    const double s = u(rng), t = u(rng);
+    const double density = 0.3 + 0.7 * std::pow(std::sin(3.0 * s) * std::cos(2.0 * t), 2);
+    if (u(rng) > density) continue;
+    points.emplace_back(domain.lo.x() + s * domain.width(), domain.lo.y() + t * domain.height());
+  }
+  return points;
+}
+
+// Masses with a Gaussian bump: max/min ratio about `ratio`.
+std::vector<double> bump_masses(const std::vector<Eigen::Vector2d>& points, const Box2& domain, double ratio) {
+  std::vector<double> masses;
+  const Eigen::Vector2d c = domain.center();
+  const double r = 0.15 * std::min(domain.width(), domain.height());
+  for (const auto& p : points) masses.push_back(1.0 + (ratio - 1.0) * std::exp(-(p - c).squaredNorm() / (r * r)));
+  return masses;
+}
+
+// x lies in the (closed) power cell of i, up to a small tolerance.
+bool in_power_cell(const Eigen::Vector2d& x, int i, const std::vector<Eigen::Vector2d>& y,
+                   const std::vector<double>& w) {
+  const double own = (x - y[i]).squaredNorm() - w[i];
+  for (std::size_t j = 0; j < y.size(); ++j)
+    if ((x - y[j]).squaredNorm() - w[j] < own - 1e-9) return false;
+  return true;
+}
+
+void check_tiling(const std::vector<Eigen::Vector2d>& points, const std::vector<double>& weights, const Box2& domain) {
+  const PowerCells cells = compute_power_cells(points, weights, domain, true);
+  REQUIRE(cells.areas.size() == points.size());
+  CHECK(std::abs(sum(cells.areas) - domain.area()) <= 1e-12 * domain.area());
+  const Eigen::VectorXd ones = Eigen::VectorXd::Ones(static_cast<Eigen::Index>(points.size()));
+  CHECK((cells.area_jacobian * ones).cwiseAbs().maxCoeff() <= 1e-9 * cells.area_jacobian.diagonal().maxCoeff());
+  const Eigen::SparseMatrix<double> transposed = cells.area_jacobian.transpose();
+  CHECK((cells.area_jacobian - transposed).norm() == 0.0);
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    if (cells.areas[i] <= 0) continue;
+    const Eigen::Vector2d& c = cells.centroids[i];
+    CHECK(c.x() >= domain.lo.x() - 1e-12);
+    CHECK(c.x() <= domain.hi.x() + 1e-12);
+    CHECK(c.y() >= domain.lo.y() - 1e-12);
+    CHECK(c.y() <= domain.hi.y() + 1e-12);
+    CHECK(in_power_cell(c, static_cast<int>(i), points, weights));
+  }
+}
+
+TEST_CASE("power cells: areas tile the domain, centroids inside their cells") {
+  const auto points = random_points(400, kDomain, 7);
+  SUBCASE("Voronoi") { check_tiling(points, std::vector<double>(points.size(), 0.0), kDomain); }
+  SUBCASE("random weights") {
+    std::mt19937 rng(3);
+    std::uniform_real_distribution<double> u(-1e-3, 1e-3);
+    std::vector<double> w;
+    for (std::size_t i = 0; i < points.size(); ++i) w.push_back(u(rng));
+    check_tiling(points, w, kDomain);
+  }
+}
+
+TEST_CASE("power cells: degenerate configurations") {
+  SUBCASE("collinear points") {
+    std::vector<Eigen::Vector2d> points;
+    for (int k = 0; k < 20; ++k) points.emplace_back(-0.15 + 1.4 * k / 19.0, 0.4);
+    check_tiling(points, std::vector<double>(points.size(), 0.0), kDomain);
+    const PowerCells cells = compute_power_cells(points, std::vector<double>(points.size(), 0.0), kDomain, false);
+    for (double a : cells.areas) CHECK(a > 0);
+  }
+  SUBCASE("co-circular grid points") {
+    std::vector<Eigen::Vector2d> points;
+    for (int a = 0; a < 12; ++a)
+      for (int b = 0; b < 9; ++b) points.emplace_back(-0.2 + 1.5 * (a + 0.5) / 12, -0.1 + (b + 0.5) / 9);
+    check_tiling(points, std::vector<double>(points.size(), 0.0), kDomain);
+    const PowerCells cells = compute_power_cells(points, std::vector<double>(points.size(), 0.0), kDomain, false);
+    for (double a : cells.areas) CHECK(a == doctest::Approx(kDomain.area() / points.size()).epsilon(1e-9));
+  }
+  SUBCASE("points on the domain border and corners") {
+    std::vector<Eigen::Vector2d> points;
+    for (int c = 0; c < 4; ++c) points.push_back(kDomain.corner(c));
+    for (int k = 1; k < 6; ++k) {
+      const double t = k / 6.0;
+      points.emplace_back(kDomain.lo.x() + t * kDomain.width(), kDomain.lo.y());
+      points.emplace_back(kDomain.lo.x() + t * kDomain.width(), kDomain.hi.y());
+      points.emplace_back(kDomain.lo.x(), kDomain.lo.y() + t * kDomain.height());
+      points.emplace_back(kDomain.hi.x(), kDomain.lo.y() + t * kDomain.height());
+    }
+    for (const auto& p : random_points(30, kDomain, 11)) points.push_back(p);
+    check_tiling(points, std::vector<double>(points.size(), 0.0), kDomain);
+  }
+  SUBCASE("single point") {
+    const PowerCells cells = compute_power_cells({{0.5, 0.5}}, {0.0}, kDomain, true);
+    CHECK(cells.areas[0] == doctest::Approx(kDomain.area()));
+    CHECK(cells.centroids[0].isApprox(kDomain.center()));
+  }
+}
+
+TEST_CASE("power cells: a point hidden by a heavy neighbour is an empty cell") {
+  std::vector<Eigen::Vector2d> points = {{0.5, 0.4}, {0.51, 0.4}, {0.0, 0.0}, {1.0, 0.8}, {0.0, 0.8}, {1.0, 0.0}};
+  std::vector<double> w(points.size(), 0.0);
+  w[1] = 0.5;  // point 0 lies deep inside point 1's power disc
+  const PowerCells cells = compute_power_cells(points, w, kDomain, false);
+  CHECK(cells.empty_cells >= 1);
+  CHECK(cells.areas[0] == 0.0);
+  CHECK(std::abs(sum(cells.areas) - kDomain.area()) <= 1e-12 * kDomain.area());
+}
+
+TEST_CASE("power cells: the Jacobian matches finite differences of the areas") {
+  const auto points = random_points(40, kDomain, 5);
+  std::mt19937 rng(9);
+  std::uniform_real_distribution<double> u(-2e-3, 2e-3);
+  std::vector<double> w;
+  for (std::size_t i = 0; i < points.size(); ++i) w.push_back(u(rng));
+  const PowerCells cells = compute_power_cells(points, w, kDomain, true);
+  const Eigen::MatrixXd jacobian(cells.area_jacobian);
+  const double h = 1e-7;
+  double worst = 0;
+  for (std::size_t j = 0; j < points.size(); ++j) {
+    auto plus = w, minus = w;
+    plus[j] += h;
+    minus[j] -= h;
+    const auto a_plus = compute_power_cells(points, plus, kDomain, false).areas;
+    const auto a_minus = compute_power_cells(points, minus, kDomain, false).areas;
+    for (std::size_t i = 0; i < points.size(); ++i)
+      worst = std::max(worst, std::abs((a_plus[i] - a_minus[i]) / (2 * h) - jacobian(i, j)));
+  }
+  CHECK(worst <= 1e-5 * jacobian.diagonal().maxCoeff());
+}
+
+void check_solution(const OtProblem& problem, const OtResult& result, double tolerance) {
+  REQUIRE(result.converged);
+  const double total = sum(problem.masses);
+  const PowerCells cells = compute_power_cells(problem.points, result.weights, problem.domain, false);
+  CHECK(cells.empty_cells == 0);
+  double worst = 0;
+  for (std::size_t i = 0; i < problem.points.size(); ++i) {
+    CHECK(cells.areas[i] > 0);
+    const double target = problem.masses[i] * problem.domain.area() / total;
+    worst = std::max(worst, std::abs(cells.areas[i] - target) / target);
+  }
+  CHECK(worst <= tolerance * (1 + 1e-9));
+  CHECK(result.trace.back().max_rel_error == doctest::Approx(worst).epsilon(1e-6));
+}
+
+TEST_CASE("solve_semi_discrete_ot: converges on uniform masses") {
+  OtProblem problem{kDomain, random_points(500, kDomain, 1), {}};
+  problem.masses.assign(problem.points.size(), 1.0);
+  OtOptions options;
+  options.tolerance = 1e-6;
+  const OtResult result = solve_semi_discrete_ot(problem, options);
+  check_solution(problem, result, options.tolerance);
+  CHECK(result.evaluations >= static_cast<int>(result.trace.size()));
+}
+
+TEST_CASE("solve_semi_discrete_ot: converges on strongly non-uniform masses") {
+  OtProblem problem{kDomain, random_points(1500, kDomain, 2), {}};
+  problem.masses = bump_masses(problem.points, kDomain, 2e4);
+  OtOptions options;
+  options.tolerance = 1e-6;
+  int hook_calls = 0, progress_calls = 0;
+  const OtResult result = solve_semi_discrete_ot(
+      problem, options, [&](const ProgressEvent& e) { progress_calls += e.stage == "ot"; }, {},
+      [&](const OtIteration& it, const std::vector<Eigen::Vector2d>& centroids) {
+        ++hook_calls;
+        CHECK(it.iteration == hook_calls);
+        CHECK(centroids.size() == problem.points.size());
+      });
+  check_solution(problem, result, options.tolerance);
+  CHECK(hook_calls == static_cast<int>(result.trace.size()));
+  CHECK(progress_calls >= hook_calls);
+  CHECK(result.initial_max_rel_error > 1.0);
+  for (const auto& it : result.trace) {
+    CHECK(it.step > 0);
+    CHECK(it.step <= 1);
+    CHECK(it.min_cell_over_target > 0);
+  }
+}
+
+TEST_CASE("solve_semi_discrete_ot: refuses bad problems") {
+  OtProblem problem{kDomain, {{0.1, 0.1}, {0.5, 0.5}, {0.9, 0.2}, {0.5, 0.5}}, {1, 1, 1, 1}};
+  SUBCASE("duplicate points name both indices") {
+    try {
+      solve_semi_discrete_ot(problem);
+      FAIL("no error");
+    } catch (const InputError& e) {
+      CHECK(e.code() == "ot-duplicate-point");
+      CHECK(std::string(e.what()).find("points 1 and 3") != std::string::npos);
+    }
+  }
+  SUBCASE("point outside the domain") {
+    problem.points[3] = {2.0, 0.5};
+    CHECK_THROWS_AS(solve_semi_discrete_ot(problem), InputError);
+  }
+  SUBCASE("zero, negative and NaN masses name the index") {
+    problem.points[3] = {0.7, 0.7};
+    for (double bad : {0.0, -1.0, std::nan("")}) {
+      problem.masses[2] = bad;
+      try {
+        solve_semi_discrete_ot(problem);
+        FAIL("no error");
+      } catch (const InputError& e) {
+        CHECK(e.code() == "ot-bad-mass");
+        CHECK(std::string(e.what()).find("mass 2") != std::string::npos);
+      }
+    }
+  }
+  SUBCASE("empty problem and size mismatch") {
+    CHECK_THROWS_AS(solve_semi_discrete_ot(OtProblem{kDomain, {}, {}}), InputError);
+    problem.masses.pop_back();
+    CHECK_THROWS_AS(solve_semi_discrete_ot(problem), InputError);
+  }
+}
+
+TEST_CASE("solve_semi_discrete_ot: a stop request throws Cancelled") {
+  OtProblem problem{kDomain, random_points(300, kDomain, 4), {}};
+  problem.masses = bump_masses(problem.points, kDomain, 1e3);
+  std::stop_source stop;
+  OtOptions options;
+  options.tolerance = 1e-9;
+  CHECK_THROWS_AS(solve_semi_discrete_ot(problem, options, {}, stop.get_token(),
+                                         [&](const OtIteration&, const std::vector<Eigen::Vector2d>&) {
+                                           stop.request_stop();
+                                         }),
+                  Cancelled);
+}
+
+TEST_CASE("solve_semi_discrete_ot: max_iterations returns unconverged") {
+  OtProblem problem{kDomain, random_points(300, kDomain, 8), {}};
+  problem.masses = bump_masses(problem.points, kDomain, 1e3);
+  OtOptions options;
+  options.max_iterations = 1;
+  options.tolerance = 1e-12;
+  const OtResult result = solve_semi_discrete_ot(problem, options);
+  CHECK_FALSE(result.converged);
+  CHECK(result.trace.size() == 1);
+}
+
+TEST_CASE("ot problem file: round trip and parse errors") {
+  OtProblem problem{kDomain, random_points(50, kDomain, 6), {}};
+  problem.masses = bump_masses(problem.points, kDomain, 1e4);
+  const OtProblem back = parse_ot_problem(format_ot_problem(problem), "memory");
+  CHECK(back.domain.lo == problem.domain.lo);
+  CHECK(back.domain.hi == problem.domain.hi);
+  CHECK(back.points == problem.points);
+  CHECK(back.masses == problem.masses);
+
+  try {
+    parse_ot_problem("0 0 1 1\n0.5 0.5 1\n0.2 x 1\n", "p.txt");
+    FAIL("no error");
+  } catch (const InputError& e) {
+    CHECK(e.code() == "parse-error");
+    CHECK(std::string(e.what()).find("p.txt:3") != std::string::npos);
+  }
+  CHECK_THROWS_AS(parse_ot_problem("0 0 1\n", "p.txt"), InputError);
+  CHECK_THROWS_AS(parse_ot_problem("0 0 1 1\n0.5 0.5 1 7\n", "p.txt"), InputError);
+  CHECK_THROWS_AS(parse_ot_problem("", "p.txt"), InputError);
+  CHECK_THROWS_AS(read_ot_problem("/nonexistent/problem.txt"), InputError);
+}
+
+}  // namespace
+}  // namespace otquad
