@@ -1,0 +1,137 @@
+// Semi-discrete OT benchmark: time to solution at several tolerances, Newton iterations,
+// evaluations, the time split per evaluation, and peak RSS; for random points with a smooth
+// density (uniform masses, and a Gaussian mass bump) and for problem files given on the command
+// line. Each case runs in a forked child so its peak RSS is its own.
+//
+//   bench_ot [--sizes 5000,20000,...] [--tolerances 1e-3,1e-6] [--bump-ratio R] [PROBLEM.txt...]
+//   bench_ot --write N RATIO OUT.txt     (write a random problem file and exit)
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <functional>
+#include <random>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "core/common/timer.h"
+#include "core/ot/ot_problem_io.h"
+#include "core/ot/semi_discrete_ot.h"
+
+namespace {
+
+using namespace otquad;
+
+// Points with density proportional to 0.2 + sin^2(3s) cos^2(2t) on a 1.6 x 1 rectangle, the
+// domain slightly larger (as the pipeline scales the conformal rectangle by 1.1). Masses are
+// uniform (ratio 1) or 1 + (ratio-1) exp(-|y-c|^2/r^2), a "nose bump".
+OtProblem random_problem(int n, double ratio, unsigned seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  const Box2 rect{{0.0, 0.0}, {1.6, 1.0}};
+  OtProblem problem;
+  problem.domain = rect.scaled(1.1);
+  while (static_cast<int>(problem.points.size()) < n) {
+    const double s = u(rng), t = u(rng);
+    const double density = (0.2 + std::pow(std::sin(3.0 * s) * std::cos(2.0 * t), 2)) / 1.2;
+    if (u(rng) > density) continue;
+    problem.points.emplace_back(rect.lo.x() + s * rect.width(), rect.lo.y() + t * rect.height());
+  }
+  const Eigen::Vector2d c(0.55 * rect.width(), 0.5 * rect.height());
+  const double r = 0.12;
+  for (const auto& p : problem.points)
+    problem.masses.push_back(ratio == 1.0 ? 1.0 : 1.0 + (ratio - 1.0) * std::exp(-(p - c).squaredNorm() / (r * r)));
+  return problem;
+}
+
+std::vector<double> parse_list(const std::string& text) {
+  std::vector<double> values;
+  std::stringstream in(text);
+  std::string item;
+  while (std::getline(in, item, ',')) values.push_back(std::stod(item));
+  return values;
+}
+
+void run_case(const std::string& name, const std::function<OtProblem()>& make, double tolerance) {
+  std::fflush(stdout);
+  const pid_t child = fork();
+  if (child < 0) {
+    std::perror("fork");
+    std::exit(2);
+  }
+  if (child == 0) {
+    const OtProblem problem = make();
+    OtOptions options;
+    options.tolerance = tolerance;
+    options.max_iterations = 200;
+    std::string status = "ok";
+    OtResult r;
+    try {
+      r = solve_semi_discrete_ot(problem, options);
+      if (!r.converged) status = "no convergence";
+    } catch (const std::exception& e) {
+      status = e.what();
+    }
+    rusage usage{};
+    getrusage(RUSAGE_SELF, &usage);
+    const double masses_ratio = [&] {
+      double lo = HUGE_VAL, hi = 0;
+      for (double m : problem.masses) lo = std::min(lo, m), hi = std::max(hi, m);
+      return hi / lo;
+    }();
+    const int evals = std::max(r.evaluations, 1);
+    const int factorisations = std::max(static_cast<int>(r.trace.size()), 1);
+    std::printf("| %s | %zu | %.1e | %.0e | %s | %zu | %d | %d | %.3f | %.1f | %.1f | %.1f | %.0f |\n", name.c_str(),
+                problem.points.size(), masses_ratio, tolerance, status.c_str(), r.trace.size(), r.evaluations,
+                r.analyses, r.seconds, 1e3 * r.triangulation_seconds / evals, 1e3 * r.integration_seconds / evals,
+                1e3 * r.factorization_seconds / factorisations, usage.ru_maxrss / 1024.0);
+    std::fflush(stdout);
+    std::_Exit(0);
+  }
+  int wstatus = 0;
+  waitpid(child, &wstatus, 0);
+  if (!WIFEXITED(wstatus) || WEXITSTATUS(wstatus) != 0)
+    std::printf("| %s | | | %.0e | crashed | | | | | | | | |\n", name.c_str(), tolerance);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::vector<double> sizes = {5000, 20000, 50000, 134000, 500000};
+  std::vector<double> tolerances = {1e-3, 1e-6};
+  double bump_ratio = 1e4;
+  std::vector<std::string> files;
+  for (int k = 1; k < argc; ++k) {
+    const std::string a = argv[k];
+    if (a == "--sizes" && k + 1 < argc) {
+      sizes = parse_list(argv[++k]);
+    } else if (a == "--tolerances" && k + 1 < argc) {
+      tolerances = parse_list(argv[++k]);
+    } else if (a == "--bump-ratio" && k + 1 < argc) {
+      bump_ratio = std::stod(argv[++k]);
+    } else if (a == "--write" && k + 3 < argc) {
+      write_ot_problem(random_problem(std::atoi(argv[k + 1]), std::stod(argv[k + 2]), 1), argv[k + 3]);
+      return 0;
+    } else if (!a.empty() && a[0] == '-') {
+      std::fprintf(stderr, "usage: bench_ot [--sizes N,N,..] [--tolerances T,T] [--bump-ratio R] [PROBLEM.txt...]\n");
+      return 1;
+    } else {
+      files.push_back(a);
+    }
+  }
+  std::printf("| case | n | mass ratio | tolerance | status | Newton its | evaluations | analyses | seconds | "
+              "RT ms/eval | clip ms/eval | Cholesky ms/it | peak RSS MB |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  for (const std::string& file : files)
+    for (double tol : tolerances) run_case(file, [&] { return read_ot_problem(file); }, tol);
+  for (double ratio : {1.0, bump_ratio})
+    for (double n : sizes)
+      for (double tol : tolerances)
+        run_case(ratio == 1.0 ? "random, uniform masses" : "random, mass bump",
+                 [&] { return random_problem(static_cast<int>(n), ratio, 1); }, tol);
+  return 0;
+}
