@@ -1,3 +1,104 @@
+// Per-quad shape measures (Verdict-style definitions, Knupp 2001 / Stimpson et al. 2007),
+// hand-written because no Debian package offers them for our QuadMesh: scaled Jacobian,
+// corner angles, edge ratio and warp. A quad's normal is its Newell normal, so no surface
+// normal field is needed and a non-planar quad still has a well-defined "up".
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
+
+#include <Eigen/Geometry>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include "core/common/errors.h"
 #include "core/quad/quad_mesh.h"
 
-// Implementation pending (being written in this session).
+namespace otquad {
+
+namespace {
+
+constexpr double kRadToDeg = 180.0 / M_PI;
+// Edge ratio reported for a quad with a collapsed edge, so summaries stay finite.
+constexpr double kMaxEdgeRatio = 1e9;
+
+struct QuadMeasures {
+  double scaled_jacobian = 0, min_angle = 0, max_angle = 0, edge_ratio = 0, warp = 0;
+};
+
+double angle_between(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  return std::atan2(a.cross(b).norm(), a.dot(b)) * kRadToDeg;
+}
+
+QuadMeasures measure(const std::array<Eigen::Vector3d, 4>& p) {
+  QuadMeasures m;
+  // Newell's normal of a quad equals the cross product of its diagonals (translation-free).
+  Eigen::Vector3d normal = (p[2] - p[0]).cross(p[3] - p[1]);
+  const double normal_len = normal.norm();
+  if (normal_len > 0) normal /= normal_len;
+
+  m.scaled_jacobian = std::numeric_limits<double>::infinity();
+  m.min_angle = std::numeric_limits<double>::infinity();
+  m.max_angle = -std::numeric_limits<double>::infinity();
+  double shortest = std::numeric_limits<double>::infinity(), longest = 0;
+  for (int k = 0; k < 4; ++k) {
+    const Eigen::Vector3d next = p[(k + 1) % 4] - p[k], prev = p[(k + 3) % 4] - p[k];
+    const double ln = next.norm(), lp = prev.norm();
+    shortest = std::min(shortest, ln);
+    longest = std::max(longest, ln);
+    const Eigen::Vector3d c = next.cross(prev);
+    const double jac = (ln > 0 && lp > 0 && normal_len > 0) ? c.dot(normal) / (ln * lp) : 0.0;
+    m.scaled_jacobian = std::min(m.scaled_jacobian, jac);
+    // Signed by the quad normal: a reflex (or inverted) corner reads above 180 degrees.
+    double angle = (ln > 0 && lp > 0) ? std::atan2(c.dot(normal), next.dot(prev)) * kRadToDeg : 0.0;
+    if (angle < 0) angle += 360;
+    m.min_angle = std::min(m.min_angle, angle);
+    m.max_angle = std::max(m.max_angle, angle);
+  }
+  m.edge_ratio = shortest > 0 ? std::min(longest / shortest, kMaxEdgeRatio) : kMaxEdgeRatio;
+
+  const Eigen::Vector3d n012 = (p[1] - p[0]).cross(p[2] - p[0]), n023 = (p[2] - p[0]).cross(p[3] - p[0]);
+  const Eigen::Vector3d n123 = (p[2] - p[1]).cross(p[3] - p[1]), n130 = (p[3] - p[1]).cross(p[0] - p[1]);
+  m.warp = std::max(angle_between(n012, n023), angle_between(n123, n130));
+  return m;
+}
+
+}  // namespace
+
+QuadQuality measure_quad_quality(const QuadMesh& quads) {
+  const size_t count = quads.quads.size();
+  const int num_nodes = static_cast<int>(quads.nodes.size());
+  for (size_t q = 0; q < count; ++q)
+    for (int id : quads.quads[q])
+      if (id < 0 || id >= num_nodes)
+        throw InputError("bad-quad-index", "measure_quad_quality: quad " + std::to_string(q) +
+                                               " refers to node " + std::to_string(id) + " of " +
+                                               std::to_string(num_nodes));
+  std::vector<double> jac(count), min_angle(count), max_angle(count), ratio(count), warp(count);
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, count, 4096), [&](const tbb::blocked_range<size_t>& r) {
+    for (size_t q = r.begin(); q != r.end(); ++q) {
+      const auto& ids = quads.quads[q];
+      const QuadMeasures m = measure({quads.nodes[ids[0]], quads.nodes[ids[1]], quads.nodes[ids[2]],
+                                      quads.nodes[ids[3]]});
+      jac[q] = m.scaled_jacobian;
+      min_angle[q] = m.min_angle;
+      max_angle[q] = m.max_angle;
+      ratio[q] = m.edge_ratio;
+      warp[q] = m.warp;
+    }
+  });
+
+  QuadQuality quality;
+  for (size_t q = 0; q < count; ++q) {
+    if (jac[q] <= 0) ++quality.non_positive_jacobian;
+    if (quality.worst_quad < 0 || jac[q] < jac[quality.worst_quad]) quality.worst_quad = static_cast<int>(q);
+  }
+  quality.scaled_jacobian = summarize(std::move(jac));
+  quality.min_angle_deg = summarize(std::move(min_angle));
+  quality.max_angle_deg = summarize(std::move(max_angle));
+  quality.edge_ratio = summarize(std::move(ratio));
+  quality.warp_deg = summarize(std::move(warp));
+  return quality;
+}
+
+}  // namespace otquad
