@@ -9,6 +9,7 @@
 #include <fstream>
 #include <limits>
 #include <memory>
+#include <mutex>
 #include <sstream>
 #include <string_view>
 
@@ -327,19 +328,97 @@ bool stl_is_binary(std::string_view bytes, const std::string& filename) {
   return false;
 }
 
+// Element counts a header promises, so a short read can be told from a complete one.
+struct DeclaredCounts {
+  long long vertices = -1, faces = -1;
+};
+
+long long parse_count(std::string_view text) {
+  long long n = -1;
+  const char* p = skip_space(text.data(), text.data() + text.size());
+  std::from_chars(p, text.data() + text.size(), n);
+  return n;
+}
+
+// OFF: "OFF" line (any [ST][C][N] prefix), then "V F E". OpenMesh's stream reader would loop F
+// times even past the end of the data (a lying header exhausts memory), so the counts are
+// checked against the size first: an ASCII vertex needs >= 6 bytes, a face >= 8.
+DeclaredCounts check_off_header(std::string_view bytes, const std::string& filename) {
+  const std::size_t eol = bytes.find('\n');
+  const std::string_view first = bytes.substr(0, eol);
+  if (first.find("OFF") == std::string_view::npos) parse_error(filename, "missing OFF header line");
+  // OpenMesh detects binary OFF only in its file-based probe (private for streams).
+  if (first.find("BINARY") != std::string_view::npos)
+    parse_error(filename, "binary OFF is not supported (use ASCII OFF, PLY or STL)");
+  if (eol == std::string_view::npos) parse_error(filename, "OFF data ends after the header line");
+  std::string_view rest = bytes.substr(eol + 1);
+  while (!rest.empty() && (rest.front() == '#' || is_space(rest.front()) || rest.front() == '\n')) {
+    if (rest.front() == '#') {
+      const std::size_t e = rest.find('\n');
+      rest = e == std::string_view::npos ? std::string_view() : rest.substr(e + 1);
+    } else {
+      rest.remove_prefix(1);
+    }
+  }
+  DeclaredCounts counts;
+  const char* p = rest.data();
+  const char* end = p + rest.size();
+  for (long long* n : {&counts.vertices, &counts.faces}) {
+    p = skip_space(p, end);
+    const auto r = std::from_chars(p, end, *n);
+    if (r.ec != std::errc() || *n < 0) parse_error(filename, "bad vertex/face counts in the OFF header");
+    p = r.ptr;
+  }
+  if (counts.vertices * 6 + counts.faces * 8 > static_cast<long long>(bytes.size()))
+    parse_error(filename, "OFF header declares " + std::to_string(counts.vertices) + " vertices and " +
+                              std::to_string(counts.faces) + " faces but the file has only " +
+                              std::to_string(bytes.size()) + " bytes (truncated?)");
+  return counts;
+}
+
+DeclaredCounts ply_header_counts(std::string_view bytes) {
+  DeclaredCounts counts;
+  const std::size_t end = bytes.find("end_header");
+  const std::string_view header = bytes.substr(0, end);
+  for (std::size_t at = header.find("element "); at != std::string_view::npos; at = header.find("element ", at + 8)) {
+    const std::string_view rest = header.substr(at + 8);
+    if (rest.starts_with("vertex ")) counts.vertices = parse_count(rest.substr(7));
+    if (rest.starts_with("face ")) counts.faces = parse_count(rest.substr(5));
+  }
+  return counts;
+}
+
 PolygonSoup read_with_openmesh(std::string_view bytes, const std::string& ext, const std::string& filename) {
+  DeclaredCounts declared;
+  if (ext == "off") declared = check_off_header(bytes, filename);
+  if (ext == "ply") declared = ply_header_counts(bytes);
   PolygonSoup soup;
   SoupImporter importer(soup);
   OpenMesh::IO::Options options;
-  if (ext == "stl" && stl_is_binary(bytes, filename)) options += OpenMesh::IO::Options::Binary;
+  const bool binary = ext == "stl" && stl_is_binary(bytes, filename);
+  if (binary) options += OpenMesh::IO::Options::Binary;
   std::istringstream in(std::string(bytes), std::ios::in | std::ios::binary);
-  // OpenMesh prints its complaints to std::cerr; the exception below is what callers see.
-  const bool ok = OpenMesh::IO::IOManager().read(in, ext, importer, options);
+  bool ok = false;
+  {
+    // OpenMesh's readers are process-wide singletons that keep per-read state in members, so two
+    // reads at once (server workers) would race: serialise them.
+    static std::mutex openmesh_readers;
+    const std::lock_guard lock(openmesh_readers);
+    // OpenMesh prints its complaints to std::cerr; the exception below is what callers see.
+    ok = OpenMesh::IO::IOManager().read(in, ext, importer, options);
+  }
   if (!ok) parse_error(filename, "the " + ext + " reader (OpenMesh) could not read the data (malformed or truncated)");
-  // Binary readers stop silently at the end of the data: a truncated file reads as garbage
-  // values after a failed stream.
-  if (in.bad() || (in.fail() && !in.eof()))
-    parse_error(filename, "read error in " + ext + " data (malformed or truncated)");
+  // The text readers keep going after a failed extraction (repeating the last values), so a
+  // failed stream or a count short of the header's means malformed or truncated data.
+  const bool text = ext == "off" || (ext == "ply" && bytes.find("format ascii") < bytes.find("end_header"));
+  if (text && in.fail() && !in.eof()) parse_error(filename, "malformed " + ext + " data (a number could not be read)");
+  if (text && in.fail() && soup.num_faces() > 0) parse_error(filename, ext + " data ends early (truncated)");
+  if ((declared.vertices >= 0 && declared.vertices != soup.num_vertices()) ||
+      (declared.faces >= 0 && declared.faces != soup.num_faces()))
+    parse_error(filename, "header declares " + std::to_string(declared.vertices) + " vertices and " +
+                              std::to_string(declared.faces) + " faces, data holds " +
+                              std::to_string(soup.num_vertices()) + " and " + std::to_string(soup.num_faces()) +
+                              " (truncated?)");
   return soup;
 }
 
