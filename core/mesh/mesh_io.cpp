@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <cstring>
 #include <fstream>
+#include <iostream>
 #include <limits>
 #include <memory>
 #include <mutex>
@@ -16,6 +17,7 @@
 #include <OpenMesh/Core/IO/IOManager.hh>
 #include <OpenMesh/Core/IO/MeshIO.hh>
 #include <OpenMesh/Core/IO/importer/BaseImporter.hh>
+#include <OpenMesh/Core/System/omstream.hh>
 #include <zlib.h>
 
 #include "core/common/errors.h"
@@ -399,15 +401,37 @@ PolygonSoup read_with_openmesh(std::string_view bytes, const std::string& ext, c
   if (binary) options += OpenMesh::IO::Options::Binary;
   std::istringstream in(std::string(bytes), std::ios::in | std::ios::binary);
   bool ok = false;
+  std::ostringstream reader_messages;
   {
     // OpenMesh's readers are process-wide singletons that keep per-read state in members, so two
     // reads at once (server workers) would race: serialise them.
     static std::mutex openmesh_readers;
     const std::lock_guard lock(openmesh_readers);
-    // OpenMesh prints its complaints to std::cerr; the exception below is what callers see.
-    ok = OpenMesh::IO::IOManager().read(in, ext, importer, options);
+    // OpenMesh reports problems on its own log streams (std::cerr/std::clog): capture them into
+    // the error message instead, so callers see one clear error and nothing else.
+    ::omerr().disconnect(std::cerr);
+    ::omlog().disconnect(std::clog);
+    ::omerr().connect(reader_messages);
+    ::omlog().connect(reader_messages);
+    try {
+      ok = OpenMesh::IO::IOManager().read(in, ext, importer, options);
+    } catch (...) {
+      ok = false;
+    }
+    ::omerr().flush();
+    ::omlog().flush();
+    ::omerr().disconnect(reader_messages);
+    ::omlog().disconnect(reader_messages);
+    ::omerr().connect(std::cerr);
+    ::omlog().connect(std::clog);
   }
-  if (!ok) parse_error(filename, "the " + ext + " reader (OpenMesh) could not read the data (malformed or truncated)");
+  if (!ok) {
+    std::string detail = reader_messages.str();
+    std::replace(detail.begin(), detail.end(), '\n', ' ');
+    while (!detail.empty() && detail.back() == ' ') detail.pop_back();
+    parse_error(filename, "the " + ext + " reader (OpenMesh) could not read the data (malformed or truncated)" +
+                              (detail.empty() ? std::string() : ": " + detail.substr(0, 300)));
+  }
   // The text readers keep going after a failed extraction (repeating the last values), so a
   // failed stream or a count short of the header's means malformed or truncated data.
   const bool text = ext == "off" || (ext == "ply" && bytes.find("format ascii") < bytes.find("end_header"));

@@ -81,7 +81,10 @@ std::string plural(long n, const char* one, const char* many) {
 std::string list_sizes(std::vector<long> sizes) {
   std::sort(sizes.rbegin(), sizes.rend());
   std::string s;
-  for (std::size_t i = 0; i < sizes.size() && i < kMaxSizesInMessage; ++i) s += (i ? ", " : "") + std::to_string(sizes[i]);
+  for (std::size_t i = 0; i < sizes.size() && i < kMaxSizesInMessage; ++i) {
+    if (i) s += ", ";
+    s += std::to_string(sizes[i]);
+  }
   if (sizes.size() > kMaxSizesInMessage) s += ", ...";
   return s;
 }
