@@ -1,0 +1,97 @@
+// Quad extraction speed: pull-back of 20k and 100k quads from a ~103k-vertex procedural mesh
+// (a height field whose parameterisation is a smooth bijective warp of the rectangle), quality
+// measures, and export per format. Prints a Markdown table; each time is the best of `repeats`.
+//
+// usage: bench_quad [repeats=7] [output-dir=/tmp]
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "core/common/timer.h"
+#include "core/quad/quad_mesh.h"
+
+using namespace otquad;
+
+namespace {
+
+struct Case {
+  TriMesh mesh;
+  std::vector<Eigen::Vector2d> uv;
+  Box2 domain;
+  std::array<std::vector<int>, 4> sides;
+};
+
+// (nx + 1) x (ny + 1) vertices on [0, w] x [0, h], lifted to a smooth height field; uv slides
+// vertices inside and along the sides by up to 10% of the width/height.
+Case make_case(int nx, int ny, double w, double h) {
+  Case c;
+  c.domain = {{0, 0}, {w, h}};
+  for (int j = 0; j <= ny; ++j)
+    for (int i = 0; i <= nx; ++i) {
+      const double x = w * i / nx, y = h * j / ny;
+      c.mesh.positions.emplace_back(x, y, 0.2 * std::sin(2 * M_PI * x / w) * std::cos(M_PI * y / h));
+      const double sx = std::sin(M_PI * x / w), sy = std::sin(M_PI * y / h);
+      const double u = x + 0.1 * w * sx * (1 + 0.5 * std::cos(M_PI * y / h));
+      const double v = y + 0.1 * h * sy * (1 + 0.5 * std::sin(M_PI * x / w));
+      c.uv.emplace_back(i == 0 || i == nx ? x : u, j == 0 || j == ny ? y : v);
+    }
+  auto id = [nx](int i, int j) { return j * (nx + 1) + i; };
+  for (int j = 0; j < ny; ++j)
+    for (int i = 0; i < nx; ++i) {
+      c.mesh.faces.push_back({id(i, j), id(i + 1, j), id(i + 1, j + 1)});
+      c.mesh.faces.push_back({id(i, j), id(i + 1, j + 1), id(i, j + 1)});
+    }
+  for (int i = 0; i <= nx; ++i) c.sides[0].push_back(id(i, 0));
+  for (int j = 0; j <= ny; ++j) c.sides[1].push_back(id(nx, j));
+  for (int i = nx; i >= 0; --i) c.sides[2].push_back(id(i, ny));
+  for (int j = ny; j >= 0; --j) c.sides[3].push_back(id(0, j));
+  return c;
+}
+
+double best_of(int repeats, const std::function<void()>& run) {
+  double best = 1e300;
+  for (int r = 0; r < repeats; ++r) {
+    const Timer t;
+    run();
+    best = std::min(best, t.seconds());
+  }
+  return best;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const int repeats = argc > 1 ? std::max(1, std::atoi(argv[1])) : 7;
+  const std::filesystem::path out_dir = argc > 2 ? argv[2] : "/tmp";
+  const Case c = make_case(400, 256, 1.6, 1.0);
+  std::printf("mesh: %d vertices, %d triangles; best of %d runs\n\n", c.mesh.num_vertices(),
+              c.mesh.num_faces(), repeats);
+  std::printf("| quads (nx x ny) | pull-back ms | outside | quality ms | min SJ | .obj ms | .vtk ms | .msh ms | .inp ms | .msh MB |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|\n");
+  for (int target : {20000, 100000}) {
+    const auto [nx, ny] = grid_resolution(target, c.domain.width() / c.domain.height());
+    QuadMesh q;
+    PullbackStats stats;
+    const double pull = best_of(repeats, [&] { q = pull_back_grid(c.mesh, c.uv, c.domain, c.sides, nx, ny, &stats); });
+    QuadQuality quality;
+    const double qual = best_of(repeats, [&] { quality = measure_quad_quality(q); });
+    double write_ms[4];
+    const char* ext[4] = {".obj", ".vtk", ".msh", ".inp"};
+    for (int k = 0; k < 4; ++k) {
+      const std::string path = (out_dir / ("bench_quad_" + std::to_string(target) + ext[k])).string();
+      write_ms[k] = 1e3 * best_of(repeats, [&] { write_quad_mesh(path, q); });
+    }
+    const std::string msh = (out_dir / ("bench_quad_" + std::to_string(target) + ".msh")).string();
+    const double mb = std::filesystem::file_size(msh) / 1e6;
+    std::printf("| %zu (%d x %d) | %.2f | %d | %.2f | %.3f | %.1f | %.1f | %.1f | %.1f | %.1f |\n", q.quads.size(), nx,
+                ny, 1e3 * pull, stats.nodes_outside, 1e3 * qual, quality.scaled_jacobian.min, write_ms[0],
+                write_ms[1], write_ms[2], write_ms[3], mb);
+    for (const char* e : ext)
+      std::filesystem::remove(out_dir / ("bench_quad_" + std::to_string(target) + e));
+  }
+  return 0;
+}
