@@ -2,7 +2,7 @@ find_package(doctest REQUIRED)
 include(${doctest_DIR}/doctest.cmake)
 
 # Shared test helpers: procedural meshes and the location of ../shared (optional).
-add_library(otquad_test_support STATIC support/test_main.cpp support/test_data.cpp support/procedural_meshes.cpp)
+add_library(otquad_test_support STATIC support/test_main.cpp support/test_data.cpp support/procedural_meshes.cpp support/landmarks.cpp)
 target_include_directories(otquad_test_support PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(otquad_test_support PUBLIC doctest::doctest otquad_mesh PRIVATE otquad_flags)
 target_compile_definitions(otquad_test_support PRIVATE
