@@ -1,6 +1,6 @@
 // Quad extraction speed: pull-back of 20k and 100k quads from a ~103k-vertex procedural mesh
 // (a height field whose parameterisation is a smooth bijective warp of the rectangle), quality
-// measures, and export per format. Prints a Markdown table; each time is the best of `repeats`.
+// measures, export per format, and the domain SVG (raster mode at this size). Prints a Markdown table; each time is the best of `repeats`.
 //
 // usage: bench_quad [repeats=7] [output-dir=/tmp]
 #include <algorithm>
@@ -13,6 +13,7 @@
 
 #include "core/common/timer.h"
 #include "core/quad/quad_mesh.h"
+#include "render/svg.h"
 
 using namespace otquad;
 
@@ -93,5 +94,15 @@ int main(int argc, char** argv) {
     for (const char* e : ext)
       std::filesystem::remove(out_dir / ("bench_quad_" + std::to_string(target) + e));
   }
+
+  // The domain picture of the 103k mesh (raster mode: > kSvgMaxTrianglePolygons triangles).
+  const auto [nx, ny] = grid_resolution(20000, c.domain.width() / c.domain.height());
+  const QuadMesh q = pull_back_grid(c.mesh, c.uv, c.domain, c.sides, nx, ny);
+  std::vector<double> rho;
+  for (const auto& p : c.mesh.positions) rho.push_back(1 + 20 * std::exp(-8 * (p.head<2>() - Eigen::Vector2d(0.6, 0.5)).squaredNorm()));
+  std::string svg;
+  const double svg_s = best_of(repeats, [&] { svg = domain_svg(c.domain, q, c.uv, c.mesh.faces, rho); });
+  std::printf("\ndomain_svg (%d triangles, %zu quads): %.1f ms, %.2f MB\n", c.mesh.num_faces(), q.quads.size(),
+              1e3 * svg_s, svg.size() / 1e6);
   return 0;
 }

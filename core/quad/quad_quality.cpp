@@ -10,6 +10,7 @@
 #include <Eigen/Geometry>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_invoke.h>
 
 #include "core/common/errors.h"
 #include "core/quad/quad_mesh.h"
@@ -93,11 +94,12 @@ QuadQuality measure_quad_quality(const QuadMesh& quads) {
     if (jac[q] <= 0) ++quality.non_positive_jacobian;
     if (quality.worst_quad < 0 || jac[q] < jac[quality.worst_quad]) quality.worst_quad = static_cast<int>(q);
   }
-  quality.scaled_jacobian = summarize(std::move(jac));
-  quality.min_angle_deg = summarize(std::move(min_angle));
-  quality.max_angle_deg = summarize(std::move(max_angle));
-  quality.edge_ratio = summarize(std::move(ratio));
-  quality.warp_deg = summarize(std::move(warp));
+  // Each summary sorts its sample: the sorts dominate, so run them side by side.
+  tbb::parallel_invoke([&] { quality.scaled_jacobian = summarize(std::move(jac)); },
+                       [&] { quality.min_angle_deg = summarize(std::move(min_angle)); },
+                       [&] { quality.max_angle_deg = summarize(std::move(max_angle)); },
+                       [&] { quality.edge_ratio = summarize(std::move(ratio)); },
+                       [&] { quality.warp_deg = summarize(std::move(warp)); });
   return quality;
 }
 

@@ -154,3 +154,49 @@ TEST_CASE("pull_back_grid: bad input gives specific errors") {
   uv[3].x() = std::nan("");
   CHECK(code_of([&] { pull_back_grid(c.mesh, uv, c.domain, c.sides, 3, 3); }) == "uv-not-finite");
 }
+
+TEST_CASE("pull_back_grid: an irregular disk mesh mapped onto the square") {
+  // disk_mesh(8): the outer ring has 48 vertices every 7.5 degrees, so the ones at 45 + 90 k
+  // degrees exist; Fong's elliptical grid map takes the disk onto [-1, 1]^2 with them as corners.
+  constexpr int kRings = 8, kOuter = 6 * kRings, kFirst = 1 + 3 * kRings * (kRings - 1);
+  GridCase c;
+  c.mesh = disk_mesh(kRings);
+  c.domain = {{-1, -1}, {1, 1}};
+  for (auto& p : c.mesh.positions) {
+    const double u = p.x(), v = p.y(), s = 2 * std::sqrt(2.0);
+    auto root = [](double a) { return std::sqrt(std::max(0.0, a)); };
+    const double x = 0.5 * root(2 + u * u - v * v + s * u) - 0.5 * root(2 + u * u - v * v - s * u);
+    const double y = 0.5 * root(2 - u * u + v * v + s * v) - 0.5 * root(2 - u * u + v * v - s * v);
+    c.uv.emplace_back(x, y);
+    p.z() = 0.3 * u * u - 0.2 * v;  // lift the surface, it must not matter
+  }
+  // Sides from the outer ring: corner k at ring index 30, 42, 6, 18 (225, 315, 45, 135 degrees).
+  const int corner_index[4] = {30, 42, 6, 18};
+  for (int k = 0; k < 4; ++k) {
+    const int end = corner_index[(k + 1) % 4] % kOuter;
+    for (int t = corner_index[k]; ; ++t) {
+      const int id = kFirst + t % kOuter;
+      c.sides[k].push_back(id);
+      // The analytic map puts them on the side only up to rounding: snap exactly.
+      Eigen::Vector2d& p = c.uv[id];
+      if (k == 0) p.y() = -1;
+      if (k == 1) p.x() = 1;
+      if (k == 2) p.y() = 1;
+      if (k == 3) p.x() = -1;
+      if (t % kOuter == end && c.sides[k].size() > 1) break;
+    }
+  }
+  for (int k = 0; k < 4; ++k) CHECK(c.sides[k].size() == 13u);
+  for (const auto& f : c.mesh.faces) {
+    const Eigen::Vector2d a = c.uv[f[0]], b = c.uv[f[1]], d = c.uv[f[2]];
+    REQUIRE((b - a).x() * (d - a).y() - (b - a).y() * (d - a).x() > 0);
+  }
+  for (int n : {3, 10, 31}) {
+    CAPTURE(n);
+    PullbackStats stats;
+    const QuadMesh q = pull_back_grid(c.mesh, c.uv, c.domain, c.sides, n, n, &stats);
+    CHECK(stats.nodes_outside == 0);
+    check_nodes_in_their_triangles(c, q);
+    check_structured(c, q);
+  }
+}
