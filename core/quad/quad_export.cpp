@@ -68,13 +68,17 @@ class Writer {
   std::string text_;
 };
 
+// Worst-case text size (three 24-character doubles and an id per node, five ids per quad), so
+// the buffer never reallocates and copies itself while growing.
+size_t reserve_for(const QuadMesh& m) { return m.nodes.size() * 96 + m.quads.size() * 72 + 512; }
+
 // The shortest round-trip form of a double can be "1e-05", which all four formats read.
 void xyz(Writer& w, const Eigen::Vector3d& p, std::string_view sep) {
   w << p.x() << sep << p.y() << sep << p.z();
 }
 
 std::string obj_text(const QuadMesh& m) {
-  Writer w(m.nodes.size() * 60 + m.quads.size() * 40 + 64);
+  Writer w(reserve_for(m));
   w << "# otquad quad mesh: " << m.nodes.size() << " nodes, " << m.quads.size() << " quads\n";
   for (const auto& p : m.nodes) {
     w << "v ";
@@ -87,7 +91,7 @@ std::string obj_text(const QuadMesh& m) {
 }
 
 std::string vtk_text(const QuadMesh& m) {
-  Writer w(m.nodes.size() * 60 + m.quads.size() * 42 + 256);
+  Writer w(reserve_for(m));
   w << "# vtk DataFile Version 3.0\notquad quad mesh\nASCII\nDATASET UNSTRUCTURED_GRID\n";
   w << "POINTS " << m.nodes.size() << " double\n";
   for (const auto& p : m.nodes) {
@@ -102,7 +106,7 @@ std::string vtk_text(const QuadMesh& m) {
 }
 
 std::string msh_text(const QuadMesh& m) {
-  Writer w(m.nodes.size() * 66 + m.quads.size() * 56 + 256);
+  Writer w(reserve_for(m));
   w << "$MeshFormat\n2.2 0 8\n$EndMeshFormat\n$Nodes\n" << m.nodes.size() << '\n';
   for (size_t n = 0; n < m.nodes.size(); ++n) {
     w << n + 1 << ' ';
@@ -120,7 +124,7 @@ std::string msh_text(const QuadMesh& m) {
 }
 
 std::string inp_text(const QuadMesh& m) {
-  Writer w(m.nodes.size() * 66 + m.quads.size() * 48 + 256);
+  Writer w(reserve_for(m));
   w << "*HEADING\notquad quad mesh: " << m.nodes.size() << " nodes, " << m.quads.size()
     << " S4 shell elements\n*NODE\n";
   for (size_t n = 0; n < m.nodes.size(); ++n) {

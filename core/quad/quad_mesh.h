@@ -24,7 +24,8 @@ struct QuadMesh {
 std::array<int, 2> grid_resolution(int target_count, double aspect);
 
 struct PullbackStats {
-  int nodes_outside = 0;   // nodes no triangle contained (snapped to the nearest triangle)
+  int nodes_outside = 0;   // nodes no triangle contained (snapped to the nearest triangle; border
+                           // nodes among them still go on the boundary polyline)
   double seconds = 0;
 };
 
@@ -32,6 +33,18 @@ struct PullbackStats {
 // (a bijective map of `mesh` onto `domain` whose boundary covers the domain's boundary, with
 // sides[k] the boundary vertices on side k from corner k to corner k+1). Border nodes are placed
 // on the surface's boundary polyline, corner nodes on the corner vertices.
+//  - Node (i, j) has params lo + (i W / nx, j H / ny); interior nodes are the barycentric
+//    interpolation in the uv triangle holding them most deeply (ties: lowest triangle id), so the
+//    result is deterministic. A node no triangle holds takes the nearest one, clamped.
+//  - Quad (i, j) = nodes (i,j), (i+1,j), (i+1,j+1), (i,j+1): counter-clockwise in the parameter
+//    domain, which is the input's orientation because uv preserves it (faces counter-clockwise in
+//    3D stay counter-clockwise in uv). If most uv triangles are clockwise instead (the sides run
+//    against the mesh's boundary direction), the quads are reversed to still match the input.
+//  - Sides: side 0 is y = lo.y with x increasing, 1 is x = hi.x with y increasing, 2 is y = hi.y
+//    with x decreasing, 3 is x = lo.x with y decreasing; sides[k].back() == sides[k+1].front().
+// Throws InputError: "bad-resolution" (nx or ny < 1), "bad-domain", "uv-size", "uv-not-finite",
+// "empty-mesh", "bad-face-index", "bad-sides" (short, out of range, or not chained corner to
+// corner), "side-order" (a side vertex before its predecessor along the side).
 QuadMesh pull_back_grid(const TriMesh& mesh, const std::vector<Eigen::Vector2d>& uv,
                         const Box2& domain, const std::array<std::vector<int>, 4>& sides, int nx,
                         int ny, PullbackStats* stats = nullptr);
@@ -45,10 +58,22 @@ struct QuadQuality {
   int worst_quad = -1;        // lowest scaled Jacobian
 };
 
+// Per quad (corners p0..p3, normal n = Newell normal of the quad itself, no surface normals):
+//  - scaled Jacobian: min over corners of ((p_next - p) x (p_prev - p)) . n / (|..| |..|), in
+//    [-1, 1], 1 for a rectangle, <= 0 for a non-convex, inverted or degenerate quad;
+//  - corner angles in degrees, signed by n (a reflex or inverted corner reads > 180);
+//  - edge ratio longest / shortest edge (capped at 1e9 for a collapsed edge);
+//  - warp: the larger over the two diagonal splits of the angle between the two triangles'
+//    normals, degrees (0 for a planar quad).
+// Throws InputError("bad-quad-index") for a quad referring to a missing node.
 QuadQuality measure_quad_quality(const QuadMesh& quads);
 
-// Writes by extension: .obj, .vtk (legacy ASCII), .msh (Gmsh 2.2 ASCII), .inp (Abaqus, S4).
-// Throws InputError("unsupported-format") for another extension.
+// Writes by extension (case-insensitive): .obj, .vtk (legacy ASCII UNSTRUCTURED_GRID, cell type
+// 9), .msh (Gmsh 2.2 ASCII, element type 3, physical and elementary tag 1), .inp (Abaqus: *NODE,
+// *ELEMENT TYPE=S4 ELSET=QUADS). Ids are 1-based except in VTK. Written to path + ".tmp",
+// flushed and renamed, so `path` is either the old file or the complete new one.
+// Throws InputError("unsupported-format") for another extension, InputError("write-failed")
+// when the file cannot be written, InputError("bad-quad-index") for a broken mesh.
 void write_quad_mesh(const std::string& path, const QuadMesh& quads);
 bool is_supported_quad_output(const std::string& path);
 
