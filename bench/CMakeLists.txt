@@ -8,3 +8,7 @@ target_compile_definitions(bench_mesh_io PRIVATE OTQUAD_SOURCE_DIR="${PROJECT_SO
 
 add_executable(bench_quad bench_quad.cpp)
 target_link_libraries(bench_quad PRIVATE otquad_quad otquad_flags)
+
+add_executable(bench_conformal bench_conformal.cpp)
+target_link_libraries(bench_conformal PRIVATE otquad_conformal otquad_flags)
+target_compile_definitions(bench_conformal PRIVATE OTQUAD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -12,6 +12,8 @@ namespace otquad::conformal_detail {
 namespace {
 
 constexpr double kMaxLogStep = 4.0;
+constexpr double kLinearTolerance = 1e-6;
+constexpr int kMaxPcgIterations = 12;
 
 struct Evaluation {
   std::vector<double> residual;  // Theta - angle sum, per vertex
@@ -116,11 +118,18 @@ CetmResult solve_cetm(const TriMesh& mesh, const EdgeTopology& topology, const s
                        std::to_string(ev.max_error) + ")";
       break;
     }
-    if (problem.system().factorize() < 0) {
-      result.failure = "Hessian not positive definite even with a diagonal shift";
-      break;
+    // Inexact Newton: the step solves H d = -r to kLinearTolerance by conjugate gradients
+    // preconditioned with the last factorization, refactorizing only when that stops working.
+    const Eigen::VectorXd rhs = -problem.free_part(ev.residual);
+    Eigen::VectorXd d;
+    if (!problem.system().has_factorization() ||
+        !problem.system().solve_preconditioned(rhs, d, kLinearTolerance, kMaxPcgIterations)) {
+      if (problem.system().factorize() < 0) {
+        result.failure = "Hessian not positive definite even with a diagonal shift";
+        break;
+      }
+      d = problem.system().solve(rhs);
     }
-    const Eigen::VectorXd d = -problem.system().solve(problem.free_part(ev.residual));
     if (!d.allFinite()) {
       result.failure = "non-finite Newton step";
       break;

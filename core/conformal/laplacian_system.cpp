@@ -59,14 +59,15 @@ double LaplacianSystem::factorize() {
   }
   solver_->llt.setShift(0.0);
   solver_->llt.factorize(matrix_);
-  if (solver_->llt.info() == Eigen::Success) return 0.0;
+  factorized_ = solver_->llt.info() == Eigen::Success;
+  if (factorized_) return 0.0;
   double max_diag = 0;
   for (long i : diag_)
     if (i >= 0) max_diag = std::max(max_diag, std::abs(matrix_.valuePtr()[i]));
   for (double shift = 1e-12 * std::max(max_diag, 1e-300); shift < 1e-2 * max_diag; shift *= 10) {
     solver_->llt.setShift(shift);
     solver_->llt.factorize(matrix_);
-    if (solver_->llt.info() == Eigen::Success) return shift;
+    if (solver_->llt.info() == Eigen::Success) return factorized_ = true, shift;
   }
   return -1.0;
 }
@@ -79,6 +80,34 @@ Eigen::VectorXd LaplacianSystem::solve(const Eigen::VectorXd& rhs) const {
 Eigen::MatrixXd LaplacianSystem::solve(const Eigen::MatrixXd& rhs) const {
   Eigen::MatrixXd x = solver_->llt.solve(rhs);
   return x;
+}
+
+bool LaplacianSystem::solve_preconditioned(const Eigen::VectorXd& rhs, Eigen::VectorXd& x, double rtol,
+                                           int max_iterations, int* iterations) const {
+  const auto a = matrix_.selfadjointView<Eigen::Lower>();
+  const double target = rtol * rhs.norm();
+  x = solver_->llt.solve(rhs);
+  Eigen::VectorXd r = rhs - a * x;
+  if (iterations) *iterations = 0;
+  if (r.norm() <= target) return true;
+  Eigen::VectorXd z = solver_->llt.solve(r);
+  Eigen::VectorXd p = z, ap(x.size());
+  double rz = r.dot(z);
+  for (int it = 1; it <= max_iterations; ++it) {
+    ap.noalias() = a * p;
+    const double pap = p.dot(ap);
+    if (!(pap > 0) || !(rz > 0)) return false;  // not positive definite along p
+    const double alpha = rz / pap;
+    x += alpha * p;
+    r -= alpha * ap;
+    if (iterations) *iterations = it;
+    if (r.norm() <= target) return true;
+    z = solver_->llt.solve(r);
+    const double rz_next = r.dot(z);
+    p = z + (rz_next / rz) * p;
+    rz = rz_next;
+  }
+  return false;
 }
 
 Eigen::VectorXd LaplacianSystem::multiply(const Eigen::VectorXd& x) const {

@@ -43,6 +43,14 @@ class LaplacianSystem {
   Eigen::VectorXd solve(const Eigen::VectorXd& rhs) const;
   Eigen::MatrixXd solve(const Eigen::MatrixXd& rhs) const;
 
+  // Conjugate gradients on the current values, preconditioned by the last factorization (of earlier
+  // values: Newton's Hessian changes slowly, so a stale factor is an excellent preconditioner and
+  // saves a numeric factorization). Hand-written: Eigen's CG wants its own preconditioner types.
+  // Returns false when |A x - rhs| <= rtol |rhs| was not reached in max_iterations (or on breakdown).
+  bool solve_preconditioned(const Eigen::VectorXd& rhs, Eigen::VectorXd& x, double rtol, int max_iterations,
+                            int* iterations = nullptr) const;
+  bool has_factorization() const { return factorized_; }
+
   // y = A x for the current values (x by column).
   Eigen::VectorXd multiply(const Eigen::VectorXd& x) const;
 
@@ -56,6 +64,7 @@ class LaplacianSystem {
   std::vector<long> offdiag_;           // per edge: value index, -1 if an endpoint is fixed
   std::unique_ptr<Solver> solver_;
   bool analysed_ = false;
+  bool factorized_ = false;
 };
 
 }  // namespace otquad::conformal_detail

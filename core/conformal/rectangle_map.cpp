@@ -24,7 +24,7 @@ namespace {
 
 using namespace conformal_detail;
 
-constexpr int kMaxFlatRounds = 4;  // refinement rounds for triangles flat in the conformal metric
+constexpr int kMaxFlatRounds = 2;  // refinement rounds for triangles flat in the conformal metric
 
 double triangle_area_2d(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen::Vector2d& c) {
   return 0.5 * ((b - a).x() * (c - a).y() - (b - a).y() * (c - a).x());

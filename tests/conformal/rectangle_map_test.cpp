@@ -4,14 +4,14 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <numbers>
-#include <sstream>
 
 #include "core/common/errors.h"
 #include "core/conformal/rectangle_map.h"
+#include "core/mesh/mesh_io.h"
 #include "core/mesh/parameterization_check.h"
 #include "core/mesh/topology.h"
+#include "core/mesh/validate.h"
 #include "tests/support/procedural_meshes.h"
 #include "tests/support/test_data.h"
 
@@ -24,31 +24,7 @@ namespace {
 // (protrusions: the lion's and cow's heads), triangles shear; lion_8k gives ~1.075.
 constexpr double kDecentMeanQc = 1.1;
 
-// TEMPORARY: a minimal "v"/"f" OBJ reader until otquad's reader (h/mesh) is merged.
-TriMesh read_obj(const std::string& path) {
-  TriMesh mesh;
-  std::ifstream in(path);
-  std::string line;
-  while (std::getline(in, line)) {
-    std::istringstream s(line);
-    std::string tag;
-    s >> tag;
-    if (tag == "v") {
-      double x, y, z;
-      s >> x >> y >> z;
-      mesh.positions.emplace_back(x, y, z);
-    } else if (tag == "f") {
-      std::array<int, 3> f;
-      for (int& i : f) {
-        std::string token;
-        s >> token;
-        i = std::stoi(token) - 1;
-      }
-      mesh.faces.push_back(f);
-    }
-  }
-  return mesh;
-}
+TriMesh read_obj(const std::string& path) { return to_tri_mesh(read_polygon_soup(path)); }
 
 // The invariants every successful map must satisfy, checked exactly.
 void check_rectangle(const RectangleMap& map) {

@@ -1,0 +1,80 @@
+// Conformal map onto a rectangle, timed with the load (read + validate + to_tri_mesh), one run per
+// mesh, printed as a markdown table with the path taken, iterations, errors and the process's peak
+// RSS. Usage: bench_conformal [FILES...]; with no argument the two speed targets of the issue
+// (face_modelled_sub_103k.obj.gz, aphrodite_sub_221k.obj.gz) from ../shared/data/meshes.
+#include <sys/resource.h>
+
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "core/common/errors.h"
+#include "core/conformal/rectangle_map.h"
+#include "core/mesh/mesh_io.h"
+#include "core/mesh/validate.h"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+double peak_rss_mib() {
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  return usage.ru_maxrss / 1024.0;  // KiB on Linux
+}
+
+double cpu_seconds() {
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  return usage.ru_utime.tv_sec + usage.ru_stime.tv_sec + 1e-6 * (usage.ru_utime.tv_usec + usage.ru_stime.tv_usec);
+}
+
+double now() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
+
+std::vector<std::string> default_files() {
+  fs::path dir = fs::path(OTQUAD_SOURCE_DIR).parent_path() / "shared" / "data" / "meshes";
+  if (const char* env = std::getenv("OTQUAD_SHARED_DATA")) dir = fs::path(env) / "meshes";
+  std::vector<std::string> files;
+  for (const char* name : {"face_modelled_sub_103k.obj.gz", "aphrodite_sub_221k.obj.gz"})
+    if (fs::exists(dir / name)) files.push_back((dir / name).string());
+  return files;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::vector<std::string> files(argv + 1, argv + argc);
+  if (files.empty()) files = default_files();
+  if (files.empty()) {
+    std::fprintf(stderr, "bench_conformal: no mesh given and ../shared/data/meshes is absent\n");
+    return 1;
+  }
+  std::printf("| mesh | V | load s | map s | total s | cpu s | path | corners | Newton its | max angle err | modulus | qc mean / p95 | log area std | spread u | splits e/c/f | peak RSS MiB |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  for (const std::string& file : files) {
+    try {
+      const double cpu0 = cpu_seconds(), t0 = now();
+      const otquad::PolygonSoup soup = otquad::read_polygon_soup(file);
+      const otquad::ValidationReport validation = otquad::validate_mesh(soup);
+      if (!validation.is_valid_disk()) throw otquad::InputError("invalid-mesh", "not a valid disk");
+      const otquad::TriMesh mesh = otquad::to_tri_mesh(soup);
+      const double t1 = now();
+      const otquad::RectangleMap map = otquad::map_to_rectangle(mesh);
+      const double t2 = now(), cpu = cpu_seconds() - cpu0;
+      const auto& r = map.report;
+      std::printf("| %s | %d | %.2f | %.2f | %.2f | %.2f | %s | %s | %d | %.1e | %.3f | %.4f / %.3f | %.2f | %.2f | %d/%d/%d | %.0f |\n",
+                  fs::path(file).filename().c_str(), mesh.num_vertices(), t1 - t0, t2 - t1, t2 - t0, cpu,
+                  r.path.c_str(), r.corner_method.c_str(), r.iterations, r.max_angle_error, r.modulus,
+                  r.quasi_conformal.mean, r.quasi_conformal.p95, r.log_area_ratio.std, r.log_scale_spread,
+                  r.split_ears, r.split_chords, r.split_flat, peak_rss_mib());
+      if (!r.fallback_reason.empty()) std::printf("|  | fallback: %s |\n", r.fallback_reason.c_str());
+      std::fflush(stdout);
+    } catch (const std::exception& e) {
+      std::printf("| %s | error: %s |\n", fs::path(file).filename().c_str(), e.what());
+    }
+  }
+  return 0;
+}
