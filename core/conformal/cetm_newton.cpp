@@ -12,7 +12,7 @@ namespace otquad::conformal_detail {
 namespace {
 
 constexpr double kMaxLogStep = 4.0;
-constexpr double kLinearTolerance = 1e-6;
+constexpr double kMinLinearTolerance = 1e-9, kMaxLinearTolerance = 1e-2;
 constexpr int kMaxPcgIterations = 12;
 
 struct Evaluation {
@@ -118,12 +118,14 @@ CetmResult solve_cetm(const TriMesh& mesh, const EdgeTopology& topology, const s
                        std::to_string(ev.max_error) + ")";
       break;
     }
-    // Inexact Newton: the step solves H d = -r to kLinearTolerance by conjugate gradients
-    // preconditioned with the last factorization, refactorizing only when that stops working.
+    // Inexact Newton: the step solves H d = -r by conjugate gradients preconditioned with the last
+    // factorization, refactorizing only when that stops working. The forcing term follows the
+    // angle error (loose far away, tight near the end), which keeps the fast final convergence.
     const Eigen::VectorXd rhs = -problem.free_part(ev.residual);
+    const double linear_tolerance = std::clamp(0.1 * ev.max_error, kMinLinearTolerance, kMaxLinearTolerance);
     Eigen::VectorXd d;
     if (!problem.system().has_factorization() ||
-        !problem.system().solve_preconditioned(rhs, d, kLinearTolerance, kMaxPcgIterations)) {
+        !problem.system().solve_preconditioned(rhs, d, linear_tolerance, kMaxPcgIterations)) {
       if (problem.system().factorize() < 0) {
         result.failure = "Hessian not positive definite even with a diagonal shift";
         break;

@@ -10,8 +10,45 @@
 
 namespace otquad::conformal_detail {
 
+namespace {
+
+// Eigen's CHOLMOD wrapper allocates a fresh dense result per solve; at 200k unknowns those are
+// mmap-sized blocks, so every PCG iteration paid page faults. This exposes the factor so solves can
+// go through cholmod_solve2 with workspace kept across calls.
+class ReusableLlt : public Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>, Eigen::Lower> {
+ public:
+  cholmod_factor* factor() const { return this->m_cholmodFactor; }
+  cholmod_common& common() { return this->cholmod(); }
+};
+
+}  // namespace
+
 struct LaplacianSystem::Solver {
-  Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>, Eigen::Lower> llt;
+  ReusableLlt llt;
+  cholmod_dense* x = nullptr;
+  cholmod_dense* y = nullptr;
+  cholmod_dense* e = nullptr;
+
+  ~Solver() {
+    cholmod_free_dense(&x, &llt.common());
+    cholmod_free_dense(&y, &llt.common());
+    cholmod_free_dense(&e, &llt.common());
+  }
+
+  // out = A^-1 rhs with the current factor; false if CHOLMOD failed.
+  bool solve_into(const Eigen::VectorXd& rhs, Eigen::VectorXd& out) {
+    cholmod_dense b{};
+    b.nrow = b.d = static_cast<size_t>(rhs.size());
+    b.ncol = 1;
+    b.nzmax = b.nrow;
+    b.x = const_cast<double*>(rhs.data());
+    b.xtype = CHOLMOD_REAL;
+    b.dtype = CHOLMOD_DOUBLE;
+    if (!cholmod_solve2(CHOLMOD_A, llt.factor(), &b, nullptr, &x, nullptr, &y, &e, &llt.common())) return false;
+    out.resize(rhs.size());
+    std::copy_n(static_cast<const double*>(x->x), rhs.size(), out.data());
+    return true;
+  }
 };
 
 LaplacianSystem::LaplacianSystem(const std::vector<std::array<int, 2>>& edge_vertices, std::vector<int> column)
@@ -73,7 +110,8 @@ double LaplacianSystem::factorize() {
 }
 
 Eigen::VectorXd LaplacianSystem::solve(const Eigen::VectorXd& rhs) const {
-  Eigen::VectorXd x = solver_->llt.solve(rhs);
+  Eigen::VectorXd x;
+  if (!solver_->solve_into(rhs, x)) throw SolverError("conformal", "CHOLMOD solve failed");
   return x;
 }
 
@@ -86,12 +124,13 @@ bool LaplacianSystem::solve_preconditioned(const Eigen::VectorXd& rhs, Eigen::Ve
                                            int max_iterations, int* iterations) const {
   const auto a = matrix_.selfadjointView<Eigen::Lower>();
   const double target = rtol * rhs.norm();
-  x = solver_->llt.solve(rhs);
-  Eigen::VectorXd r = rhs - a * x;
   if (iterations) *iterations = 0;
+  if (!solver_->solve_into(rhs, x)) return false;
+  Eigen::VectorXd r = rhs - a * x;
   if (r.norm() <= target) return true;
-  Eigen::VectorXd z = solver_->llt.solve(r);
-  Eigen::VectorXd p = z, ap(x.size());
+  Eigen::VectorXd z(x.size()), ap(x.size());
+  if (!solver_->solve_into(r, z)) return false;
+  Eigen::VectorXd p = z;
   double rz = r.dot(z);
   for (int it = 1; it <= max_iterations; ++it) {
     ap.noalias() = a * p;
@@ -102,7 +141,7 @@ bool LaplacianSystem::solve_preconditioned(const Eigen::VectorXd& rhs, Eigen::Ve
     r -= alpha * ap;
     if (iterations) *iterations = it;
     if (r.norm() <= target) return true;
-    z = solver_->llt.solve(r);
+    if (!solver_->solve_into(r, z)) return false;
     const double rz_next = r.dot(z);
     p = z + (rz_next / rz) * p;
     rz = rz_next;
