@@ -13,7 +13,7 @@ namespace {
 
 constexpr double kMaxLogStep = 4.0;
 constexpr double kMinLinearTolerance = 1e-9, kMaxLinearTolerance = 1e-2;
-constexpr int kMaxPcgIterations = 12;
+constexpr int kMaxPcgIterations = 20;
 
 struct Evaluation {
   std::vector<double> residual;  // Theta - angle sum, per vertex
