@@ -85,9 +85,10 @@ void run_case(const std::string& name, const std::function<OtProblem()>& make, d
     }();
     const int evals = std::max(r.evaluations, 1);
     const int factorisations = std::max(static_cast<int>(r.trace.size()), 1);
-    std::printf("| %s | %zu | %.1e | %.0e | %s | %zu | %d | %d | %.3f | %.1f | %.1f | %.1f | %.0f |\n", name.c_str(),
+    const double cpu = usage.ru_utime.tv_sec + usage.ru_stime.tv_sec + 1e-6 * (usage.ru_utime.tv_usec + usage.ru_stime.tv_usec);
+    std::printf("| %s | %zu | %.1e | %.0e | %s | %zu | %d | %d | %.3f | %.3f | %.1f | %.1f | %.1f | %.0f |\n", name.c_str(),
                 problem.points.size(), masses_ratio, tolerance, status.c_str(), r.trace.size(), r.evaluations,
-                r.analyses, r.seconds, 1e3 * r.triangulation_seconds / evals, 1e3 * r.integration_seconds / evals,
+                r.analyses, r.seconds, cpu, 1e3 * r.triangulation_seconds / evals, 1e3 * r.integration_seconds / evals,
                 1e3 * r.factorization_seconds / factorisations, usage.ru_maxrss / 1024.0);
     std::fflush(stdout);
     std::_Exit(0);
@@ -95,7 +96,7 @@ void run_case(const std::string& name, const std::function<OtProblem()>& make, d
   int wstatus = 0;
   waitpid(child, &wstatus, 0);
   if (!WIFEXITED(wstatus) || WEXITSTATUS(wstatus) != 0)
-    std::printf("| %s | | | %.0e | crashed | | | | | | | | |\n", name.c_str(), tolerance);
+    std::printf("| %s | | | %.0e | crashed | | | | | | | | | |\n", name.c_str(), tolerance);
 }
 
 }  // namespace
@@ -123,9 +124,9 @@ int main(int argc, char** argv) {
       files.push_back(a);
     }
   }
-  std::printf("| case | n | mass ratio | tolerance | status | Newton its | evaluations | analyses | seconds | "
+  std::printf("| case | n | mass ratio | tolerance | status | Newton its | evaluations | analyses | seconds | process CPU s | "
               "RT ms/eval | clip ms/eval | Cholesky ms/it | peak RSS MB |\n");
-  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   for (const std::string& file : files)
     for (double tol : tolerances) run_case(file, [&] { return read_ot_problem(file); }, tol);
   for (double ratio : {1.0, bump_ratio})

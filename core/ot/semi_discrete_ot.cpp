@@ -81,25 +81,36 @@ Errors measure(const std::vector<double>& areas, const std::vector<double>& nu) 
 
 // The Jacobian with the last point's row and column deleted (its weight stays fixed: the
 // energy is invariant under adding a constant to all weights), lower triangle only, in CSC.
-// CHOLMOD's symbolic analysis is kept while the sparsity pattern (the triangulation's graph)
-// does not change; only the numerical factorisation is redone.
+// CHOLMOD's symbolic analysis is kept while the graph's pattern stays inside the analysed one
+// (missing entries become explicit zeros); a new pattern is analysed as the union with the old
+// one unless that has grown too much, so re-analyses become rare once the diagram settles.
+// Ordering: AMD only. CHOLMOD's default also tries METIS on these matrices: 30% fewer flops but
+// a 3-5x slower analysis (measured at 100k). Computing one order up front and analysing the
+// permuted matrix in natural order was tried (Eigen's AMDOrdering, a geometric nested
+// dissection): both gave 6x the fill of CHOLMOD's AMD at 20k points, so it was dropped.
 class NewtonSystem {
  public:
+  NewtonSystem() {
+    solver_.cholmod().nmethods = 1;
+    solver_.cholmod().method[0].ordering = CHOLMOD_AMD;
+    solver_.cholmod().postorder = 1;
+  }
+
   // Solves J d = rhs with d[n-1] = 0. Returns false when the factorisation fails.
   bool solve(const PowerEvaluation& evaluation, const std::vector<double>& rhs, std::vector<double>& d) {
     const int n = static_cast<int>(evaluation.areas.size());
     const int m = n - 1;
+    // This evaluation's lower-triangular pattern and values.
     outer_.assign(m + 1, 0);
     inner_.clear();
     values_.clear();
     for (int i = 0; i < m; ++i) {
       double diagonal = 0;
-      for (int k = evaluation.offsets[i]; k < evaluation.offsets[i + 1]; ++k)
-        diagonal += evaluation.coefficients[k];
+      for (int k = evaluation.offsets[i]; k < evaluation.offsets[i + 1]; ++k) diagonal += evaluation.coefficients[k];
       inner_.push_back(i);
       values_.push_back(diagonal);
       for (int k = evaluation.offsets[i]; k < evaluation.offsets[i + 1]; ++k) {
-        const int j = evaluation.neighbours[k];
+        const int j = evaluation.neighbours[k];  // sorted ascending
         if (j > i && j < m) {
           inner_.push_back(j);
           values_.push_back(-evaluation.coefficients[k]);
@@ -107,16 +118,21 @@ class NewtonSystem {
       }
       outer_[i + 1] = static_cast<int>(inner_.size());
     }
-    const bool same_pattern = analysed_ && outer_ == analysed_outer_ && inner_ == analysed_inner_;
-    Eigen::Map<const Eigen::SparseMatrix<double>> matrix(m, m, static_cast<int>(inner_.size()), outer_.data(),
-                                                         inner_.data(), values_.data());
-    if (!same_pattern) {
-      solver_.analyzePattern(matrix);
+    if (!analysed_ || !scatter_into_analysed(m)) {
+      if (analysed_) merge_with_analysed(m);  // union, or restart when it has grown too much
       analysed_outer_ = outer_;
       analysed_inner_ = inner_;
+      analysed_values_ = values_;
+      Eigen::Map<const Eigen::SparseMatrix<double>> pattern(m, m, static_cast<int>(analysed_inner_.size()),
+                                                            analysed_outer_.data(), analysed_inner_.data(),
+                                                            analysed_values_.data());
+      solver_.analyzePattern(pattern);
       analysed_ = true;
       ++analyses_;
     }
+    Eigen::Map<const Eigen::SparseMatrix<double>> matrix(m, m, static_cast<int>(analysed_inner_.size()),
+                                                         analysed_outer_.data(), analysed_inner_.data(),
+                                                         analysed_values_.data());
     solver_.factorize(matrix);
     if (solver_.info() != Eigen::Success) return false;
     const Eigen::VectorXd x = solver_.solve(Eigen::Map<const Eigen::VectorXd>(rhs.data(), m));
@@ -128,9 +144,51 @@ class NewtonSystem {
   int analyses() const { return analyses_; }
 
  private:
+  // Writes values_ onto the analysed pattern; false when the new pattern is not a subset.
+  bool scatter_into_analysed(int m) {
+    std::fill(analysed_values_.begin(), analysed_values_.end(), 0.0);
+    for (int p = 0; p < m; ++p) {
+      int a = analysed_outer_[p];
+      const int a_end = analysed_outer_[p + 1];
+      for (int k = outer_[p]; k < outer_[p + 1]; ++k) {
+        while (a < a_end && analysed_inner_[a] < inner_[k]) ++a;
+        if (a == a_end || analysed_inner_[a] != inner_[k]) return false;
+        analysed_values_[a] = values_[k];
+      }
+    }
+    return true;
+  }
+
+  // outer_/inner_/values_ become the union of the new and the analysed pattern (old-only
+  // entries as zeros), unless that is more than 25% larger than the new pattern.
+  void merge_with_analysed(int m) {
+    std::vector<int> outer(m + 1, 0), inner;
+    std::vector<double> values;
+    inner.reserve(inner_.size() + inner_.size() / 4);
+    for (int p = 0; p < m; ++p) {
+      int a = analysed_outer_[p], k = outer_[p];
+      const int a_end = analysed_outer_[p + 1], k_end = outer_[p + 1];
+      while (a < a_end || k < k_end) {
+        if (k < k_end && (a == a_end || inner_[k] <= analysed_inner_[a])) {
+          if (a < a_end && analysed_inner_[a] == inner_[k]) ++a;
+          inner.push_back(inner_[k]);
+          values.push_back(values_[k++]);
+        } else {
+          inner.push_back(analysed_inner_[a++]);
+          values.push_back(0.0);
+        }
+      }
+      outer[p + 1] = static_cast<int>(inner.size());
+    }
+    if (inner.size() * 4 > inner_.size() * 5) return;
+    outer_.swap(outer);
+    inner_.swap(inner);
+    values_.swap(values);
+  }
+
   Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>, Eigen::Lower> solver_;
   std::vector<int> outer_, inner_, analysed_outer_, analysed_inner_;
-  std::vector<double> values_;
+  std::vector<double> values_, analysed_values_;
   bool analysed_ = false;
   int analyses_ = 0;
 };
