@@ -72,7 +72,7 @@ void run_case(const std::string& name, const std::function<OtProblem()>& make, d
     OtResult r;
     try {
       r = solve_semi_discrete_ot(problem, options);
-      if (!r.converged) status = "no convergence";
+      if (!r.converged) status = r.stalled ? "stalled" : "no convergence";
     } catch (const std::exception& e) {
       status = e.what();
     }

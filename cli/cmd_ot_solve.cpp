@@ -39,6 +39,7 @@ nlohmann::json trace_json(const OtProblem& problem, const OtOptions& options, co
   return {{"points", problem.points.size()},
           {"tolerance", options.tolerance},
           {"converged", result.converged},
+          {"stalled", result.stalled},
           {"initial_max_rel_error", result.initial_max_rel_error},
           {"evaluations", result.evaluations},
           {"analyses", result.analyses},
@@ -83,8 +84,12 @@ int ot_solve_command(const Args& args) {
   std::printf("%.3f s (triangulation %.3f, integration %.3f, factorisation %.3f)\n", result.seconds,
               result.triangulation_seconds, result.integration_seconds, result.factorization_seconds);
   if (!result.converged) {
-    std::fprintf(stderr, "otquad ot-solve: ot stage failed: no convergence within %d iterations\n",
-                 options.max_iterations);
+    if (result.stalled)
+      std::fprintf(stderr, "otquad ot-solve: ot stage failed: the error stalled at %.3g (floating-point floor) "
+                   "above the tolerance %.3g\n", final_error, options.tolerance);
+    else
+      std::fprintf(stderr, "otquad ot-solve: ot stage failed: no convergence within %d iterations\n",
+                   options.max_iterations);
     return 2;
   }
   return 0;

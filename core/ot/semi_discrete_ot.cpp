@@ -259,7 +259,7 @@ OtResult solve_semi_discrete_ot(const OtProblem& problem, const OtOptions& optio
     // every cell stays above eps0 and the gradient norm decreases enough.
     double alpha = std::min(1.0, 2.0 * alpha_prev);
     int halvings = 0, empty_met = 0;
-    constexpr int kMaxHalvings = 40;
+    constexpr int kMaxHalvings = 30;
     while (true) {
       for (int i = 0; i < n; ++i) trial_weights[i] = result.weights[i] + alpha * direction[i];
       engine.evaluate(trial_weights, trial);
@@ -272,10 +272,18 @@ OtResult solve_semi_discrete_ot(const OtProblem& problem, const OtOptions& optio
         errors = trial_errors;
         break;
       }
-      if (++halvings > kMaxHalvings)
+      if (++halvings > kMaxHalvings) {
+        // All cells fine but the error no longer decreases: the double-precision floor of the
+        // areas was reached (seen at max error ~3e-6 with L1 ~2e-12 for 50k points and mass
+        // ratio 1e4). Report it as "not converged" rather than as a broken solve.
+        if (trial.empty_cells == 0 && min_area >= eps0 && errors.l1_rel <= 1e-9) {
+          result.stalled = true;
+          return finish();
+        }
         throw SolverError("ot", "line search found no admissible step at Newton iteration " +
                                     std::to_string(iteration) + " after " + std::to_string(kMaxHalvings) +
                                     " halvings (max relative error " + std::to_string(errors.max_rel) + ")");
+      }
       alpha *= 0.5;
     }
     alpha_prev = alpha;

@@ -51,13 +51,17 @@ struct OtResult {
   double integration_seconds = 0;
   double factorization_seconds = 0;
   int analyses = 0;                           // symbolic Cholesky analyses (pattern changes)
+  // converged == false because the error stopped decreasing at the floating-point floor of the
+  // cell areas (L1 error <= 1e-9 but max error still above the tolerance).
+  bool stalled = false;
 };
 
 // Called after every accepted Newton step with the current cell centroids (snapshots).
 using OtIterationHook =
     std::function<void(const OtIteration&, const std::vector<Eigen::Vector2d>& centroids)>;
 
-// Returns with converged == false after max_iterations (the caller decides). Throws SolverError
+// Returns with converged == false after max_iterations or when stalled at the precision floor
+// (the caller decides). Throws SolverError
 // when no step keeps every cell non-empty, InputError for bad problems (duplicate points, points
 // outside the domain, non-positive masses), Cancelled when `stop` fires.
 OtResult solve_semi_discrete_ot(const OtProblem& problem, const OtOptions& options = {},
