@@ -24,6 +24,7 @@ json to_json(const ConformalReport& r) {
           {"log_scale_spread", r.log_scale_spread},
           {"split_ears", r.split_ears},
           {"split_chords", r.split_chords},
+          {"split_flat", r.split_flat},
           {"inverted_triangles", r.inverted_triangles},
           {"seconds", r.seconds}};
 }
@@ -64,6 +65,7 @@ json to_json(const PipelineReport& r) {
         {"final_max_rel_error", r.ot_final_max_rel_error}}},
       {"density", {{"rho_min", r.rho_min}, {"rho_max", r.rho_max}}},
       {"area_fidelity", {{"conformal", to_json(r.area_fidelity.conformal)}, {"after_ot", to_json(r.area_fidelity.after_ot)}}},
+      {"placement", r.placement},
       {"inverted_triangles", {{"before_repair", r.inverted_before_repair}, {"after_repair", r.inverted_after_repair}}},
       {"quads",
        {{"nx", r.nx}, {"ny", r.ny}, {"count", r.num_quads}, {"nodes", r.num_nodes},

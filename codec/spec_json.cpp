@@ -102,6 +102,7 @@ PipelineSpec to_spec(const json& d) {
     spec.solver.tolerance = s.value("tolerance", spec.solver.tolerance);
     spec.solver.max_iterations = s.value("max_iterations", spec.solver.max_iterations);
     spec.domain_scale = s.value("domain_scale", spec.domain_scale);
+    if (s.value("placement", std::string("brenier")) == "centroid") spec.placement = VertexPlacement::centroid;
   }
   return spec;
 }

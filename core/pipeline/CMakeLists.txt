@@ -2,5 +2,6 @@ otquad_stage(otquad_pipeline
   pipeline.cpp
   boundary_conform.cpp
   fidelity.cpp
+  brenier_positions.cpp
 )
 target_link_libraries(otquad_pipeline PUBLIC otquad_conformal otquad_density otquad_ot otquad_quad)

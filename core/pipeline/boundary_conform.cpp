@@ -42,6 +42,76 @@ void snap_to_domain_boundary(std::vector<Eigen::Vector2d>& uv, const Box2& domai
   }
 }
 
+namespace {
+
+// Incident faces of every vertex (CSR), built once per untangle call.
+struct VertexFaces {
+  std::vector<int> offsets, faces;
+  VertexFaces(const TriMesh& mesh) : offsets(mesh.num_vertices() + 1, 0) {
+    for (const auto& f : mesh.faces)
+      for (int v : f) ++offsets[v + 1];
+    for (int i = 0; i < mesh.num_vertices(); ++i) offsets[i + 1] += offsets[i];
+    faces.resize(offsets.back());
+    std::vector<int> fill(offsets.begin(), offsets.end() - 1);
+    for (int f = 0; f < mesh.num_faces(); ++f)
+      for (int v : mesh.faces[f]) faces[fill[v]++] = f;
+  }
+};
+
+using Polygon = std::vector<Eigen::Vector2d>;
+
+// Keeps the part of `poly` strictly left of the directed line a -> b (Sutherland-Hodgman).
+Polygon clip_left_of(const Polygon& poly, const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+  Polygon out;
+  const Eigen::Vector2d d = b - a;
+  auto side = [&](const Eigen::Vector2d& p) { return d.x() * (p.y() - a.y()) - d.y() * (p.x() - a.x()); };
+  for (size_t i = 0; i < poly.size(); ++i) {
+    const Eigen::Vector2d &p = poly[i], &q = poly[(i + 1) % poly.size()];
+    const double sp = side(p), sq = side(q);
+    if (sp > 0) out.push_back(p);
+    if ((sp > 0) != (sq > 0) && sp != sq) out.push_back(p + (sp / (sp - sq)) * (q - p));
+  }
+  return out;
+}
+
+Eigen::Vector2d polygon_centroid(const Polygon& poly, double* area) {
+  double a = 0;
+  Eigen::Vector2d c = Eigen::Vector2d::Zero();
+  for (size_t i = 0; i < poly.size(); ++i) {
+    const Eigen::Vector2d &p = poly[i], &q = poly[(i + 1) % poly.size()];
+    const double cross = p.x() * q.y() - q.x() * p.y();
+    a += cross;
+    c += cross * (p + q);
+  }
+  *area = 0.5 * a;
+  return std::abs(a) > 0 ? Eigen::Vector2d(c / (3.0 * a)) : poly.front();
+}
+
+// The kernel of v's one-ring: where v can sit with every incident face counter-clockwise.
+// Returns false when it is empty (the ring itself is tangled).
+bool place_in_kernel(const TriMesh& mesh, const VertexFaces& incident, int v, std::vector<Eigen::Vector2d>& uv) {
+  Eigen::Vector2d lo = uv[v], hi = uv[v];
+  for (int e = incident.offsets[v]; e < incident.offsets[v + 1]; ++e)
+    for (int w : mesh.faces[incident.faces[e]]) lo = lo.cwiseMin(uv[w]), hi = hi.cwiseMax(uv[w]);
+  Polygon kernel{lo, {hi.x(), lo.y()}, hi, {lo.x(), hi.y()}};
+  for (int e = incident.offsets[v]; e < incident.offsets[v + 1] && kernel.size() >= 3; ++e) {
+    const auto& f = mesh.faces[incident.faces[e]];
+    const int k = f[0] == v ? 0 : f[1] == v ? 1 : 2;
+    kernel = clip_left_of(kernel, uv[f[(k + 1) % 3]], uv[f[(k + 2) % 3]]);
+  }
+  if (kernel.size() < 3) return false;
+  double area = 0;
+  const Eigen::Vector2d c = polygon_centroid(kernel, &area);
+  if (!(area > 0)) return false;
+  uv[v] = c;
+  return true;
+}
+
+}  // namespace
+
+// Untangling by moving each vertex of an inverted face into the kernel of its one-ring
+// (Gauss-Seidel sweeps, growing the region while folds remain); where a ring is itself tangled
+// the vertex falls back to the mean of its ring so the neighbours can sort out first.
 UntangleResult untangle(const TriMesh& mesh, const std::vector<char>& is_boundary,
                         std::vector<Eigen::Vector2d>& uv, int max_rounds) {
   UntangleResult result;
@@ -49,40 +119,33 @@ UntangleResult untangle(const TriMesh& mesh, const std::vector<char>& is_boundar
   result.inverted_before = static_cast<int>(bad.size());
   if (bad.empty()) return result;
 
-  // One-ring neighbours as a flat adjacency (built once; only touched vertices are moved).
+  const VertexFaces incident(mesh);
   const int n = mesh.num_vertices();
-  std::vector<int> offsets(n + 1, 0), ring;
-  for (const auto& f : mesh.faces)
-    for (int k = 0; k < 3; ++k) offsets[f[k] + 1] += 2;
-  for (int i = 0; i < n; ++i) offsets[i + 1] += offsets[i];
-  ring.resize(offsets[n]);
-  std::vector<int> fill(offsets.begin(), offsets.end() - 1);
-  for (const auto& f : mesh.faces)
-    for (int k = 0; k < 3; ++k) {
-      ring[fill[f[k]]++] = f[(k + 1) % 3];
-      ring[fill[f[k]]++] = f[(k + 2) % 3];
-    }
-
   std::vector<char> marked(n, 0);
   std::vector<int> active;
   while (!bad.empty() && result.rounds < max_rounds) {
     ++result.rounds;
-    // Grow the moved region with the rounds so stubborn folds get more room.
     active.clear();
     for (int f : bad)
       for (int v : mesh.faces[f])
         if (!is_boundary[v] && !marked[v]) marked[v] = 1, active.push_back(v);
-    const int grow = result.rounds / 10;
+    const int grow = result.rounds / 5;  // stubborn folds get a wider region to move in
     for (int g = 0; g < grow; ++g) {
       const size_t count = active.size();
       for (size_t a = 0; a < count; ++a)
-        for (int e = offsets[active[a]]; e < offsets[active[a] + 1]; ++e)
-          if (int w = ring[e]; !is_boundary[w] && !marked[w]) marked[w] = 1, active.push_back(w);
+        for (int e = incident.offsets[active[a]]; e < incident.offsets[active[a] + 1]; ++e)
+          for (int w : mesh.faces[incident.faces[e]])
+            if (!is_boundary[w] && !marked[w]) marked[w] = 1, active.push_back(w);
     }
     for (int v : active) {
-      Eigen::Vector2d sum = Eigen::Vector2d::Zero();
-      for (int e = offsets[v]; e < offsets[v + 1]; ++e) sum += uv[ring[e]];
-      uv[v] = sum / (offsets[v + 1] - offsets[v]);
+      if (!place_in_kernel(mesh, incident, v, uv)) {
+        Eigen::Vector2d sum = Eigen::Vector2d::Zero();
+        int count = 0;
+        for (int e = incident.offsets[v]; e < incident.offsets[v + 1]; ++e)
+          for (int w : mesh.faces[incident.faces[e]])
+            if (w != v) sum += uv[w], ++count;
+        uv[v] = sum / count;
+      }
       marked[v] = 0;
     }
     bad = non_positive_faces(mesh.faces, uv);

@@ -7,6 +7,7 @@
 #include "core/mesh/topology.h"
 #include "core/mesh/validate.h"
 #include "core/pipeline/boundary_conform.h"
+#include "core/pipeline/brenier_positions.h"
 #include "core/pipeline/fidelity.h"
 
 namespace otquad {
@@ -27,8 +28,8 @@ std::string describe(const std::vector<FieldError>& errors) {
 }
 
 // The field in the numbering of the refined mesh: vertex-centred bumps become explicit centres,
-// vertex_scale follows the compaction, and an added (edge-midpoint) vertex takes the mean factor
-// of its edge's ends.
+// vertex_scale follows the compaction, and an added vertex (on an edge of the input) takes the
+// factor interpolated along that edge.
 DensityField field_on_refined_mesh(const DensityField& field, const PolygonSoup& soup,
                                    const std::vector<int>& input_vertex, const RectangleMap& map) {
   DensityField out = field;
@@ -39,7 +40,8 @@ DensityField field_on_refined_mesh(const DensityField& field, const PolygonSoup&
     for (int i = 0; i < map.num_input_vertices; ++i) out.vertex_scale[i] = field.vertex_scale[input_vertex[i]];
     for (size_t k = 0; k < map.added_vertex_parents.size(); ++k) {
       const auto [a, b] = map.added_vertex_parents[k];
-      out.vertex_scale[map.num_input_vertices + k] = 0.5 * (out.vertex_scale[a] + out.vertex_scale[b]);
+      const double t = map.added_vertex_weights[k];
+      out.vertex_scale[map.num_input_vertices + k] = (1 - t) * out.vertex_scale[a] + t * out.vertex_scale[b];
     }
   }
   return out;
@@ -143,7 +145,6 @@ PipelineResult run_pipeline(const PolygonSoup& soup, const PipelineSpec& spec,
       const auto uv = conform(centroids, nullptr);
       snapshots.write(it.iteration, pull_back_grid(map.mesh, uv, domain, map.sides, nx, ny));
     };
-  report_progress(progress, {"ot", 0, 0});
   const OtResult ot = solve_semi_discrete_ot(prepared.problem, spec.solver, progress, stop, hook);
   report.seconds.ot = ot_timer.seconds();
   report.ot_iterations = static_cast<int>(ot.trace.size());
@@ -162,7 +163,11 @@ PipelineResult run_pipeline(const PolygonSoup& soup, const PipelineSpec& spec,
   Timer quad_timer;
   report_progress(progress, {"quads", 0, 0});
   UntangleResult untangled;
-  std::vector<Eigen::Vector2d> uv = conform(ot.centroids, &untangled);
+  std::vector<Eigen::Vector2d> uv =
+      conform(spec.placement == VertexPlacement::brenier ? brenier_positions(map.mesh, prepared.problem.points, ot.weights)
+                                                         : ot.centroids,
+              &untangled);
+  report.placement = spec.placement == VertexPlacement::brenier ? "brenier" : "centroid";
   report.inverted_before_repair = untangled.inverted_before;
   report.inverted_after_repair = untangled.inverted_after;
   if (untangled.inverted_after > 0)
@@ -183,6 +188,7 @@ PipelineResult run_pipeline(const PolygonSoup& soup, const PipelineSpec& spec,
   result.trace.conformal = map.report;
   result.trace.ot = ot.trace;
   result.mesh = map.mesh;
+  result.sides = map.sides;
   result.uv = std::move(uv);
   result.rho = std::move(prepared.rho);
   report.seconds.total = total.seconds();

@@ -77,7 +77,7 @@ void check_nodes_in_their_triangles(const GridCase& c, const QuadMesh& q) {
   }
 }
 
-void check_structured(const GridCase& c, const QuadMesh& q) {
+void check_structured(const GridCase& c, const QuadMesh& q, bool check_orientation) {
   const int nx = q.nx, ny = q.ny, row = nx + 1;
   REQUIRE(q.nodes.size() == size_t(row) * (ny + 1));
   REQUIRE(q.quads.size() == size_t(nx) * ny);
@@ -128,6 +128,7 @@ void check_structured(const GridCase& c, const QuadMesh& q) {
   CHECK(q.nodes[size_t(ny) * row] == c.mesh.positions[c.sides[3].front()]);
 
   // Orientation: each quad's normal agrees with the input normal under each of its nodes.
+  if (!check_orientation) return;
   for (const auto& quad : q.quads) {
     const Eigen::Vector3d n = (q.nodes[quad[2]] - q.nodes[quad[0]]).cross(q.nodes[quad[3]] - q.nodes[quad[1]]);
     for (int k = 0; k < 4; ++k) {

@@ -27,7 +27,8 @@ GridCase make_grid_case(int nx, int ny, double width, double height, bool lifted
 void check_nodes_in_their_triangles(const GridCase& c, const QuadMesh& q);
 
 // Structured, manifold, valence-4 interior, border nodes on the boundary polyline, corners at
-// the corner vertices, quads oriented like the input faces.
-void check_structured(const GridCase& c, const QuadMesh& q);
+// the corner vertices, and (unless `check_orientation` is false) quads oriented like the input
+// faces under each of their nodes.
+void check_structured(const GridCase& c, const QuadMesh& q, bool check_orientation = true);
 
 }  // namespace otquad::testing

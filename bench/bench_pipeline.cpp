@@ -1,0 +1,65 @@
+// The whole `otquad run` job on one mesh, timed per stage, as one markdown table row.
+// Usage: bench_pipeline MESH [--bump AMPLITUDE] [--tolerance T] [--quads N] [--header]
+// --bump puts a Gaussian bump on the most protruding vertex (the nose of a face scan), sigma 8%
+// of the bounding diagonal, so rho goes from 1 to 1 + AMPLITUDE. Run one mesh per process so the
+// peak memory column belongs to that run (bench/pipeline_table.sh does this).
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <string>
+
+#include "bench/bench_support.h"
+#include "core/common/errors.h"
+#include "core/mesh/mesh_io.h"
+#include "core/pipeline/pipeline.h"
+#include "core/quad/quad_mesh.h"
+#include "tests/support/landmarks.h"
+
+using namespace otquad;
+
+int main(int argc, char** argv) {
+  if (argc < 2) {
+    std::fprintf(stderr, "usage: bench_pipeline MESH [--bump A] [--tolerance T] [--quads N] [--header]\n");
+    return 1;
+  }
+  std::string mesh_path;
+  double bump = 0, tolerance = 1e-3;
+  int quads = 4000;
+  bool header = false;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--bump" && i + 1 < argc) bump = std::atof(argv[++i]);
+    else if (a == "--tolerance" && i + 1 < argc) tolerance = std::atof(argv[++i]);
+    else if (a == "--quads" && i + 1 < argc) quads = std::atoi(argv[++i]);
+    else if (a == "--header") header = true;
+    else mesh_path = a;
+  }
+  if (header) {
+    std::printf("| mesh | V | rho max | tol | load s | check s | conformal s | OT s | quads s | write s | total s | OT its/evals | slope | R^2 | fig-9 std | min SJ | peak MiB |\n");
+    std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  }
+  if (mesh_path.empty()) return 0;
+  try {
+    PolygonSoup soup;
+    const double load = bench::seconds_of([&] { soup = read_polygon_soup(mesh_path); });
+    PipelineSpec spec;
+    spec.solver.tolerance = tolerance;
+    spec.quads.target_count = quads;
+    if (bump != 0) spec.density.bumps.push_back(testing::nose_bump(soup, bump));
+    PipelineResult result;
+    const double run = bench::seconds_of([&] { result = run_pipeline(soup, spec); });
+    const auto out = std::filesystem::temp_directory_path() / "otquad_bench_pipeline.obj";
+    const double write = bench::seconds_of([&] { write_quad_mesh(out.string(), result.quads); });
+    std::filesystem::remove(out);
+    const auto& r = result.report;
+    std::printf("| %s | %d | %.3g | %.0e | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %d/%d | %.3f | %.3f | %.4f | %.3f | %.0f |\n",
+                std::filesystem::path(mesh_path).filename().c_str(), soup.num_vertices(), r.rho_max, tolerance, load,
+                r.seconds.check, r.seconds.conformal, r.seconds.ot, r.seconds.quads, write, load + run + write,
+                r.ot_iterations, r.ot_evaluations, r.density_fidelity.slope, r.density_fidelity.r_squared,
+                r.area_fidelity.after_ot.std, r.quality.scaled_jacobian.min, bench::peak_rss_mib());
+  } catch (const std::exception& e) {
+    std::printf("| %s | failed: %s |\n", std::filesystem::path(mesh_path).filename().c_str(), e.what());
+    return 2;
+  }
+  return 0;
+}

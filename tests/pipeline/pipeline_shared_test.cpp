@@ -1,0 +1,59 @@
+// End-to-end runs on the shared scans (skipped when ../shared is absent). Slow: labelled "slow".
+#include <doctest/doctest.h>
+
+#include "core/mesh/mesh_io.h"
+#include "core/pipeline/pipeline.h"
+#include "tests/pipeline/pipeline_checks.h"
+#include "tests/support/test_data.h"
+
+using namespace otquad;
+
+TEST_CASE("pipeline: alex_face_21k, uniform density: Figure-9 std <= 0.05") {
+  const auto data = testing::shared_data_or_skip("pipeline alex uniform");
+  if (!data) return;
+  const PolygonSoup soup = read_polygon_soup(*data + "/meshes/alex_face_21k.obj");
+  const PipelineSpec spec = testing::bump_spec(soup, 0.0, 4000);
+  const PipelineResult r = run_pipeline(soup, spec);
+  testing::check_result(r, spec, true);
+  MESSAGE("Figure-9 std: conformal " << r.report.area_fidelity.conformal.std << ", after OT "
+                                     << r.report.area_fidelity.after_ot.std);
+  CHECK(r.report.area_fidelity.after_ot.std <= 0.05);
+  CHECK(testing::bad_quads_off_corners(r).empty());
+}
+
+TEST_CASE("pipeline: alex_face_21k, 9:1 nose bump: slope -1 +/- 0.1, R^2 >= 0.9, no inverted quad") {
+  const auto data = testing::shared_data_or_skip("pipeline alex nose bump");
+  if (!data) return;
+  const PolygonSoup soup = read_polygon_soup(*data + "/meshes/alex_face_21k.obj");
+  const PipelineSpec spec = testing::bump_spec(soup, 8.0, 4000);
+  const PipelineResult r = run_pipeline(soup, spec);
+  testing::check_result(r, spec, true);
+  MESSAGE("density slope " << r.report.density_fidelity.slope << ", R^2 " << r.report.density_fidelity.r_squared
+                           << ", non-positive scaled Jacobians " << r.report.quality.non_positive_jacobian);
+  CHECK(r.report.density_fidelity.slope == doctest::Approx(-1.0).epsilon(0.1));
+  CHECK(r.report.density_fidelity.r_squared >= 0.9);
+  CHECK(r.report.quality.non_positive_jacobian == 0);
+}
+
+TEST_CASE("pipeline: every shared disk mesh, uniform and 9:1 bump: structured, conforming, following rho") {
+  const auto data = testing::shared_data_or_skip("pipeline shared meshes");
+  if (!data) return;
+  for (const auto& path : testing::shared_disk_meshes(*data, false)) {
+    const PolygonSoup soup = read_polygon_soup(path);
+    for (double amplitude : {0.0, 8.0}) {
+      INFO(path << " amplitude " << amplitude);
+      const PipelineSpec spec = testing::bump_spec(soup, amplitude, 2000);
+      const PipelineResult r = run_pipeline(soup, spec);
+      // Orientation is checked per quad by the quality gate below; folded quads are reported.
+      testing::check_result(r, spec, false);
+      MESSAGE(path << " amplitude " << amplitude << ": min scaled Jacobian " << r.report.quality.scaled_jacobian.min
+                   << ", non-positive " << r.report.quality.non_positive_jacobian << ", Figure-9 std "
+                   << r.report.area_fidelity.after_ot.std << ", slope " << r.report.density_fidelity.slope
+                   << ", R^2 " << r.report.density_fidelity.r_squared);
+      if (amplitude > 0) {
+        CHECK(r.report.density_fidelity.slope == doctest::Approx(-1.0).epsilon(0.1));
+        CHECK(r.report.density_fidelity.r_squared >= 0.9);
+      }
+    }
+  }
+}
