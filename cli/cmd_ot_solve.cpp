@@ -7,6 +7,7 @@
 
 #include "cli/args.h"
 #include "cli/commands.h"
+#include "codec/report_json.h"
 #include "core/common/errors.h"
 #include "core/common/timer.h"
 #include "core/ot/ot_problem_io.h"
@@ -22,32 +23,6 @@ T parse_number(const std::string& option, const std::string& text) {
   if (ec != std::errc() || end != text.data() + text.size())
     throw UsageError{"option " + option + " expects a number, got '" + text + "'"};
   return value;
-}
-
-// The trace encoder lives here until the lead moves it into codec/report_json.cpp.
-nlohmann::json trace_json(const OtProblem& problem, const OtOptions& options, const OtResult& result) {
-  nlohmann::json iterations = nlohmann::json::array();
-  for (const OtIteration& it : result.trace)
-    iterations.push_back({{"iteration", it.iteration},
-                          {"max_rel_error", it.max_rel_error},
-                          {"l1_rel_error", it.l1_rel_error},
-                          {"step", it.step},
-                          {"halvings", it.halvings},
-                          {"min_cell_over_target", it.min_cell_over_target},
-                          {"empty_cells", it.empty_cells},
-                          {"seconds", it.seconds}});
-  return {{"points", problem.points.size()},
-          {"tolerance", options.tolerance},
-          {"converged", result.converged},
-          {"stalled", result.stalled},
-          {"initial_max_rel_error", result.initial_max_rel_error},
-          {"evaluations", result.evaluations},
-          {"analyses", result.analyses},
-          {"seconds", result.seconds},
-          {"triangulation_seconds", result.triangulation_seconds},
-          {"integration_seconds", result.integration_seconds},
-          {"factorization_seconds", result.factorization_seconds},
-          {"iterations", std::move(iterations)}};
 }
 
 }  // namespace
@@ -72,7 +47,7 @@ int ot_solve_command(const Args& args) {
 
   if (auto trace_path = parsed.value("--trace")) {
     std::ofstream out(*trace_path);
-    out << trace_json(problem, options, result).dump(2) << '\n';
+    out << codec::to_json(result, problem, options).dump(2) << '\n';
     if (!out) throw InputError("io-error", "cannot write the trace '" + *trace_path + "'");
   }
   const double final_error = result.trace.empty() ? result.initial_max_rel_error : result.trace.back().max_rel_error;

@@ -40,6 +40,23 @@ json to_json(const OtIteration& it) {
           {"seconds", it.seconds}};
 }
 
+json to_json(const OtResult& result, const OtProblem& problem, const OtOptions& options) {
+  json iterations = json::array();
+  for (const OtIteration& it : result.trace) iterations.push_back(to_json(it));
+  return {{"points", problem.points.size()},
+          {"tolerance", options.tolerance},
+          {"converged", result.converged},
+          {"stalled", result.stalled},
+          {"initial_max_rel_error", result.initial_max_rel_error},
+          {"evaluations", result.evaluations},
+          {"analyses", result.analyses},
+          {"seconds", result.seconds},
+          {"triangulation_seconds", result.triangulation_seconds},
+          {"integration_seconds", result.integration_seconds},
+          {"factorization_seconds", result.factorization_seconds},
+          {"iterations", std::move(iterations)}};
+}
+
 json to_json(const QuadQuality& q) {
   return {{"scaled_jacobian", to_json(q.scaled_jacobian)},
           {"non_positive_jacobian", q.non_positive_jacobian},

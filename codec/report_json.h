@@ -10,6 +10,8 @@ namespace otquad::codec {
 nlohmann::json to_json(const Summary& summary);
 nlohmann::json to_json(const ConformalReport& report);
 nlohmann::json to_json(const OtIteration& record);
+// A bare OT solve (`otquad ot-solve`): the run's totals and one record per Newton iteration.
+nlohmann::json to_json(const OtResult& result, const OtProblem& problem, const OtOptions& options);
 nlohmann::json to_json(const QuadQuality& quality);
 nlohmann::json to_json(const PipelineReport& report);
 nlohmann::json to_json(const PipelineTrace& trace);
