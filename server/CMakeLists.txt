@@ -1,6 +1,6 @@
 # otquad-server: the HTTP job service. Only server/http/ includes cpp-httplib.
 find_package(PkgConfig REQUIRED)
-pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET GLOBAL cpp-httplib)
 find_package(SQLite3 REQUIRED)
 find_package(spdlog REQUIRED)
 

@@ -1,1 +1,12 @@
-# Tests of server/ (added with the stage's implementation).
+# Tests of server/: unit tests of its parts, the assembled service in-process with a fake
+# pipeline, the contract in proto/, and black-box runs of the real otquad-server binary.
+
+add_library(otquad_server_test_support STATIC raw_http.cpp)
+target_include_directories(otquad_server_test_support PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(otquad_server_test_support PRIVATE otquad_flags)
+
+otquad_test(server_components_test server_components_test.cpp)
+target_link_libraries(server_components_test PRIVATE otquad_server_lib)
+
+otquad_test(server_app_test server_app_test.cpp)
+target_link_libraries(server_app_test PRIVATE otquad_server_lib otquad_server_test_support PkgConfig::HTTPLIB)
