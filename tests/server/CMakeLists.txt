@@ -10,3 +10,11 @@ target_link_libraries(server_components_test PRIVATE otquad_server_lib)
 
 otquad_test(server_app_test server_app_test.cpp)
 target_link_libraries(server_app_test PRIVATE otquad_server_lib otquad_server_test_support PkgConfig::HTTPLIB)
+
+add_library(otquad_schema_check STATIC schema_check.cpp)
+target_include_directories(otquad_schema_check PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(otquad_schema_check PUBLIC nlohmann_json::nlohmann_json PRIVATE valijson otquad_flags)
+target_compile_definitions(otquad_schema_check PRIVATE OTQUAD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+otquad_test(proto_test proto_test.cpp)
+target_link_libraries(proto_test PRIVATE otquad_schema_check)
