@@ -14,8 +14,8 @@ build_pkgs=(
   curl ca-certificates
 )
 runtime_pkgs=(
-  libopenmesh9.0 libcholmod3 libopenblas0-pthread libtbb12 libgmp10 libmpfr6
-  libcpp-httplib0.11 libspdlog1.10 libsqlite3-0 zlib1g ca-certificates curl
+  libopenmesh1 libcholmod3 libopenblas0-pthread libtbb12 libgmp10 libmpfr6
+  libcpp-httplib0.11 libspdlog1.10 libfmt9 libsqlite3-0 zlib1g ca-certificates curl
 )
 
 pkgs=("${build_pkgs[@]}")

@@ -19,6 +19,7 @@
 #include "server/artifacts.h"
 #include "server/ids.h"
 #include "tests/server/raw_http.h"
+#include "tests/server/schema_check.h"
 
 using namespace otquad::server;
 using nlohmann::json;
@@ -164,6 +165,7 @@ TEST_CASE("app: submit, poll, result in each format, trace, report, list") {
   CHECK(r->get_header_value("Location") == "/v1/jobs/" + id);
   CHECK(job["state"] == "queued");
   CHECK(job["input"]["vertices"] == 3);
+  CHECK(otquad::testing::schema_errors("job", job).empty());
 
   auto early = c.Get("/v1/jobs/" + id + "/result");
   json done = wait_state(c, id, "succeeded");
@@ -172,6 +174,7 @@ TEST_CASE("app: submit, poll, result in each format, trace, report, list") {
   CHECK(done["progress"]["stage"] == "ot");
   CHECK(done["progress"]["iteration"] == 3);
   CHECK(done["timings"]["running_s"].is_number());
+  CHECK(otquad::testing::schema_errors("job", done).empty());
   for (const char* f : {"obj", "vtk", "msh", "inp"}) {
     auto res = c.Get("/v1/jobs/" + id + "/result?format=" + f);
     REQUIRE(res);
@@ -236,6 +239,7 @@ TEST_CASE("app: the per-job deadline fails the job with time_limit_exceeded") {
   json j = wait_state(c, id, "failed", 10000);
   CHECK(j["state"] == "failed");
   CHECK(j["failure"]["code"] == "time_limit_exceeded");
+  CHECK(otquad::testing::schema_errors("job", j).empty());
 }
 
 TEST_CASE("app: limits and bad input answer before or without running anything") {
@@ -271,6 +275,9 @@ TEST_CASE("app: limits and bad input answer before or without running anything")
   auto invalid = submit(c, kSmallMesh, R"({"bad": 1})");
   CHECK(invalid->status == 422);
   CHECK(body(invalid)["errors"][0]["pointer"] == "/bad");
+  for (const auto* r : {&malformed, &invalid})
+    CHECK(otquad::testing::schema_errors("problem", body(*r)).empty());
+  CHECK(otquad::testing::schema_errors("problem", json::parse(big.body)).empty());
   CHECK(submit(c, kSmallMesh + "v 2 2 2\n")->status == 413);  // 4 vertices > 2
   CHECK(submit(c, "iterations=1 sleep_ms=1\nv 0 0 0\n")->status == 202);
   CHECK(c.Get("/nowhere")->status == 404);
