@@ -1,7 +1,6 @@
 #include "server/pipeline_binding.h"
 
 #include <algorithm>
-#include <variant>
 
 #include "codec/report_json.h"
 #include "codec/spec_json.h"
@@ -76,14 +75,14 @@ Admission check_upload_with_core(const std::string& mesh_bytes, const std::strin
     a.detail = "the `spec` part is not valid JSON";
     return a;
   }
-  auto parsed = codec::parse_spec(doc);
-  if (auto* errors = std::get_if<codec::SpecErrors>(&parsed)) {
+  codec::SpecParse parsed = codec::parse_spec(doc);
+  if (!parsed.spec) {
     a.error = ErrorCode::invalid_spec;
-    a.detail = "the density spec breaks " + std::to_string(errors->size()) + " rule(s)";
-    a.extra = {{"errors", errors_json(*errors)}};
+    a.detail = "the density spec breaks " + std::to_string(parsed.errors.size()) + " rule(s)";
+    a.extra = {{"errors", errors_json(parsed.errors)}};
     return a;
   }
-  const PipelineSpec& spec = std::get<PipelineSpec>(parsed);
+  const PipelineSpec& spec = *parsed.spec;
 
   PolygonSoup soup;
   try {
@@ -133,10 +132,9 @@ Admission check_upload_with_core(const std::string& mesh_bytes, const std::strin
 RunSummary run_job_with_pipeline(const Job& job, const fs::path& dir, const ProgressSink& progress,
                                  std::stop_token stop) {
   PolygonSoup soup = read_polygon_soup_from_memory(read_file(dir / job.mesh_file), job.mesh_file);
-  auto parsed = codec::parse_spec(read_file(dir / "spec.json"));
-  if (auto* errors = std::get_if<codec::SpecErrors>(&parsed))
-    throw InputError("invalid-spec", codec::describe(*errors));
-  PipelineResult result = run_pipeline(soup, std::get<PipelineSpec>(parsed), progress, stop);
+  codec::SpecParse parsed = codec::parse_spec(read_file(dir / "spec.json"));
+  if (!parsed.spec) throw InputError("invalid-spec", codec::describe(parsed.errors));
+  PipelineResult result = run_pipeline(soup, *parsed.spec, progress, stop);
 
   // Quad files are written by core under their final extension, so into a scratch folder first.
   fs::path scratch = dir / ".partial";
