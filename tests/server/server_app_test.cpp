@@ -501,3 +501,21 @@ TEST_CASE("app: 4 clients x 20 jobs: all finish, none lost, none run twice") {
   std::lock_guard lock(g_runs_mutex);
   for (const auto& id : ids) CHECK(g_runs[id] == 1);
 }
+
+TEST_CASE("app: retention removes finished jobs and their folders") {
+  ServerConfig cfg;
+  cfg.retention_s = 1;
+  Service s(cfg);
+  auto c = s.client();
+  std::string id = body(submit(c, kSmallMesh))["id"];
+  REQUIRE(wait_state(c, id, "succeeded")["state"] == "succeeded");
+  fs::path folder = s.dir / "jobs" / id;
+  CHECK(fs::exists(folder));
+  int status = 200;
+  for (int i = 0; i < 100 && status == 200; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    status = c.Get("/v1/jobs/" + id)->status;
+  }
+  CHECK(status == 404);
+  CHECK_FALSE(fs::exists(folder));
+}
