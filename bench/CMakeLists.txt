@@ -7,4 +7,4 @@ target_link_libraries(bench_mesh_io PRIVATE otquad_mesh otquad_flags)
 target_compile_definitions(bench_mesh_io PRIVATE OTQUAD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 add_executable(bench_quad bench_quad.cpp)
-target_link_libraries(bench_quad PRIVATE otquad_quad otquad_flags)
+target_link_libraries(bench_quad PRIVATE otquad_quad otquad_render otquad_flags)
