@@ -1,7 +1,9 @@
 // otquad-server: wires configuration, the core pipeline and the service together (nothing else).
-#include <pthread.h>
+#include <fcntl.h>
 #include <signal.h>
+#include <unistd.h>
 
+#include <cerrno>
 #include <cstdlib>
 #include <iostream>
 #include <thread>
@@ -12,14 +14,29 @@
 #include "server/config.h"
 #include "server/pipeline_binding.h"
 
+namespace {
+
+// SIGTERM/SIGINT -> one byte on this pipe, read by the shutdown thread. Not sigwait with blocked
+// signals: OpenBLAS starts its thread pool in a library constructor before main, so those threads
+// keep the signals unblocked and a blocked-mask scheme lets the default action kill the process.
+int g_signal_pipe[2] = {-1, -1};
+
+extern "C" void on_stop_signal(int sig) {
+  unsigned char byte = static_cast<unsigned char>(sig);
+  [[maybe_unused]] ssize_t n = ::write(g_signal_pipe[1], &byte, 1);  // async-signal-safe
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
   using namespace otquad::server;
-  // Signals go to one thread (sigwait) only: block them before any thread starts.
-  sigset_t signals;
-  sigemptyset(&signals);
-  sigaddset(&signals, SIGTERM);
-  sigaddset(&signals, SIGINT);
-  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+  if (::pipe2(g_signal_pipe, O_CLOEXEC) != 0) return 1;
+  struct sigaction action {};
+  action.sa_handler = on_stop_signal;
+  sigemptyset(&action.sa_mask);
+  action.sa_flags = SA_RESTART;
+  sigaction(SIGTERM, &action, nullptr);
+  sigaction(SIGINT, &action, nullptr);
   signal(SIGPIPE, SIG_IGN);
 
   ConfigResult parsed = parse_config(std::vector<std::string>(argv + 1, argv + argc), [](const std::string& name) {
@@ -38,14 +55,15 @@ int main(int argc, char** argv) {
       return 1;
     }
     std::jthread signal_thread([&] {
-      int sig = 0;
-      sigwait(&signals, &sig);
-      spdlog::info("signal {} received", sig);
+      unsigned char sig = 0;
+      while (::read(g_signal_pipe[0], &sig, 1) < 0 && errno == EINTR) {
+      }
+      if (sig != 0) spdlog::info("signal {} received", static_cast<int>(sig));
       app.shutdown();
     });
     app.run();
-    // The listener also stops without a signal (fatal socket error): wake the signal thread.
-    pthread_kill(signal_thread.native_handle(), SIGTERM);
+    // The listener also stops without a signal (fatal socket error): wake the shutdown thread.
+    on_stop_signal(0);
   } catch (const std::exception& e) {
     spdlog::critical("otquad-server cannot start: {}", e.what());
     return 1;

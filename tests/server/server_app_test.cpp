@@ -5,6 +5,7 @@
 #include <doctest/doctest.h>
 #include <httplib.h>
 
+#include <csignal>
 #include <atomic>
 #include <filesystem>
 #include <fstream>
@@ -27,6 +28,10 @@ namespace fs = std::filesystem;
 
 namespace {
 
+const bool kIgnoreSigpipe = [] {
+  ::signal(SIGPIPE, SIG_IGN);  // refused uploads close the connection under the client
+  return true;
+}();
 std::mutex g_runs_mutex;
 std::map<std::string, int> g_runs;  // job id -> times the runner started it
 

@@ -11,6 +11,8 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <cmath>
+#include <cstdio>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
@@ -33,6 +35,11 @@ using otquad::testing::schema_errors;
 namespace {
 
 using Clock = std::chrono::steady_clock;
+// The server closes connections it refuses mid-upload; the client must see an error, not die.
+const bool kIgnoreSigpipe = [] {
+  ::signal(SIGPIPE, SIG_IGN);
+  return true;
+}();
 // Generous for ASan builds on a shared 2-core machine, but bounded.
 constexpr int kJobTimeoutMs = 90'000;
 
@@ -149,10 +156,32 @@ const std::string& sample_mesh() {
 
 // ~1 s per job on the bundled 5k face.
 const std::string kQuickSpec = R"({"quads": {"target_count": 400}})";
-// Many Newton steps with a far tolerance and many quads: long enough to cancel, kill or drain.
+// A 63k-vertex curved grid with a sharp bump: ~0.5 s per Newton step, several seconds in all
+// (long enough to cancel, kill or drain while it iterates).
+const std::string& grid_mesh() {
+  static const std::string text = [] {
+    const int n = 250;
+    std::string out;
+    char line[96];
+    for (int j = 0; j <= n; ++j)
+      for (int i = 0; i <= n; ++i) {
+        double x = double(i) / n, y = 0.8 * j / n;
+        std::snprintf(line, sizeof line, "v %.6f %.6f %.6f\n", x, y, 0.1 * std::sin(3 * x) * std::cos(2 * y));
+        out += line;
+      }
+    for (int j = 0; j < n; ++j)
+      for (int i = 0; i < n; ++i) {
+        int a = j * (n + 1) + i + 1, b = a + 1, c = a + n + 2, d = a + n + 1;
+        std::snprintf(line, sizeof line, "f %d %d %d\nf %d %d %d\n", a, b, c, a, c, d);
+        out += line;
+      }
+    return out;
+  }();
+  return text;
+}
 const std::string kSlowSpec =
-    R"({"density": {"base": 1, "bumps": [{"center": [0, 0, 0], "sigma": 0.02, "amplitude": 400}]},
-        "quads": {"target_count": 400000}, "solver": {"tolerance": 1e-9, "max_iterations": 10000}})";
+    R"({"density": {"bumps": [{"center": [0.5, 0.4, 0], "sigma": 0.03, "amplitude": 200}]},
+        "quads": {"target_count": 400}})";
 
 httplib::Result submit(httplib::Client& c, const std::string& spec, const std::string& mesh = sample_mesh(),
                        const std::string& filename = "human_face_5k.obj") {
@@ -167,7 +196,7 @@ json body(const httplib::Result& r) {
 }
 
 std::string submit_id(httplib::Client& c, const std::string& spec) {
-  auto r = submit(c, spec);
+  auto r = spec == kSlowSpec ? submit(c, spec, grid_mesh(), "grid.obj") : submit(c, spec);
   REQUIRE(r);
   REQUIRE_MESSAGE(r->status == 202, r->body);
   return body(r)["id"];
@@ -347,9 +376,9 @@ TEST_CASE("system: kill -9 during a running job, restart on the same data: nothi
     auto c = server.client();
     done = submit_id(c, kQuickSpec);
     REQUIRE(wait_for(c, done, "succeeded")["state"] == "succeeded");
-    victim = submit_id(c, kQuickSpec);
+    victim = submit_id(c, kSlowSpec);
     waiting = submit_id(c, kQuickSpec);
-    json r = wait_for(c, victim, "running");
+    json r = wait_iterating(c, victim);
     REQUIRE(r["state"] == "running");
     server.signal(SIGKILL);
     server.wait_exit(10000);
