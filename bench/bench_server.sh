@@ -27,10 +27,14 @@ idle_rss_kb=$(awk '/VmRSS/ {print $2}' /proc/$pid/status)
 
 now() { date +%s.%N; }
 # 1. CLI vs service on the same job (best of 3 each).
-cli_best=1e9; svc_best=1e9; run_best=1e9
-for _ in 1 2 3; do
-  t0=$(now); "$cli" run "$mesh" --spec "$work/spec.json" -o "$work/cli.obj" >/dev/null; t1=$(now)
-  cli_best=$(echo "$t1 - $t0" | bc -l | awk -v b=$cli_best '{print ($1<b)?$1:b}')
+cli_best=1e9; svc_best=1e9; run_best=1e9; core_best=1e9
+have_cli=1
+"$cli" run "$mesh" --spec "$work/spec.json" -o "$work/cli.obj" >/dev/null 2>&1 || have_cli=0
+for _ in $(seq "${RUNS:-3}"); do
+  if [[ $have_cli == 1 ]]; then
+    t0=$(now); "$cli" run "$mesh" --spec "$work/spec.json" -o "$work/cli.obj" >/dev/null; t1=$(now)
+    cli_best=$(echo "$t1 - $t0" | bc -l | awk -v b=$cli_best '{print ($1<b)?$1:b}')
+  fi
   t0=$(now)
   id=$(curl -fs -F "mesh=@$mesh" -F "spec=<$work/spec.json" "$base/v1/jobs" | /usr/bin/python3 -c 'import json,sys; print(json.load(sys.stdin)["id"])')
   # The event stream ends with the job (no polling delay in the measurement).
@@ -40,8 +44,13 @@ for _ in 1 2 3; do
   svc_best=$(echo "$t1 - $t0" | bc -l | awk -v b=$svc_best '{print ($1<b)?$1:b}')
   running=$(curl -fs "$base/v1/jobs/$id" | /usr/bin/python3 -c 'import json,sys; print(json.load(sys.stdin)["timings"]["running_s"])')
   run_best=$(echo "$running" | awk -v b=$run_best '{print ($1<b)?$1:b}')
+  core=$(curl -fs "$base/v1/jobs/$id/report" | /usr/bin/python3 -c 'import json,sys; print(json.load(sys.stdin)["seconds"]["total"])')
+  core_best=$(echo "$core" | awk -v b=$core_best '{print ($1<b)?$1:b}')
 done
-overhead=$(echo "($svc_best - $cli_best) / $cli_best * 100" | bc -l)
+# Without the CLI's `run` command, compare with the pipeline's own time in the same process.
+reference=$cli_best; reference_name="CLI"
+if [[ $have_cli == 0 ]]; then reference=$core_best; reference_name="pipeline seconds.total (CLI run unavailable)"; fi
+overhead=$(echo "($svc_best - $reference) / $reference * 100" | bc -l)
 
 # 2. GET /v1/jobs/{id} while a (longer) job runs on the one worker.
 slow_spec='{"quads": {"target_count": 200000}, "solver": {"tolerance": 1e-9, "max_iterations": 10000}}'
@@ -55,12 +64,14 @@ curl -fs -X DELETE "$base/v1/jobs/$busy" >/dev/null || true
 
 echo "| measure | value |"
 echo "|---|---|"
-echo "| mesh | $mesh ($(grep -c '^v ' "$mesh") vertices) |"
+verts=$( (case "$mesh" in *.gz) zcat "$mesh";; *) cat "$mesh";; esac) | grep -c '^v ')
+echo "| mesh | $mesh ($verts vertices) |"
 echo "| spec | $spec_text |"
-printf '| CLI \`otquad run\` wall (best of 3) | %.3f s |\n' "$cli_best"
-printf '| service POST -> done -> result downloaded (best of 3) | %.3f s |\n' "$svc_best"
-printf '| service job running_s (best of 3) | %.3f s |\n' "$run_best"
-printf '| service overhead vs CLI | %.1f %% |\n' "$overhead"
+if [[ $have_cli == 1 ]]; then printf '| CLI \`otquad run\` wall (best of %s) | %.3f s |\n' "${RUNS:-3}" "$cli_best"; fi
+printf '| pipeline report seconds.total in the service (best) | %.3f s |\n' "$core_best"
+printf '| service POST -> done -> result downloaded (best of %s) | %.3f s |\n' "${RUNS:-3}" "$svc_best"
+printf '| service job running_s (best of %s) | %.3f s |\n' "${RUNS:-3}" "$run_best"
+printf '| service overhead vs %s | %.1f %% |\n' "$reference_name" "$overhead"
 echo "| GET /v1/jobs/{id} with wrk -t2 -c32 -d10s (busy job: $state -> $state_after) | $rps req/s |"
 echo "| idle server RSS | $((idle_rss_kb / 1024)) MiB ($idle_rss_kb kB) |"
 echo "| cores | $(nproc) |"
