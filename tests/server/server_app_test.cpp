@@ -16,6 +16,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include <spdlog/spdlog.h>
+
 #include "server/app.h"
 #include "server/artifacts.h"
 #include "server/ids.h"
@@ -98,6 +100,7 @@ struct Service {
     config.port = 0;
     if (config.workers == 0) config.workers = 2;
     config.sse_heartbeat_s = 1;
+    spdlog::set_level(spdlog::level::warn);
     config.sse_progress_ms = 0;
     config.drain_timeout_s = std::min(config.drain_timeout_s, 5);
     start();
