@@ -63,10 +63,12 @@ std::optional<std::string> ApiKeys::owner_for(const std::optional<std::string>& 
       authorization->compare(0, prefix.size(), prefix) != 0)
     return std::nullopt;
   std::string token = trim(authorization->substr(prefix.size()));
-  std::optional<std::string> owner;
-  for (const auto& k : keys_)
-    if (equal_constant_time(token, k.token) && !owner) owner = k.owner;
-  return owner;
+  // Every key is compared (no early exit), so timing does not tell which key is close.
+  std::size_t found = keys_.size();
+  for (std::size_t i = 0; i < keys_.size(); ++i)
+    if (equal_constant_time(token, keys_[i].token) && found == keys_.size()) found = i;
+  if (found == keys_.size()) return std::nullopt;
+  return keys_[found].owner;
 }
 
 }  // namespace otquad::server

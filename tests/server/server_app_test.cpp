@@ -525,5 +525,7 @@ TEST_CASE("app: retention removes finished jobs and their folders") {
     status = c.Get("/v1/jobs/" + id)->status;
   }
   CHECK(status == 404);
+  // The row goes first (so no GET sees a job without files), the folder right after.
+  for (int i = 0; i < 100 && fs::exists(folder); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(20));
   CHECK_FALSE(fs::exists(folder));
 }
