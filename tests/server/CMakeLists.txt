@@ -24,3 +24,5 @@ otquad_test(server_system_test server_system_test.cpp)
 target_link_libraries(server_system_test PRIVATE otquad_server_test_support otquad_schema_check PkgConfig::HTTPLIB)
 target_compile_definitions(server_system_test PRIVATE OTQUAD_SERVER_BIN="$<TARGET_FILE:otquad-server>")
 add_dependencies(server_system_test otquad-server)
+# GCC 12 reports a false -Wrestrict inside valijson's json_pointer.hpp (GCC bug 105651).
+set_source_files_properties(schema_check.cpp PROPERTIES COMPILE_OPTIONS -Wno-restrict)
