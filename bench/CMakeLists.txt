@@ -12,3 +12,6 @@ target_link_libraries(bench_quad PRIVATE otquad_quad otquad_render otquad_flags)
 add_executable(bench_conformal bench_conformal.cpp)
 target_link_libraries(bench_conformal PRIVATE otquad_conformal otquad_flags)
 target_compile_definitions(bench_conformal PRIVATE OTQUAD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+add_executable(bench_corners bench_corners.cpp)
+target_link_libraries(bench_corners PRIVATE otquad_pipeline otquad_flags)

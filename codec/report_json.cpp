@@ -14,6 +14,8 @@ json to_json(const ConformalReport& r) {
           {"fallback_reason", r.fallback_reason},
           {"corner_method", r.corner_method},
           {"corners", r.corners},
+          {"corner_angles_deg", r.corner_angles_deg},
+          {"corner_scale", r.corner_scale},
           {"width", r.width},
           {"height", r.height},
           {"modulus", r.modulus},

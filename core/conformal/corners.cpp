@@ -1,8 +1,12 @@
 // Automatic choice of the four rectangle corners (choose_rectangle_corners of rectangle_map.h).
 #include <algorithm>
 #include <cmath>
+#include <complex>
+#include <cstdio>
 #include <numbers>
 #include <queue>
+
+#include <Eigen/Geometry>
 
 #include "core/common/errors.h"
 #include "core/conformal/harmonic_fallback.h"
@@ -18,6 +22,17 @@ namespace {
 using conformal_detail::LaplacianSystem;
 
 constexpr int kOffsetTrials = 64;
+// Rule 2: each corner may move this far (harmonic measure, a quarter is 0.25) from its quarter
+// point, to one of the few best spots there (angle closest to 90 degrees); the modulus may not
+// leave [1/kMaxModulus, kMaxModulus], and each unit of |log modulus| costs as much as
+// kLogModulusCost degrees of corner angle.
+// Tuned on the shared face-like meshes (bench_corners): a wider window or a cheaper modulus gains
+// only ~3 degrees on alex_face_21k at the price of modulus ~1.5.
+constexpr double kCornerWindow = 0.1;
+constexpr int kCandidatesPerCorner = 8;
+constexpr double kMaxModulus = 2.0;
+constexpr double kLogModulusCost = 20.0;
+constexpr double kMeanAngleWeight = 0.25;
 // A "clear turn": the boundary tangent turns by at least this much within +-L/40 of a vertex
 // (a circle turns by 2pi/20 ~ 0.31 there, a rectangle corner by pi/2).
 constexpr double kClearTurn = 0.8;
@@ -27,28 +42,86 @@ struct BoundaryCurve {
   std::vector<int> loop;
   std::vector<double> turn;  // pi - angle sum (discrete geodesic curvature) per loop vertex
   std::vector<double> arc;   // arc length at each loop vertex from loop[0]
+  std::vector<double> edge;  // length of the boundary edge loop[i] -> loop[i + 1]
+  std::vector<Eigen::Vector3d> normal;  // per loop vertex, sum of its faces' (2 x area) normals
+  std::vector<int> index;    // per mesh vertex, its loop index or -1
   double length = 0;
 };
 
-BoundaryCurve boundary_curve(const TriMesh& mesh) {
+// `with_turn`: also the turn per vertex (a pass over all faces' angles).
+BoundaryCurve boundary_curve(const TriMesh& mesh, bool with_turn) {
   BoundaryCurve c;
   c.loop = boundary_loop(mesh);
   const int n = static_cast<int>(c.loop.size());
-  std::vector<double> angle_sum(mesh.num_vertices(), 0.0);
+  if (n == 0) return c;
+  std::vector<double> angle_sum(mesh.num_vertices(), std::numbers::pi);
+  if (with_turn) {
+    std::fill(angle_sum.begin(), angle_sum.end(), 0.0);
+    for (const auto& t : mesh.faces) {
+      std::array<double, 3> l;
+      for (int k = 0; k < 3; ++k) l[k] = (mesh.positions[t[(k + 1) % 3]] - mesh.positions[t[(k + 2) % 3]]).norm();
+      const auto a = conformal_detail::triangle_angles(l);
+      for (int k = 0; k < 3; ++k) angle_sum[t[k]] += a.angle[k];
+    }
+  }
+  c.index.assign(mesh.num_vertices(), -1);
+  for (int i = 0; i < n; ++i) c.index[c.loop[i]] = i;
+  c.normal.assign(n, Eigen::Vector3d::Zero());
   for (const auto& t : mesh.faces) {
-    std::array<double, 3> l;
-    for (int k = 0; k < 3; ++k) l[k] = (mesh.positions[t[(k + 1) % 3]] - mesh.positions[t[(k + 2) % 3]]).norm();
-    const auto a = conformal_detail::triangle_angles(l);
-    for (int k = 0; k < 3; ++k) angle_sum[t[k]] += a.angle[k];
+    const Eigen::Vector3d normal =
+        (mesh.positions[t[1]] - mesh.positions[t[0]]).cross(mesh.positions[t[2]] - mesh.positions[t[0]]);
+    for (int v : t)
+      if (c.index[v] >= 0) c.normal[c.index[v]] += normal;
   }
   c.turn.resize(n);
   c.arc.resize(n);
+  c.edge.resize(n);
   for (int i = 0; i < n; ++i) {
     c.turn[i] = std::numbers::pi - angle_sum[c.loop[i]];
-    if (i > 0) c.arc[i] = c.arc[i - 1] + (mesh.positions[c.loop[i]] - mesh.positions[c.loop[i - 1]]).norm();
+    c.edge[i] = (mesh.positions[c.loop[(i + 1) % n]] - mesh.positions[c.loop[i]]).norm();
+    if (i > 0) c.arc[i] = c.arc[i - 1] + c.edge[i - 1];
   }
-  c.length = c.arc.back() + (mesh.positions[c.loop[0]] - mesh.positions[c.loop[n - 1]]).norm();
+  c.length = c.arc.back() + c.edge.back();
   return c;
+}
+
+// The boundary point `arc` (> 0) along the loop from loop vertex i, forwards or backwards; adds
+// the normals of the loop vertices passed on the way to `normal`.
+Eigen::Vector3d point_along(const TriMesh& mesh, const BoundaryCurve& c, int i, double arc, bool forward,
+                            Eigen::Vector3d& normal) {
+  const int n = static_cast<int>(c.loop.size());
+  arc = std::min(arc, 0.25 * c.length);  // a quarter of the boundary at most: corners are apart
+  int j = i;
+  for (int step = 0; step < n; ++step) {
+    const int next = forward ? (j + 1) % n : (j + n - 1) % n;
+    const double edge = forward ? c.edge[j] : c.edge[next];
+    if (edge >= arc) {
+      const double t = edge > 0 ? arc / edge : 0.0;
+      return (1 - t) * mesh.positions[c.loop[j]] + t * mesh.positions[c.loop[next]];
+    }
+    arc -= edge;
+    j = next;
+    normal += c.normal[j];
+  }
+  return mesh.positions[c.loop[j]];
+}
+
+// boundary_corner_angle_deg at loop vertex i.
+double corner_angle(const TriMesh& mesh, const BoundaryCurve& c, int i, double arc) {
+  Eigen::Vector3d normal = c.normal[i];
+  const Eigen::Vector3d p = mesh.positions[c.loop[i]];
+  const Eigen::Vector3d a = point_along(mesh, c, i, arc, true, normal) - p;
+  const Eigen::Vector3d b = point_along(mesh, c, i, arc, false, normal) - p;
+  // The surface lies left of the loop's direction: its angle turns from the forward chord a
+  // counter-clockwise (about the normal) to the backward chord b. Components along the normal are
+  // dropped, i.e. the chords are projected onto the tangent plane.
+  const double norm = normal.norm();
+  const Eigen::Vector3d nrm = norm > 0 ? Eigen::Vector3d(normal / norm) : Eigen::Vector3d::Zero();
+  const double sine = nrm.dot(a.cross(b));
+  const double cosine = a.dot(b) - a.dot(nrm) * b.dot(nrm);
+  double angle = std::atan2(sine, cosine);
+  if (angle < 0) angle += 2 * std::numbers::pi;
+  return angle * 180 / std::numbers::pi;
 }
 
 double arc_distance(const BoundaryCurve& c, int i, int j) {
@@ -135,10 +208,11 @@ int central_vertex(const TriMesh& mesh, const EdgeTopology& topology, const std:
   return best;
 }
 
-// Rule 2: quarters of harmonic measure seen from the centre, rotated to where the boundary turns
-// most. Harmonic measure from p is arc length on the circle after the conformal map of the disk
-// that sends p to 0, and four equally spaced circle points bound a square: modulus ~1.
-std::array<int, 4> corners_by_harmonic_measure(const TriMesh& mesh, const BoundaryCurve& c) {
+// Per loop vertex, the harmonic measure of the boundary seen from the centre, accumulated along the
+// loop (mid-interval: position[i] is the measure before loop vertex i plus half its own), in [0, 1).
+// Harmonic measure from p is arc length on the circle after the conformal map of the disk that
+// sends p to 0 (divided by 2 pi).
+std::vector<double> harmonic_positions(const TriMesh& mesh, const BoundaryCurve& c) {
   const int n = static_cast<int>(c.loop.size());
   const EdgeTopology topology = build_edge_topology(mesh);
   std::vector<char> on_boundary(mesh.num_vertices(), 0);
@@ -171,39 +245,123 @@ std::array<int, 4> corners_by_harmonic_measure(const TriMesh& mesh, const Bounda
         for (int i = 0; i < n; ++i) measure[i] = std::max(flux[c.loop[i]], 0.0) / total;
     }
   }
-  std::vector<double> position(n);  // cumulative measure at each loop vertex (mid-interval)
+  std::vector<double> position(n);
   double sum = 0;
   for (int i = 0; i < n; ++i) position[i] = sum + 0.5 * measure[i], sum += measure[i];
+  return position;
+}
 
-  const std::vector<double> sharpness = windowed_turn(c, c.length / 64);
-  auto nearest = [&](double t) {
-    const auto it = std::lower_bound(position.begin(), position.end(), t);
-    int j = static_cast<int>(it - position.begin());
-    if (j == n) return n - 1;
-    if (j > 0 && t - position[j - 1] < position[j] - t) --j;
-    return j;
+// Circular distance of two harmonic-measure positions in [0, 1).
+double circular_gap(double a, double b) {
+  const double d = std::abs(a - b);
+  return std::min(d, 1.0 - d);
+}
+
+// W / H of the conformal rectangle whose corners sit at harmonic-measure positions t (in order).
+double quadrilateral_modulus(const std::array<double, 4>& t) {
+  std::array<std::complex<double>, 4> z;
+  for (int k = 0; k < 4; ++k) z[k] = std::polar(1.0, 2.0 * std::numbers::pi * t[k]);
+  // Cross ratio of the four circle points (Moebius invariant); the rectangle with that cross ratio
+  // has W / H = K(sqrt(lambda)) / K(sqrt(1 - lambda)) (K the complete elliptic integral).
+  const double lambda = std::abs(z[0] - z[1]) * std::abs(z[2] - z[3]) / (std::abs(z[0] - z[2]) * std::abs(z[1] - z[3]));
+  const double l = std::clamp(lambda, 1e-12, 1.0 - 1e-12);
+  return std::comp_ellint_1(std::sqrt(l)) / std::comp_ellint_1(std::sqrt(1.0 - l));
+}
+
+// Rule 2 (see choose_rectangle_corners): returns loop indices and describes the choice.
+std::array<int, 4> corners_by_harmonic_measure(const TriMesh& mesh, const BoundaryCurve& c, double scale,
+                                               std::string* detail) {
+  const int n = static_cast<int>(c.loop.size());
+  const std::vector<double> position = harmonic_positions(mesh, c);
+  // The corner quad's angle follows the boundary angle at one to two quad edges (see bench_corners):
+  // per loop vertex, the one of the two farther from 90 degrees, and that distance.
+  std::vector<double> angle(n), badness(n);
+  for (int i = 0; i < n; ++i) {
+    const double a1 = corner_angle(mesh, c, i, scale), a2 = corner_angle(mesh, c, i, 2 * scale);
+    angle[i] = std::abs(a1 - 90) > std::abs(a2 - 90) ? a1 : a2;
+    badness[i] = std::max(std::abs(a1 - 90), std::abs(a2 - 90));
+  }
+
+  // Per window, a few candidates: the best local minima of the badness, and the quarter point itself.
+  auto candidates_near = [&](double anchor) {
+    std::vector<int> in_window;
+    int nearest = -1;
+    for (int i = 0; i < n; ++i) {
+      const double gap = circular_gap(position[i], anchor);
+      if (gap <= kCornerWindow) in_window.push_back(i);
+      if (nearest < 0 || gap < circular_gap(position[nearest], anchor)) nearest = i;
+    }
+    std::vector<int> minima;
+    for (size_t k = 0; k < in_window.size(); ++k) {
+      const int i = in_window[k];
+      const int prev = (i + n - 1) % n, next = (i + 1) % n;
+      if (badness[i] <= badness[prev] && badness[i] <= badness[next]) minima.push_back(i);
+    }
+    std::sort(minima.begin(), minima.end(), [&](int a, int b) { return badness[a] < badness[b]; });
+    if (minima.size() > static_cast<size_t>(kCandidatesPerCorner)) minima.resize(kCandidatesPerCorner);
+    if (std::find(minima.begin(), minima.end(), nearest) == minima.end()) minima.push_back(nearest);
+    return minima;
   };
-  std::array<int, 4> best{};
-  double best_score = -std::numeric_limits<double>::infinity();
+
+  std::array<int, 4> best{0, n / 4, n / 2, (3 * n) / 4};
+  double best_cost = std::numeric_limits<double>::infinity();
+  std::array<std::vector<int>, 4> cand, previous;
   for (int trial = 0; trial < kOffsetTrials; ++trial) {
     const double t0 = (trial + 0.5) / (4.0 * kOffsetTrials);
-    std::array<int, 4> pick;
-    for (int k = 0; k < 4; ++k) pick[k] = nearest(t0 + 0.25 * k);
-    bool distinct = true;
-    for (int k = 0; k < 3; ++k) distinct = distinct && pick[k] < pick[k + 1];
-    if (!distinct) continue;
-    double score = 0;
-    for (int k = 0; k < 4; ++k) score += sharpness[pick[k]];
-    if (score > best_score) best_score = score, best = pick;
+    for (int k = 0; k < 4; ++k) cand[k] = candidates_near(t0 + 0.25 * k);
+    if (cand == previous) continue;  // small rotations often keep the same candidates
+    previous = cand;
+    for (int a : cand[0])
+      for (int b : cand[1])
+        for (int d : cand[2])
+          for (int e : cand[3]) {
+            const std::array<int, 4> pick{a, b, d, e};
+            // Loop order (any rotation) with four distinct vertices.
+            int descents = 0;
+            for (int k = 0; k < 4; ++k) descents += pick[(k + 1) % 4] <= pick[k];
+            if (descents != 1) continue;
+            const double modulus =
+                quadrilateral_modulus({position[a], position[b], position[d], position[e]});
+            const double log_modulus = std::abs(std::log(modulus));
+            if (!(log_modulus <= std::log(kMaxModulus))) continue;
+            double worst = 0, sum = 0;
+            for (int i : pick) worst = std::max(worst, badness[i]), sum += badness[i];
+            const double cost = worst + kMeanAngleWeight * 0.25 * sum + kLogModulusCost * log_modulus;
+            if (cost < best_cost) best_cost = cost, best = pick;
+          }
   }
-  if (!std::isfinite(best_score)) best = {0, n / 4, n / 2, (3 * n) / 4};  // degenerate measure
+  std::sort(best.begin(), best.end());
+  if (detail) {
+    int worst = best[0];
+    for (int i : best)
+      if (badness[i] > badness[worst]) worst = i;
+    const double modulus =
+        quadrilateral_modulus({position[best[0]], position[best[1]], position[best[2]], position[best[3]]});
+    char text[160];
+    std::snprintf(text, sizeof text, " (window %.2f, scale %.3g, worst corner %.1f deg, modulus estimate %.2f)",
+                  kCornerWindow, scale, angle[worst], modulus);
+    *detail = text;
+  }
   return best;
 }
 
 }  // namespace
 
-std::array<int, 4> choose_rectangle_corners(const TriMesh& mesh, std::string* method) {
-  const BoundaryCurve c = boundary_curve(mesh);
+double default_corner_scale(const TriMesh& mesh) {
+  double area = 0;
+  for (const double a : face_areas(mesh)) area += a;
+  return std::sqrt(area / 4000.0);
+}
+
+double boundary_corner_angle_deg(const TriMesh& mesh, int vertex, double arc) {
+  const BoundaryCurve c = boundary_curve(mesh, false);
+  if (vertex < 0 || vertex >= mesh.num_vertices() || c.index.empty() || c.index[vertex] < 0)
+    throw InputError("invalid-corners", "vertex " + std::to_string(vertex) + " is not on the boundary");
+  return corner_angle(mesh, c, c.index[vertex], arc);
+}
+
+std::array<int, 4> choose_rectangle_corners(const TriMesh& mesh, std::string* method, double corner_scale) {
+  const BoundaryCurve c = boundary_curve(mesh, true);
   if (c.loop.size() < 4)
     throw InputError("invalid-corners", "the boundary has " + std::to_string(c.loop.size()) +
                                             " vertices; four distinct corners need at least 4");
@@ -212,8 +370,10 @@ std::array<int, 4> choose_rectangle_corners(const TriMesh& mesh, std::string* me
     at = *turns;
     if (method) *method = "boundary-turns";
   } else {
-    at = corners_by_harmonic_measure(mesh, c);
-    if (method) *method = "harmonic-measure";
+    const double scale = corner_scale > 0 ? corner_scale : default_corner_scale(mesh);
+    std::string detail;
+    at = corners_by_harmonic_measure(mesh, c, scale, &detail);
+    if (method) *method = "harmonic-measure+corner-angles" + detail;
   }
   return {c.loop[at[0]], c.loop[at[1]], c.loop[at[2]], c.loop[at[3]]};
 }

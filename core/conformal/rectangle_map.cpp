@@ -117,13 +117,15 @@ RectangleMap map_to_rectangle(const TriMesh& input, const ConformalOptions& opti
   const std::vector<int> loop = boundary_loop(input);
   if (loop.empty()) throw InputError("boundary-loops", "the mesh has no boundary (a disk has one boundary loop)");
   std::array<int, 4> corners;
+  report.corner_scale = options.corner_scale > 0 ? options.corner_scale : default_corner_scale(input);
   if (options.corners) {
     corners = *options.corners;
     report.corner_method = "user";
   } else {
-    corners = choose_rectangle_corners(input, &report.corner_method);
+    corners = choose_rectangle_corners(input, &report.corner_method, report.corner_scale);
   }
   DiskSides sides = make_disk_sides(input.num_vertices(), loop, corners);
+  for (int k = 0; k < 4; ++k) report.corner_angles_deg[k] = boundary_corner_angle_deg(input, corners[k], report.corner_scale);
   throw_if_stopped(stop);
 
   out.mesh = input;

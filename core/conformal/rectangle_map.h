@@ -22,6 +22,9 @@ struct ConformalOptions {
   double angle_tolerance = 1e-10;             // stop at max |target - angle sum| below this (radians)
   int max_iterations = 60;                    // Newton iterations before falling back
   bool force_fallback = false;                // skip Newton (tests of the fallback path)
+  // Mesh units: the quad edge length the automatic corners are judged at and the report's corner
+  // angles are measured at; 0 = default_corner_scale(mesh) (one edge of a 4000-quad grid).
+  double corner_scale = 0;
 };
 
 struct ConformalReport {
@@ -29,6 +32,10 @@ struct ConformalReport {
   std::string fallback_reason;  // why Newton was abandoned (empty when it succeeded)
   std::string corner_method;    // "user" or how the automatic choice was made
   std::array<int, 4> corners{};
+  // boundary_corner_angle_deg at each corner over `corner_scale` (mesh units): about the angle the
+  // corner quad of a grid with that edge length makes there (> 180: reflex, an inverted quad).
+  std::array<double, 4> corner_angles_deg{};
+  double corner_scale = 0;
   double width = 0, height = 0, modulus = 0;  // modulus = width / height
   int iterations = 0;
   double max_angle_error = 0;      // radians, of the metric the layout used
@@ -60,11 +67,27 @@ struct RectangleMap {
   ConformalReport report;
 };
 
+// Interior angle of the surface's boundary at boundary vertex `vertex`, in degrees (0, 360): the
+// angle between the chords to the boundary points `arc` mesh units before and after it along the
+// boundary polyline, measured in the tangent plane (normal averaged over the faces along that
+// stretch) on the surface's side. 180 on a straight stretch, > 180 at a concave (reflex) spot.
+// A grid of quads with edge ~`arc` pulled back conformally has about this angle at a corner put
+// there (the map keeps the angle of the boundary at the quad's scale, not the exact pi/2).
+// Throws InputError("invalid-corners") when `vertex` is not on the boundary.
+double boundary_corner_angle_deg(const TriMesh& mesh, int vertex, double arc);
+
+// sqrt(surface area / 4000): the edge of a square quad in a 4000-quad grid (the pipeline's default).
+double default_corner_scale(const TriMesh& mesh);
+
 // Four boundary corners for a disk. On boundaries with sharp turns, the four largest turns that
-// are well apart; otherwise the points splitting the boundary into quarters of equal harmonic
-// measure seen from the surface's centre (the corners of a near-square conformal image), rotated
-// to sit where the boundary turns most. `method` says which rule chose them.
-std::array<int, 4> choose_rectangle_corners(const TriMesh& mesh, std::string* method = nullptr);
+// are well apart. Otherwise harmonic measure seen from the surface's centre: four points a
+// quarter of it apart bound a conformal square (modulus 1); each corner is then moved within a
+// window of harmonic measure around its quarter point (and the quarters rotated jointly) to
+// where the boundary angle at `corner_scale` (mesh units; 0 = default_corner_scale) is smallest,
+// trading the worst corner angle against the modulus (exact from the harmonic measure of the
+// four points). `method` says which rule chose them.
+std::array<int, 4> choose_rectangle_corners(const TriMesh& mesh, std::string* method = nullptr,
+                                            double corner_scale = 0);
 
 // Throws InputError for corners that are not four distinct boundary vertices in loop order, and
 // Cancelled when `stop` fires. Never returns a map with an inverted triangle: throws SolverError

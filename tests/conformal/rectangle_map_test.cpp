@@ -106,11 +106,66 @@ TEST_CASE("map_to_rectangle: a flat disk maps with harmonic-measure corners and 
   const TriMesh disk = testing::disk_mesh(12);
   const RectangleMap map = map_to_rectangle(disk);
   check_rectangle(map);
-  CHECK(map.report.corner_method == "harmonic-measure");
+  CHECK(map.report.corner_method.starts_with("harmonic-measure"));
   CHECK(map.report.path == "cetm-newton");
   CHECK(map.report.max_angle_error < 1e-10);
   CHECK(map.report.modulus == doctest::Approx(1.0).epsilon(0.1));
   CHECK(map.report.quasi_conformal.mean < kDecentMeanQc);
+}
+
+TEST_CASE("boundary_corner_angle_deg: right, straight and reflex corners of flat shapes") {
+  const TriMesh grid = testing::grid_mesh(8, 8, 1.0, 1.0);
+  CHECK(boundary_corner_angle_deg(grid, 0, 0.3) == doctest::Approx(90));
+  CHECK(boundary_corner_angle_deg(grid, 8, 0.3) == doctest::Approx(90));
+  CHECK(boundary_corner_angle_deg(grid, 4, 0.3) == doctest::Approx(180));  // middle of side 0
+  // Past the corner the chords bend: from vertex 7 (x = 0.875), 0.3 along the boundary is (1, 0.175).
+  CHECK(boundary_corner_angle_deg(grid, 7, 0.3) == doctest::Approx(180 - std::atan2(0.175, 0.125) * 180 / std::numbers::pi));
+  // An L: the grid without its upper right quarter; vertex (4, 4) is a reflex corner.
+  TriMesh ell;
+  ell.positions = grid.positions;
+  for (const auto& t : grid.faces) {
+    const Eigen::Vector3d centre = (grid.positions[t[0]] + grid.positions[t[1]] + grid.positions[t[2]]) / 3;
+    if (!(centre.x() > 0.5 && centre.y() > 0.5)) ell.faces.push_back(t);
+  }
+  CHECK(boundary_corner_angle_deg(ell, 4 * 9 + 4, 0.25) == doctest::Approx(270));
+  // Tilting the shape out of the plane does not change its angles.
+  TriMesh tilted = grid;
+  for (auto& p : tilted.positions) p = Eigen::Vector3d(p.x(), 0.6 * p.y(), 0.8 * p.y());
+  CHECK(boundary_corner_angle_deg(tilted, 0, 0.3) == doctest::Approx(90));
+  CHECK_THROWS_AS((void)boundary_corner_angle_deg(grid, 40, 0.3), InputError);  // interior vertex
+}
+
+TEST_CASE("choose_rectangle_corners: each corner moves to a nearby rounded tip") {
+  // A disk with four smooth bumps at uneven angles: no rotation of equal quarters hits all four,
+  // moving the corners independently does.
+  TriMesh shape = testing::disk_mesh(16);
+  const std::array<double, 4> tips = {10, 95, 190, 265};  // degrees
+  for (auto& p : shape.positions) {
+    const double theta = std::atan2(p.y(), p.x()) * 180 / std::numbers::pi;
+    double f = 1;
+    for (double tip : tips) {
+      double d = std::abs(theta - tip);
+      d = std::min(d, 360 - d);
+      if (d < 15) f += 0.15 * std::pow(std::cos(d / 15 * std::numbers::pi / 2), 2);
+    }
+    p.x() *= f, p.y() *= f;
+  }
+  const RectangleMap map = map_to_rectangle(shape);
+  check_rectangle(map);
+  const auto& r = map.report;
+  CAPTURE(r.corner_method);
+  CHECK(r.corner_method.starts_with("harmonic-measure"));
+  for (int k = 0; k < 4; ++k) {
+    const Eigen::Vector3d p = shape.positions[map.corners[k]];
+    const double theta = std::atan2(p.y(), p.x()) * 180 / std::numbers::pi;
+    double nearest = 360;
+    for (double tip : tips) nearest = std::min({nearest, std::abs(theta - tip), 360 - std::abs(theta - tip)});
+    CHECK_MESSAGE(nearest < 6, "corner " << k << " at " << theta << " degrees");
+    CHECK(r.corner_angles_deg[k] < 150);
+    CHECK(r.corner_angles_deg[k] == doctest::Approx(boundary_corner_angle_deg(shape, map.corners[k], r.corner_scale)));
+  }
+  CHECK(r.modulus > 0.7);
+  CHECK(r.modulus < 1.4);
 }
 
 TEST_CASE("map_to_rectangle: a curved height field") {
@@ -245,12 +300,21 @@ TEST_CASE("map_to_rectangle: every shared disk mesh") {
     const RectangleMap map = map_to_rectangle(mesh);
     const auto& r = map.report;
     std::printf("%-28s V=%6d path=%-16s its=%2d err=%.1e M=%.3f qc(mean/p95/max)=%.4f/%.3f/%.2f "
-                "logA std=%.2f spread=%.2f ears=%d chords=%d flat=%d corners=%s %.2fs %s\n",
+                "logA std=%.2f spread=%.2f ears=%d chords=%d flat=%d angles=%.0f/%.0f/%.0f/%.0f corners=%s %.2fs %s\n",
                 std::filesystem::path(path).filename().c_str(), mesh.num_vertices(), r.path.c_str(),
                 r.iterations, r.max_angle_error, r.modulus, r.quasi_conformal.mean, r.quasi_conformal.p95,
                 r.quasi_conformal.max, r.log_area_ratio.std, r.log_scale_spread, r.split_ears, r.split_chords, r.split_flat,
+                r.corner_angles_deg[0], r.corner_angles_deg[1], r.corner_angles_deg[2], r.corner_angles_deg[3],
                 r.corner_method.c_str(), r.seconds, r.fallback_reason.c_str());
     check_rectangle(map);
+    for (int k = 0; k < 4; ++k) CHECK_MESSAGE(r.corner_angles_deg[k] < 180, "corner " << k);  // convex corners
+    CHECK(r.modulus >= 0.5);
+    CHECK(r.modulus <= 2.0);
+    if (path.ends_with("alex_face_21k.obj")) {
+      // Its boundary is smooth at the quad scale: the best corners found turn to ~162 degrees (the
+      // harmonic-measure quarters alone gave 165-181).
+      CHECK(*std::max_element(r.corner_angles_deg.begin(), r.corner_angles_deg.end()) < 165);
+    }
     if (r.path == "cetm-newton") {
       CHECK(r.max_angle_error < 1e-10);
       CHECK(r.quasi_conformal.mean < kDecentMeanQc);
