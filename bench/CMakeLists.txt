@@ -16,3 +16,6 @@ target_compile_definitions(bench_conformal PRIVATE OTQUAD_SOURCE_DIR="${PROJECT_
 add_executable(bench_pipeline bench_pipeline.cpp ${PROJECT_SOURCE_DIR}/tests/support/landmarks.cpp)
 target_include_directories(bench_pipeline PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(bench_pipeline PRIVATE otquad_pipeline otquad_flags)
+
+add_executable(bench_corners bench_corners.cpp)
+target_link_libraries(bench_corners PRIVATE otquad_pipeline otquad_flags)
