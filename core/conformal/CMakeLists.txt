@@ -7,5 +7,6 @@ otquad_stage(otquad_conformal
   cetm_newton.cpp
   layout.cpp
   harmonic_fallback.cpp
+  disk_map.cpp
 )
 target_link_libraries(otquad_conformal PUBLIC otquad_mesh PRIVATE otquad_cholmod)

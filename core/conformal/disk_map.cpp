@@ -1,0 +1,444 @@
+#include "core/conformal/disk_map.h"
+
+#include <algorithm>
+#include <cmath>
+#include <complex>
+#include <limits>
+#include <numbers>
+
+#include <Eigen/Geometry>
+#include <Eigen/LU>
+#include <Eigen/SparseLU>
+
+#include "core/common/errors.h"
+#include "core/common/timer.h"
+#include "core/conformal/cetm_newton.h"
+#include "core/conformal/laplacian_system.h"
+#include "core/conformal/layout.h"
+#include "core/conformal/refine.h"
+#include "core/conformal/triangle_metric.h"
+#include "core/mesh/parameterization_check.h"
+#include "core/mesh/topology.h"
+
+namespace otquad {
+
+namespace {
+
+using namespace conformal_detail;
+using Complex = std::complex<double>;
+
+constexpr double kTwoPi = 2.0 * std::numbers::pi;
+constexpr int kMaxFlatRounds = 2;        // refinement rounds for triangles flat in the conformal metric
+constexpr int kMaxCentringSteps = 30;    // Moebius fixed-point steps
+constexpr double kCentringTolerance = 1e-6;
+
+double triangle_area_2d(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen::Vector2d& c) {
+  return 0.5 * ((b - a).x() * (c - a).y() - (b - a).y() * (c - a).x());
+}
+
+// Ratio of singular values of the affine map from the 3D triangle to its image (as in
+// rectangle_map.cpp, whose helper is private to that file).
+double quasi_conformal_ratio(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1, const Eigen::Vector3d& p2,
+                             const Eigen::Vector2d& q0, const Eigen::Vector2d& q1, const Eigen::Vector2d& q2) {
+  const Eigen::Vector3d e1 = p1 - p0, e2 = p2 - p0;
+  const double l1 = e1.norm();
+  const double x2 = e1.dot(e2) / l1, y2 = e1.cross(e2).norm() / l1;
+  Eigen::Matrix2d source, image;
+  source << l1, x2, 0, y2;
+  image << (q1 - q0).x(), (q2 - q0).x(), (q1 - q0).y(), (q2 - q0).y();
+  const Eigen::Matrix2d j = image * source.inverse();
+  const double q = 0.5 * std::hypot(j(0, 0) + j(1, 1), j(1, 0) - j(0, 1));
+  const double r = 0.5 * std::hypot(j(0, 0) - j(1, 1), j(1, 0) + j(0, 1));
+  if (!(q > r)) return std::numeric_limits<double>::infinity();
+  return (q + r) / (q - r);
+}
+
+void fill_distortion(const TriMesh& mesh, const std::vector<Eigen::Vector2d>& uv, DiskMapReport& report) {
+  const int m = mesh.num_faces();
+  std::vector<double> area3(m), area2(m), qc(m);
+  double total3 = 0, total2 = 0;
+  std::vector<double> a3(mesh.num_vertices(), 0.0), a2(mesh.num_vertices(), 0.0);
+  for (int f = 0; f < m; ++f) {
+    const auto& t = mesh.faces[f];
+    const auto &p0 = mesh.positions[t[0]], &p1 = mesh.positions[t[1]], &p2 = mesh.positions[t[2]];
+    area3[f] = 0.5 * (p1 - p0).cross(p2 - p0).norm();
+    area2[f] = triangle_area_2d(uv[t[0]], uv[t[1]], uv[t[2]]);
+    qc[f] = quasi_conformal_ratio(p0, p1, p2, uv[t[0]], uv[t[1]], uv[t[2]]);
+    total3 += area3[f];
+    total2 += area2[f];
+    for (int v : t) a3[v] += area3[f], a2[v] += area2[f];
+  }
+  std::vector<double> log_ratio(m);
+  for (int f = 0; f < m; ++f) log_ratio[f] = std::log((area2[f] / total2) / (area3[f] / total3));
+  report.quasi_conformal = summarize(std::move(qc));
+  report.log_area_ratio = summarize(std::move(log_ratio));
+  double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+  for (int v = 0; v < mesh.num_vertices(); ++v) {
+    if (!(a3[v] > 0) || !(a2[v] > 0)) continue;
+    const double u = 0.5 * std::log(a2[v] / a3[v]);
+    lo = std::min(lo, u), hi = std::max(hi, u);
+  }
+  report.log_scale_spread = hi >= lo ? hi - lo : 0.0;
+}
+
+// A boundary vertex with a single triangle would need an angle of pi - kappa ~ pi there: split the
+// triangle's edge opposite it (an interior edge unless the mesh is one triangle).
+std::vector<EdgeSplit> ear_splits(const TriMesh& mesh, const std::vector<int>& loop) {
+  std::vector<int> count(mesh.num_vertices(), 0), face_of(mesh.num_vertices(), -1);
+  for (int f = 0; f < mesh.num_faces(); ++f)
+    for (int v : mesh.faces[f]) ++count[v], face_of[v] = f;
+  std::vector<EdgeSplit> splits;
+  for (int v : loop) {
+    if (count[v] != 1) continue;
+    const auto& t = mesh.faces[face_of[v]];
+    const int k = t[0] == v ? 0 : t[1] == v ? 1 : 2;
+    if (mesh.num_faces() == 1)
+      throw InputError("too-small", "the mesh is a single triangle at boundary vertex " + std::to_string(v));
+    splits.push_back({t[(k + 1) % 3], t[(k + 2) % 3], 0.5});
+  }
+  return splits;
+}
+
+// boundary_edge[i] = edge id of (loop[i], loop[i+1]).
+std::vector<int> loop_edges(const EdgeTopology& topology, const std::vector<int>& loop, int num_vertices) {
+  std::vector<int> position(num_vertices, -1);
+  for (size_t i = 0; i < loop.size(); ++i) position[loop[i]] = static_cast<int>(i);
+  const int nb = static_cast<int>(loop.size());
+  std::vector<int> out(nb, -1);
+  for (size_t e = 0; e < topology.edge_vertices.size(); ++e) {
+    if (topology.edge_faces[e][1] >= 0) continue;
+    const auto [a, b] = topology.edge_vertices[e];
+    const int pa = position[a], pb = position[b];
+    if (pa < 0 || pb < 0) continue;
+    if ((pa + 1) % nb == pb) out[pa] = static_cast<int>(e);
+    else if ((pb + 1) % nb == pa) out[pb] = static_cast<int>(e);
+  }
+  return out;
+}
+
+// kappa_i = 2pi (half the lengths of the two boundary edges at i) / boundary length.
+std::vector<double> boundary_curvature(const std::vector<int>& edges, const std::vector<double>& lengths) {
+  const int nb = static_cast<int>(edges.size());
+  double total = 0;
+  for (int e : edges) total += lengths[e];
+  std::vector<double> kappa(nb);
+  for (int i = 0; i < nb; ++i) kappa[i] = kTwoPi * 0.5 * (lengths[edges[(i + nb - 1) % nb]] + lengths[edges[i]]) / total;
+  return kappa;
+}
+
+// Angles of the boundary loop's image seen from the origin, unwrapped; empty unless they increase
+// strictly and wind once counter-clockwise.
+std::vector<double> increasing_angles(const std::vector<Eigen::Vector2d>& uv, const std::vector<int>& loop) {
+  std::vector<double> phi(loop.size());
+  double total = 0;
+  for (size_t i = 0; i < loop.size(); ++i) {
+    const Eigen::Vector2d& p = uv[loop[i]];
+    phi[i] = std::atan2(p.y(), p.x());
+    if (i == 0) continue;
+    double d = phi[i] - std::atan2(uv[loop[i - 1]].y(), uv[loop[i - 1]].x());
+    d = std::remainder(d, kTwoPi);
+    if (!(d > 0)) return {};
+    total += d;
+    phi[i] = phi[i - 1] + d;
+  }
+  double last = std::remainder(std::atan2(uv[loop[0]].y(), uv[loop[0]].x()) - std::atan2(uv[loop.back()].y(), uv[loop.back()].x()), kTwoPi);
+  if (!(last > 0) || std::abs(total + last - kTwoPi) > 1e-6) return {};
+  return phi;
+}
+
+// Solves the interior of uv (boundary fixed) as the map with edge weights `w` (symmetric).
+bool solve_symmetric_interior(const EdgeTopology& topology, const std::vector<char>& on_boundary,
+                              const std::vector<double>& w, std::vector<Eigen::Vector2d>& uv) {
+  const int n = static_cast<int>(uv.size());
+  std::vector<int> column(n, -1);
+  int next = 0;
+  for (int v = 0; v < n; ++v)
+    if (!on_boundary[v]) column[v] = next++;
+  if (next == 0) return true;
+  LaplacianSystem system(topology.edge_vertices, column);
+  system.clear();
+  Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(next, 2);
+  for (size_t e = 0; e < w.size(); ++e) {
+    system.add_edge(static_cast<int>(e), w[e]);
+    const auto [a, b] = topology.edge_vertices[e];
+    if (column[a] >= 0 && column[b] < 0) rhs.row(column[a]) += w[e] * uv[b].transpose();
+    if (column[b] >= 0 && column[a] < 0) rhs.row(column[b]) += w[e] * uv[a].transpose();
+  }
+  if (system.factorize() != 0) return false;  // not positive definite: negative weights dominate
+  const Eigen::MatrixXd x = system.solve(rhs);
+  if (!x.allFinite()) return false;
+  for (int v = 0; v < n; ++v)
+    if (column[v] >= 0) uv[v] = x.row(column[v]).transpose();
+  return true;
+}
+
+// Floater's mean-value weights from the metric `lengths` (per edge): positive for any triangle
+// shape, so with a convex boundary the map is bijective (Floater 2003). In the flat CETM metric
+// they reproduce its layout exactly, so they keep the conformal map where cotan weights fold.
+// Non-symmetric: SparseLU.
+void mean_value_interior(const TriMesh& mesh, const EdgeTopology& topology, const std::vector<double>& lengths,
+                         const std::vector<char>& on_boundary, std::vector<Eigen::Vector2d>& uv) {
+  const int n = mesh.num_vertices();
+  std::vector<int> row(n, -1);
+  int next = 0;
+  for (int v = 0; v < n; ++v)
+    if (!on_boundary[v]) row[v] = next++;
+  if (next == 0) return;
+  std::vector<Eigen::Triplet<double>> triplets;
+  triplets.reserve(12 * mesh.num_faces());
+  Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(next, 2);
+  for (int f = 0; f < mesh.num_faces(); ++f) {
+    const auto& t = mesh.faces[f];
+    const auto& fe = topology.face_edges[f];
+    const std::array<double, 3> l = {lengths[fe[0]], lengths[fe[1]], lengths[fe[2]]};
+    const TriangleAngles a = triangle_angles(l);
+    for (int k = 0; k < 3; ++k) {
+      const int i = t[k];
+      if (row[i] < 0) continue;
+      const double half = std::min(std::tan(0.5 * a.angle[k]), 1e8);
+      for (int step = 1; step <= 2; ++step) {
+        const int j = t[(k + step) % 3];
+        const double len = l[(k + 3 - step) % 3];
+        const double weight = half / std::max(len, 1e-300);
+        triplets.emplace_back(row[i], row[i], weight);
+        if (row[j] >= 0) triplets.emplace_back(row[i], row[j], -weight);
+        else rhs.row(row[i]) += weight * uv[j].transpose();
+      }
+    }
+  }
+  Eigen::SparseMatrix<double> matrix(next, next);
+  matrix.setFromTriplets(triplets.begin(), triplets.end());
+  matrix.makeCompressed();
+  Eigen::SparseLU<Eigen::SparseMatrix<double>> lu;
+  lu.compute(matrix);
+  if (lu.info() != Eigen::Success) throw SolverError("conformal", "disk map: mean-value system: sparse LU failed");
+  const Eigen::MatrixXd solution = lu.solve(rhs);
+  for (int v = 0; v < n; ++v)
+    if (row[v] >= 0) uv[v] = solution.row(row[v]).transpose();
+}
+
+// Moebius normalisation: repeatedly z -> (z - c) / (1 - conj(c) z), c the area-weighted centre of
+// the current image, a fixed-point iteration that is the usual cheap stand-in for the conformal
+// barycentre (Douady-Earle). Returns |a| of the composed map's preimage of 0 and the final offset.
+std::pair<double, double> centre_by_moebius(std::vector<Eigen::Vector2d>& uv, const std::vector<double>& weight,
+                                            const std::vector<char>& on_boundary) {
+  double total = 0;
+  for (double w : weight) total += w;
+  auto centre = [&] {
+    Complex c = 0;
+    for (size_t v = 0; v < uv.size(); ++v) c += weight[v] * Complex(uv[v].x(), uv[v].y());
+    return c / total;
+  };
+  std::vector<Complex> applied;
+  Complex c = centre();
+  for (int step = 0; step < kMaxCentringSteps && std::abs(c) > kCentringTolerance; ++step) {
+    if (!(std::abs(c) < 0.999)) break;  // would crush the image: keep what we have
+    for (size_t v = 0; v < uv.size(); ++v) {
+      const Complex z(uv[v].x(), uv[v].y());
+      Complex w = (z - c) / (1.0 - std::conj(c) * z);
+      if (on_boundary[v]) w /= std::abs(w);
+      uv[v] = {w.real(), w.imag()};
+    }
+    applied.push_back(c);
+    c = centre();
+  }
+  Complex a = 0;  // preimage of 0: invert the steps in reverse order
+  for (auto it = applied.rbegin(); it != applied.rend(); ++it) a = (a + *it) / (1.0 + std::conj(*it) * a);
+  return {std::abs(a), std::abs(c)};
+}
+
+std::string inverted_message(const std::vector<int>& bad) {
+  return std::to_string(bad.size()) + " inverted or flat triangle(s) (first: face " + std::to_string(bad.front()) + ")";
+}
+
+}  // namespace
+
+DiskMap map_to_disk(const TriMesh& input, const DiskMapOptions& options, const ProgressSink& progress,
+                    std::stop_token stop) {
+  const Timer timer;
+  DiskMap out;
+  DiskMapReport& report = out.report;
+  out.num_input_vertices = input.num_vertices();
+  if (boundary_loop(input).empty())
+    throw InputError("boundary-loops", "the mesh has no boundary (a disk has one boundary loop)");
+
+  out.mesh = input;
+  TriMesh& mesh = out.mesh;
+  std::vector<double> u0;  // warm start per vertex (empty: zero)
+  auto apply_splits = [&](const std::vector<EdgeSplit>& splits) {
+    std::vector<double> weights;
+    const auto parents = split_edges(mesh, splits, &weights);
+    for (size_t k = 0; k < parents.size(); ++k) {
+      out.added_vertex_parents.push_back(parents[k]);
+      out.added_vertex_weights.push_back(weights[k]);
+      if (!u0.empty()) u0.push_back((1 - weights[k]) * u0[parents[k][0]] + weights[k] * u0[parents[k][1]]);
+    }
+    return static_cast<int>(parents.size());
+  };
+  report.split_ears += apply_splits(ear_splits(mesh, boundary_loop(mesh)));
+
+  double surface_area = 0;
+  for (const auto& t : mesh.faces)
+    surface_area += 0.5 * (mesh.positions[t[1]] - mesh.positions[t[0]]).cross(mesh.positions[t[2]] - mesh.positions[t[0]]).norm();
+  const double scale = 1.0 / std::sqrt(surface_area);
+
+  EdgeTopology topology;
+  std::vector<int> loop, boundary_edge;
+  std::vector<char> on_boundary;
+  std::vector<double> lengths0;
+  auto rebuild = [&] {
+    topology = build_edge_topology(mesh);
+    loop = boundary_loop(mesh);
+    boundary_edge = loop_edges(topology, loop, mesh.num_vertices());
+    on_boundary.assign(mesh.num_vertices(), 0);
+    for (int v : loop) on_boundary[v] = 1;
+    lengths0.resize(topology.edge_vertices.size());
+    for (size_t e = 0; e < lengths0.size(); ++e) {
+      const auto [a, b] = topology.edge_vertices[e];
+      lengths0[e] = scale * (mesh.positions[a] - mesh.positions[b]).norm();
+    }
+  };
+  rebuild();
+
+  std::vector<Eigen::Vector2d> uv;
+  bool mapped = false;
+  if (options.force_fallback) {
+    report.fallback_reason = "fallback forced by the options";
+  } else {
+    CetmOptions cetm_options;
+    cetm_options.angle_tolerance = options.angle_tolerance;
+    cetm_options.max_iterations = options.max_iterations;
+    cetm_options.fixed_vertex = loop.front();
+    CetmResult cetm;
+    std::vector<double> metric = lengths0;  // lengths the curvature is measured in
+    for (int flat_round = 0;; ++flat_round) {
+      std::vector<double> kappa = boundary_curvature(boundary_edge, metric);
+      std::vector<double> target(mesh.num_vertices(), kTwoPi);
+      for (int round = 0; round < options.max_curvature_rounds; ++round) {
+        for (size_t i = 0; i < loop.size(); ++i) target[loop[i]] = std::numbers::pi - kappa[i];
+        cetm = solve_cetm(mesh, topology, lengths0, target, u0, cetm_options, progress, stop);
+        report.iterations += cetm.iterations;
+        ++report.curvature_rounds;
+        if (!cetm.converged) break;
+        u0 = cetm.u;
+        const std::vector<double> next = boundary_curvature(boundary_edge, cetm.lengths);
+        double change = 0;
+        for (size_t i = 0; i < kappa.size(); ++i) change = std::max(change, std::abs(next[i] - kappa[i]));
+        report.curvature_change = change / (kTwoPi / loop.size());
+        kappa = next;
+        if (report.curvature_change <= options.curvature_tolerance) break;
+      }
+      if (!cetm.converged || cetm.flat_corners.empty() || flat_round >= kMaxFlatRounds) break;
+      // As in the rectangle map: split the edge opposite a flat corner where the corner projects.
+      std::vector<EdgeSplit> splits;
+      for (const auto& [f, k] : cetm.flat_corners) {
+        const auto& t = mesh.faces[f];
+        const auto& fe = topology.face_edges[f];
+        const double l_ab = cetm.lengths[fe[k]], l_ca = cetm.lengths[fe[(k + 2) % 3]], l_bc = cetm.lengths[fe[(k + 1) % 3]];
+        const double foot = (l_ab * l_ab + l_ca * l_ca - l_bc * l_bc) / (2 * l_ab * l_ab);
+        splits.push_back({t[(k + 1) % 3], t[(k + 2) % 3], std::clamp(foot, 0.2, 0.8)});
+      }
+      report.split_flat += apply_splits(splits);
+      report.split_ears += apply_splits(ear_splits(mesh, boundary_loop(mesh)));
+      rebuild();
+      metric = lengths0;
+      // The warm start's metric: curvature from it, not from the input lengths.
+      for (size_t e = 0; e < metric.size(); ++e) {
+        const auto [a, b] = topology.edge_vertices[e];
+        metric[e] = lengths0[e] * std::exp(0.5 * (u0[a] + u0[b]));
+      }
+    }
+    report.max_angle_error = cetm.max_angle_error;
+    if (!cetm.converged) {
+      report.fallback_reason = "Newton: " + cetm.failure;
+    } else if (cetm.degenerate_faces > 0) {
+      report.fallback_reason = "Newton: " + std::to_string(cetm.degenerate_faces) + " triangle(s) degenerate in the flat metric";
+    } else {
+      uv = layout_from_lengths(mesh, topology, cetm.lengths);
+      // Centre and scale the boundary polygon to the unit disk's area, then project radially.
+      double area = 0;
+      Eigen::Vector2d centroid = Eigen::Vector2d::Zero();
+      for (size_t i = 0; i < loop.size(); ++i) {
+        const Eigen::Vector2d &p = uv[loop[i]], &q = uv[loop[(i + 1) % loop.size()]];
+        const double cross = p.x() * q.y() - p.y() * q.x();
+        area += 0.5 * cross;
+        centroid += cross * (p + q) / 6.0;
+      }
+      if (!(area > 0)) {
+        report.fallback_reason = "layout: the boundary polygon is not counter-clockwise";
+      } else {
+        centroid /= area;
+        const double radius = std::sqrt(area / std::numbers::pi);
+        for (auto& p : uv) p = (p - centroid) / radius;
+        const std::vector<double> phi = increasing_angles(uv, loop);
+        if (phi.empty()) {
+          report.fallback_reason = "layout: the boundary is not star-shaped about its centroid";
+        } else {
+          for (size_t i = 0; i < loop.size(); ++i) uv[loop[i]] = {std::cos(phi[i]), std::sin(phi[i])};
+          if (options.centre) {
+            const auto [shift, offset] = centre_by_moebius(uv, vertex_areas(mesh), on_boundary);
+            report.mobius_shift = shift;
+            report.centre_offset = offset;
+          }
+          throw_if_stopped(stop);
+          // Interior as the harmonic map of the flat metric: it reproduces the layout where the
+          // boundary did not move, and follows the small boundary projection smoothly.
+          std::vector<double> w(topology.edge_vertices.size(), 0.0);
+          for (int f = 0; f < mesh.num_faces(); ++f) {
+            const auto& fe = topology.face_edges[f];
+            const TriangleAngles a = triangle_angles({cetm.lengths[fe[0]], cetm.lengths[fe[1]], cetm.lengths[fe[2]]});
+            for (int k = 0; k < 3; ++k) w[fe[k]] += 0.5 * a.cot[k];
+          }
+          std::vector<Eigen::Vector2d> harmonic = uv;
+          if (solve_symmetric_interior(topology, on_boundary, w, harmonic) &&
+              non_positive_faces(mesh.faces, harmonic).empty()) {
+            uv = std::move(harmonic);
+            report.path = "cetm-newton";
+            mapped = true;
+          } else {
+            mean_value_interior(mesh, topology, cetm.lengths, on_boundary, uv);
+            if (const auto bad = non_positive_faces(mesh.faces, uv); bad.empty()) {
+              report.path = "cetm-newton+mean-value";
+              mapped = true;
+            } else {
+              report.fallback_reason = "mean-value interior: " + inverted_message(bad);
+            }
+          }
+        }
+      }
+    }
+  }
+
+  if (!mapped) {
+    throw_if_stopped(stop);
+    report.path = "floater";
+    report.max_angle_error = 0;
+    uv.assign(mesh.num_vertices(), Eigen::Vector2d::Zero());
+    std::vector<double> arc(loop.size() + 1, 0.0);
+    for (size_t i = 0; i < loop.size(); ++i) arc[i + 1] = arc[i] + lengths0[boundary_edge[i]];
+    for (size_t i = 0; i < loop.size(); ++i) {
+      const double phi = kTwoPi * arc[i] / arc.back();
+      uv[loop[i]] = {std::cos(phi), std::sin(phi)};
+    }
+    mean_value_interior(mesh, topology, lengths0, on_boundary, uv);
+    if (options.centre) {
+      const auto [shift, offset] = centre_by_moebius(uv, vertex_areas(mesh), on_boundary);
+      report.mobius_shift = shift;
+      report.centre_offset = offset;
+      // The Moebius map keeps the image bijective in exact arithmetic; re-solve the interior so
+      // rounding cannot fold a sliver, with the moved boundary.
+      mean_value_interior(mesh, topology, lengths0, on_boundary, uv);
+    }
+    if (const auto bad = non_positive_faces(mesh.faces, uv); !bad.empty())
+      throw SolverError("conformal", "disk map: Floater fallback: " + inverted_message(bad));
+  }
+
+  out.uv = std::move(uv);
+  out.boundary = loop;
+  report.inverted_triangles = 0;
+  fill_distortion(mesh, out.uv, report);
+  report.seconds = timer.seconds();
+  return out;
+}
+
+}  // namespace otquad
