@@ -2,5 +2,6 @@ otquad_stage(otquad_quad
   quad_grid.cpp
   quad_quality.cpp
   quad_export.cpp
+  ogrid.cpp
 )
 target_link_libraries(otquad_quad PUBLIC otquad_mesh PRIVATE TBB::tbb)

@@ -1,0 +1,39 @@
+#pragma once
+// An O-grid quad template on the unit disk: a central square block of n x n cells and four
+// surrounding blocks of n cells along by m cells radially, nodes shared between blocks. Every
+// boundary node is in two quads (no boundary corner), the four square corners are interior
+// vertices of valence 3, all other interior vertices have valence 4. All cells have (nearly)
+// equal area, so with a uniform OT source the promise "surface quad area proportional to 1/rho"
+// holds as for the rectangle's grid.
+#include <array>
+#include <vector>
+
+#include <Eigen/Core>
+
+namespace otquad {
+
+struct OGridTemplate {
+  int n = 0, m = 0;
+  double half_side = 0;                   // the central block is [-half_side, half_side]^2
+  double cell_area = 0;                   // the common target area of every cell
+  std::vector<Eigen::Vector2d> nodes;     // (n + 1)^2 + 4 n m
+  std::vector<std::array<int, 4>> quads;  // counter-clockwise; n^2 central ones first
+  // Nodes on the unit circle (|node| = 1 to rounding), counter-clockwise, starting at angle -pi/4.
+  std::vector<int> boundary_nodes;        // 4 n
+  std::array<int, 4> valence3_nodes{};    // the square's corners, counter-clockwise from (s, -s)
+};
+
+// (n, m) for about `target_count` cells (n^2 + 4 n m), with outer cells as square as the
+// template allows (their mean width about their mean radial height). n >= 1, m >= 1.
+std::array<int, 2> ogrid_resolution(int target_count);
+
+// Throws InputError("bad-resolution") unless n >= 1 and m >= 1 with m large enough for the square's
+// corners to lie inside the circle (m >= 0.15 n); SolverError("ogrid") when the ring equalisation
+// does not reach cell areas within 5 % (measured: it reaches 1e-5 for n >= 18, but fails on
+// coarse templates, n <= 8).
+OGridTemplate make_ogrid(int n, int m);
+
+// Polygon areas of the template's quads (same order as quads).
+std::vector<double> ogrid_cell_areas(const OGridTemplate& grid);
+
+}  // namespace otquad
