@@ -36,6 +36,16 @@ nlohmann::json trace_json(const OtProblem& problem, const OtOptions& options, co
                           {"min_cell_over_target", it.min_cell_over_target},
                           {"empty_cells", it.empty_cells},
                           {"seconds", it.seconds}});
+  nlohmann::json levels = nlohmann::json::array();
+  for (const OtLevel& level : result.levels)
+    levels.push_back({{"points", level.points},
+                      {"iterations", level.iterations},
+                      {"evaluations", level.evaluations},
+                      {"initial_max_rel_error", level.initial_max_rel_error},
+                      {"max_rel_error", level.max_rel_error},
+                      {"blend", level.blend},
+                      {"converged", level.converged},
+                      {"seconds", level.seconds}});
   return {{"points", problem.points.size()},
           {"tolerance", options.tolerance},
           {"converged", result.converged},
@@ -47,6 +57,7 @@ nlohmann::json trace_json(const OtProblem& problem, const OtOptions& options, co
           {"triangulation_seconds", result.triangulation_seconds},
           {"integration_seconds", result.integration_seconds},
           {"factorization_seconds", result.factorization_seconds},
+          {"levels", std::move(levels)},
           {"iterations", std::move(iterations)}};
 }
 

@@ -2,5 +2,6 @@ otquad_stage(otquad_ot
   power_diagram.cpp
   semi_discrete_ot.cpp
   ot_problem_io.cpp
+  ot_multilevel.cpp
 )
 target_link_libraries(otquad_ot PUBLIC otquad_common PRIVATE CGAL::CGAL otquad_cholmod TBB::tbb)

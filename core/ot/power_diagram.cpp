@@ -5,7 +5,9 @@
 #include <cstddef>
 #include <utility>
 
+#include <CGAL/Delaunay_triangulation_2.h>
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
+#include <CGAL/hilbert_sort.h>
 #include <CGAL/Regular_triangulation_2.h>
 #include <CGAL/Regular_triangulation_face_base_2.h>
 #include <CGAL/Regular_triangulation_vertex_base_2.h>
@@ -31,7 +33,52 @@ using VertexBase = CGAL::Triangulation_vertex_base_with_info_2<int, Kernel,
                                                                CGAL::Regular_triangulation_vertex_base_2<Kernel>>;
 using FaceBase = CGAL::Regular_triangulation_face_base_2<Kernel>;
 using Tds = CGAL::Triangulation_data_structure_2<VertexBase, FaceBase>;
-using RegularTriangulation = CGAL::Regular_triangulation_2<Kernel, Tds>;
+
+// Epick with a floating-point (semi-static) filter in front of the 4-point power test. CGAL 5.5
+// has static filters for orientation and in-circle but not for this predicate, so every call
+// went through interval arithmetic (rounding-mode switches): 18% of all instructions of a solve
+// (callgrind, 21k points). The determinant is evaluated in doubles after translating t to the
+// origin, as CGAL does; its rounding error is below 2e-15 times the permanent (the same sum with
+// absolute values, |z| replaced by |dx|^2 + |dy|^2 + |w_p| + |w_t|), so a value beyond 1e-14
+// times the permanent has a certain sign. Anything closer (degenerate and near-degenerate
+// configurations: co-circular points, collinear sides) and tiny magnitudes (underflow) go to
+// CGAL's exact predicate.
+struct FilteredTraits : Kernel {
+  struct Power_side_of_oriented_power_circle_2 {
+    using result_type = CGAL::Oriented_side;
+    using Weighted_point = Kernel::Weighted_point_2;
+    CGAL::Oriented_side operator()(const Weighted_point& p, const Weighted_point& q, const Weighted_point& r,
+                                   const Weighted_point& t) const {
+      const double tx = t.x(), ty = t.y(), tw = t.weight();
+      const double dpx = p.x() - tx, dpy = p.y() - ty;
+      const double dqx = q.x() - tx, dqy = q.y() - ty;
+      const double drx = r.x() - tx, dry = r.y() - ty;
+      const double sp = dpx * dpx + dpy * dpy, sq = dqx * dqx + dqy * dqy, sr = drx * drx + dry * dry;
+      const double dpz = sp - p.weight() + tw, dqz = sq - q.weight() + tw, drz = sr - r.weight() + tw;
+      const double det = dpx * (dqy * drz - dqz * dry) - dqx * (dpy * drz - dpz * dry) + drx * (dpy * dqz - dpz * dqy);
+      const double atw = std::abs(tw);
+      const double zp = sp + std::abs(p.weight()) + atw, zq = sq + std::abs(q.weight()) + atw,
+                   zr = sr + std::abs(r.weight()) + atw;
+      const double permanent = std::abs(dpx) * (std::abs(dqy) * zr + zq * std::abs(dry)) +
+                               std::abs(dqx) * (std::abs(dpy) * zr + zp * std::abs(dry)) +
+                               std::abs(drx) * (std::abs(dpy) * zq + zp * std::abs(dqy));
+      const double bound = 1e-14 * permanent;
+      if (permanent > 1e-200 && permanent < 1e200) {
+        if (det > bound) return CGAL::ON_POSITIVE_SIDE;
+        if (det < -bound) return CGAL::ON_NEGATIVE_SIDE;
+      }
+      return Kernel().power_side_of_oriented_power_circle_2_object()(p, q, r, t);
+    }
+    CGAL::Oriented_side operator()(const Weighted_point& p, const Weighted_point& q, const Weighted_point& t) const {
+      return Kernel().power_side_of_oriented_power_circle_2_object()(p, q, t);
+    }
+    CGAL::Oriented_side operator()(const Weighted_point& p, const Weighted_point& t) const {
+      return Kernel().power_side_of_oriented_power_circle_2_object()(p, t);
+    }
+  };
+  Power_side_of_oriented_power_circle_2 power_side_of_oriented_power_circle_2_object() const { return {}; }
+};
+using RegularTriangulation = CGAL::Regular_triangulation_2<FilteredTraits, Tds>;
 using WeightedPoint = RegularTriangulation::Weighted_point;
 
 // A convex polygon in coordinates local to its site; edge k runs from vertex k to k+1 and
@@ -106,7 +153,7 @@ PowerDiagramEngine::PowerDiagramEngine(const std::vector<Eigen::Vector2d>& point
 
 PowerDiagramEngine::~PowerDiagramEngine() = default;
 
-void PowerDiagramEngine::evaluate(const std::vector<double>& weights, PowerEvaluation& out) {
+void PowerDiagramEngine::evaluate(const std::vector<double>& weights, PowerEvaluation& out, bool reject_hidden) {
   Impl& s = *impl_;
   const int n = static_cast<int>(s.points.size());
   Timer triangulation_timer;
@@ -126,7 +173,16 @@ void PowerDiagramEngine::evaluate(const std::vector<double>& weights, PowerEvalu
   s.present.assign(n, 0);
   for (auto v = rt.finite_vertices_begin(); v != rt.finite_vertices_end(); ++v) s.present[v->info()] = 1;
   out.hidden_points = n - static_cast<int>(rt.number_of_vertices());
-
+  if (reject_hidden && out.hidden_points > 0) {
+    out.empty_cells = out.hidden_points;
+    out.areas.assign(n, 0.0);
+    out.centroids.assign(s.points.begin(), s.points.end());
+    out.offsets.assign(n + 1, 0);
+    out.neighbours.clear();
+    out.coefficients.clear();
+    triangulation_seconds_ += triangulation_timer.seconds();
+    return;
+  }
   s.degree.assign(n, 0);
   s.edges.clear();
   if (rt.dimension() >= 1) {
@@ -212,6 +268,38 @@ void PowerDiagramEngine::evaluate(const std::vector<double>& weights, PowerEvalu
   for (int i = 0; i < n; ++i)
     if (out.areas[i] <= 0) ++out.empty_cells;
   integration_seconds_ += integration_timer.seconds();
+}
+
+std::vector<int> hilbert_order(const std::vector<Eigen::Vector2d>& points) {
+  std::vector<Kernel::Point_2> cgal_points;
+  cgal_points.reserve(points.size());
+  for (const auto& p : points) cgal_points.emplace_back(p.x(), p.y());
+  std::vector<std::size_t> order(points.size());
+  for (std::size_t i = 0; i < points.size(); ++i) order[i] = i;
+  using SortTraits = CGAL::Spatial_sort_traits_adapter_2<
+      Kernel, CGAL::Pointer_property_map<Kernel::Point_2>::const_type>;
+  CGAL::hilbert_sort(order.begin(), order.end(), SortTraits(CGAL::make_property_map(std::as_const(cgal_points))),
+                     CGAL::Hilbert_sort_median_policy());
+  return std::vector<int>(order.begin(), order.end());
+}
+
+std::vector<int> nearest_sites(const std::vector<Eigen::Vector2d>& sites, const std::vector<Eigen::Vector2d>& queries) {
+  using DelaunayVertex = CGAL::Triangulation_vertex_base_with_info_2<int, Kernel>;
+  using DelaunayTds = CGAL::Triangulation_data_structure_2<DelaunayVertex>;
+  using Delaunay = CGAL::Delaunay_triangulation_2<Kernel, DelaunayTds>;
+  std::vector<std::pair<Kernel::Point_2, int>> indexed;
+  indexed.reserve(sites.size());
+  for (std::size_t i = 0; i < sites.size(); ++i) indexed.emplace_back(Kernel::Point_2(sites[i].x(), sites[i].y()), static_cast<int>(i));
+  Delaunay dt(indexed.begin(), indexed.end());  // spatially sorted range insertion
+  std::vector<int> nearest(queries.size(), 0);
+  if (dt.number_of_vertices() == 0) return nearest;
+  Delaunay::Face_handle hint;
+  for (std::size_t q = 0; q < queries.size(); ++q) {
+    const auto v = dt.nearest_vertex(Kernel::Point_2(queries[q].x(), queries[q].y()), hint);
+    nearest[q] = v->info();
+    hint = v->face();
+  }
+  return nearest;
 }
 
 Eigen::SparseMatrix<double> assemble_area_jacobian(const PowerEvaluation& evaluation) {

@@ -35,7 +35,9 @@ class PowerDiagramEngine {
 
   // Power diagram for `weights` (w_i, same convention as OtResult::weights), clipped to the
   // domain. `out` is reused between calls to avoid re-allocation.
-  void evaluate(const std::vector<double>& weights, PowerEvaluation& out);
+  // `reject_hidden`: when a point is hidden, stop after the triangulation (`out` then only has
+  // hidden_points = empty_cells > 0 and zero areas): a line-search trial that is rejected anyway.
+  void evaluate(const std::vector<double>& weights, PowerEvaluation& out, bool reject_hidden = false);
 
   // Cumulative wall time of all evaluations so far.
   double triangulation_seconds() const { return triangulation_seconds_; }
@@ -47,6 +49,14 @@ class PowerDiagramEngine {
   double triangulation_seconds_ = 0;
   double integration_seconds_ = 0;
 };
+
+// Indices of `points` in Hilbert-curve order (CGAL hilbert_sort, median policy: the curve adapts
+// to the point density, so every k-th point of this order is an evenly spread subsample).
+std::vector<int> hilbert_order(const std::vector<Eigen::Vector2d>& points);
+
+// For each query, the index of its nearest site (Euclidean; ties broken by CGAL). Queries given
+// in a spatially coherent order (e.g. Hilbert) make the walk from the previous answer short.
+std::vector<int> nearest_sites(const std::vector<Eigen::Vector2d>& sites, const std::vector<Eigen::Vector2d>& queries);
 
 // d area_i / d w_j as a full symmetric n x n matrix (see PowerCells::area_jacobian).
 Eigen::SparseMatrix<double> assemble_area_jacobian(const PowerEvaluation& evaluation);

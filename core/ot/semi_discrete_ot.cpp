@@ -10,6 +10,7 @@
 
 #include "core/common/errors.h"
 #include "core/common/timer.h"
+#include "core/ot/ot_multilevel.h"
 #include "core/ot/power_diagram_engine.h"
 
 namespace otquad {
@@ -91,6 +92,7 @@ Errors measure(const std::vector<double>& areas, const std::vector<double>& nu) 
 class NewtonSystem {
  public:
   NewtonSystem() {
+    solver_.setMode(Eigen::CholmodSupernodalLLt);
     solver_.cholmod().nmethods = 1;
     solver_.cholmod().method[0].ordering = CHOLMOD_AMD;
     solver_.cholmod().postorder = 1;
@@ -186,12 +188,157 @@ class NewtonSystem {
     values_.swap(values);
   }
 
-  Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>, Eigen::Lower> solver_;
+  Eigen::CholmodDecomposition<Eigen::SparseMatrix<double>, Eigen::Lower> solver_;
   std::vector<int> outer_, inner_, analysed_outer_, analysed_inner_;
   std::vector<double> values_, analysed_values_;
   bool analysed_ = false;
   int analyses_ = 0;
 };
+
+// Masses scaled to sum to `area`; the rounding residue goes to the largest one.
+std::vector<double> normalised(std::vector<double> nu, double area) {
+  const double total = std::accumulate(nu.begin(), nu.end(), 0.0);
+  for (double& m : nu) m *= area / total;
+  const double residue = area - std::accumulate(nu.begin(), nu.end(), 0.0);
+  *std::max_element(nu.begin(), nu.end()) += residue;
+  return nu;
+}
+
+// Damped Newton on one level's points. `start` evaluates the starting weights; `run` iterates.
+class NewtonLevel {
+ public:
+  NewtonLevel(const std::vector<Eigen::Vector2d>& points, const Box2& domain, std::vector<double> nu)
+      : engine_(points, domain), nu_(std::move(nu)), n_(static_cast<int>(nu_.size())) {}
+
+  // Evaluates `weights` as the start; false (and nothing kept) when a cell is empty.
+  bool start(std::vector<double> weights) {
+    engine_.evaluate(weights, current_);
+    ++evaluations_;
+    if (current_.empty_cells > 0) return false;
+    weights_ = std::move(weights);
+    errors_ = measure(current_.areas, nu_);
+    initial_error_ = errors_.max_rel;
+    // KMT's admissibility floor: every cell keeps at least half the smaller of its initial size
+    // and the smallest target.
+    eps0_ = 0.5 * std::min(*std::min_element(nu_.begin(), nu_.end()),
+                           *std::min_element(current_.areas.begin(), current_.areas.end()));
+    return true;
+  }
+  int empty_cells() const { return current_.empty_cells; }
+
+  // Iterates until max error <= tolerance (true), max_iterations (false) or the precision floor
+  // (false, stalled_). `on_step` gets each accepted iteration's record.
+  template <class OnStep>
+  bool run(double tolerance, int max_iterations, const Timer& clock, std::stop_token stop, OnStep&& on_step) {
+    std::vector<double> rhs(n_), direction, trial_weights(n_);
+    double alpha_prev = 0.5;
+    while (errors_.max_rel > tolerance) {
+      throw_if_stopped(stop);
+      if (iterations_ >= max_iterations) return false;
+      ++iterations_;
+
+      for (int i = 0; i < n_; ++i) rhs[i] = nu_[i] - current_.areas[i];
+      Timer solve_timer;
+      const bool solved = system_.solve(current_, rhs, direction);
+      factor_seconds_ += solve_timer.seconds();
+      if (!solved)
+        throw SolverError("ot", "the Newton system could not be factorised at iteration " +
+                                    std::to_string(iterations_) + " (max relative error " +
+                                    std::to_string(errors_.max_rel) + ")");
+
+      // Damped Newton (KMT 2019, Algorithm 1): start from twice the last accepted step, halve
+      // until every cell stays above eps0 and the gradient norm decreases enough.
+      double alpha = std::min(1.0, 2.0 * alpha_prev);
+      int halvings = 0, empty_met = 0;
+      constexpr int kMaxHalvings = 30;
+      while (true) {
+        for (int i = 0; i < n_; ++i) trial_weights[i] = weights_[i] + alpha * direction[i];
+        engine_.evaluate(trial_weights, trial_, /*reject_hidden=*/true);
+        ++evaluations_;
+        empty_met += trial_.empty_cells;
+        const double min_area = *std::min_element(trial_.areas.begin(), trial_.areas.end());
+        const Errors trial_errors = measure(trial_.areas, nu_);
+        if (trial_.empty_cells == 0 && min_area >= eps0_ &&
+            trial_errors.gradient_norm <= (1.0 - 0.5 * alpha) * errors_.gradient_norm) {
+          errors_ = trial_errors;
+          break;
+        }
+        if (++halvings > kMaxHalvings) {
+          // All cells fine but the error no longer decreases: the double-precision floor of the
+          // areas was reached (seen at max error ~3e-6 with L1 ~2e-12 for 50k points and mass
+          // ratio 1e4). Report it as "not converged" rather than as a broken solve.
+          if (trial_.empty_cells == 0 && min_area >= eps0_ && errors_.l1_rel <= 1e-9) {
+            stalled_ = true;
+            return false;
+          }
+          throw SolverError("ot", "line search found no admissible step at Newton iteration " +
+                                      std::to_string(iterations_) + " after " + std::to_string(kMaxHalvings) +
+                                      " halvings (max relative error " + std::to_string(errors_.max_rel) + ")");
+        }
+        alpha *= 0.5;
+      }
+      alpha_prev = alpha;
+      weights_.swap(trial_weights);
+      std::swap(current_, trial_);
+
+      OtIteration record;
+      record.iteration = iterations_;
+      record.max_rel_error = errors_.max_rel;
+      record.l1_rel_error = errors_.l1_rel;
+      record.step = alpha;
+      record.halvings = halvings;
+      record.min_cell_over_target = errors_.min_cell_over_target;
+      record.empty_cells = empty_met;
+      record.seconds = clock.seconds();
+      on_step(record, current_.centroids);
+    }
+    return true;
+  }
+
+  const std::vector<double>& weights() const { return weights_; }
+  const std::vector<double>& nu() const { return nu_; }
+  const PowerEvaluation& current() const { return current_; }
+  double max_rel_error() const { return errors_.max_rel; }
+  double initial_error() const { return initial_error_; }
+  int iterations() const { return iterations_; }
+  int evaluations() const { return evaluations_; }
+  bool stalled() const { return stalled_; }
+  void add_times(OtResult& result) const {
+    result.triangulation_seconds += engine_.triangulation_seconds();
+    result.integration_seconds += engine_.integration_seconds();
+    result.factorization_seconds += factor_seconds_;
+    result.analyses += system_.analyses();
+    result.evaluations += evaluations_;
+  }
+
+ private:
+  PowerDiagramEngine engine_;
+  std::vector<double> nu_;
+  int n_;
+  NewtonSystem system_;
+  PowerEvaluation current_, trial_;
+  std::vector<double> weights_;
+  Errors errors_;
+  double eps0_ = 0, initial_error_ = 0, factor_seconds_ = 0;
+  int iterations_ = 0, evaluations_ = 0;
+  bool stalled_ = false;
+};
+
+// Start of a finer level from prolonged weights: w = (1 - t) * prolonged, with more of the Voronoi
+// lift (t = 1: w = 0, always admissible) while some cell is empty. Measured (Alex, 21k points):
+// even the exact fine solution, restricted to the coarse points and prolonged back, leaves 6% of
+// the fine cells empty and an L1 error of 0.57, because the fine weights carry a discrete part of
+// the order of a fine cell's area that no smooth fit reproduces; t = 0.25 still leaves 5% empty.
+// Returns the blend used.
+double start_from_prolongation(NewtonLevel& level, const std::vector<double>& prolonged) {
+  for (double t : {0.0, 0.25, 0.5, 1.0}) {
+    std::vector<double> w(prolonged.size(), 0.0);
+    if (t < 1.0)
+      for (std::size_t i = 0; i < w.size(); ++i) w[i] = (1.0 - t) * prolonged[i];
+    if (level.start(std::move(w))) return t;
+  }
+  throw SolverError("ot", std::to_string(level.empty_cells()) + " Voronoi cells are empty at the start");
+}
 
 }  // namespace
 
@@ -201,110 +348,94 @@ OtResult solve_semi_discrete_ot(const OtProblem& problem, const OtOptions& optio
   validate(problem);
   const int n = static_cast<int>(problem.points.size());
   const double domain_area = problem.domain.area();
-
-  // Masses scaled to sum to |domain|; the rounding residue goes to the largest one.
-  std::vector<double> nu(problem.masses);
-  {
-    const double total = std::accumulate(nu.begin(), nu.end(), 0.0);
-    for (double& m : nu) m *= domain_area / total;
-    const double residue = domain_area - std::accumulate(nu.begin(), nu.end(), 0.0);
-    *std::max_element(nu.begin(), nu.end()) += residue;
-  }
-
   OtResult result;
-  result.weights.assign(n, 0.0);  // Voronoi start: every cell contains its own site
-  PowerDiagramEngine engine(problem.points, problem.domain);
-  PowerEvaluation current, trial;
-  engine.evaluate(result.weights, current);
-  ++result.evaluations;
-  if (current.empty_cells > 0)
-    throw SolverError("ot", std::to_string(current.empty_cells) + " Voronoi cells are empty at the start");
-  Errors errors = measure(current.areas, nu);
-  result.initial_max_rel_error = errors.max_rel;
-  // KMT's admissibility floor: every cell keeps at least half the smaller of its initial size
-  // and the smallest target.
-  const double eps0 = 0.5 * std::min(*std::min_element(nu.begin(), nu.end()),
-                                     *std::min_element(current.areas.begin(), current.areas.end()));
 
-  NewtonSystem system;
-  double factor_seconds = 0;
-  std::vector<double> rhs(n), direction, trial_weights(n);
-  double alpha_prev = 0.5;
-  int iteration = 0;
-  auto finish = [&]() {
-    result.areas = current.areas;
-    result.centroids = current.centroids;
-    result.seconds = timer.seconds();
-    result.triangulation_seconds = engine.triangulation_seconds();
-    result.integration_seconds = engine.integration_seconds();
-    result.factorization_seconds = factor_seconds;
-    result.analyses = system.analyses();
-    return result;
-  };
-  report_progress(progress, {"ot", 0, errors.max_rel});
-  while (errors.max_rel > options.tolerance) {
-    throw_if_stopped(stop);
-    if (iteration >= options.max_iterations) return finish();
-    ++iteration;
-
-    for (int i = 0; i < n; ++i) rhs[i] = nu[i] - current.areas[i];
-    Timer solve_timer;
-    const bool solved = system.solve(current, rhs, direction);
-    factor_seconds += solve_timer.seconds();
-    if (!solved)
-      throw SolverError("ot", "the Newton system could not be factorised at iteration " + std::to_string(iteration) +
-                                  " (max relative error " + std::to_string(errors.max_rel) + ")");
-
-    // Damped Newton (KMT 2019, Algorithm 1): start from twice the last accepted step, halve until
-    // every cell stays above eps0 and the gradient norm decreases enough.
-    double alpha = std::min(1.0, 2.0 * alpha_prev);
-    int halvings = 0, empty_met = 0;
-    constexpr int kMaxHalvings = 30;
-    while (true) {
-      for (int i = 0; i < n; ++i) trial_weights[i] = result.weights[i] + alpha * direction[i];
-      engine.evaluate(trial_weights, trial);
-      ++result.evaluations;
-      empty_met += trial.empty_cells;
-      const double min_area = *std::min_element(trial.areas.begin(), trial.areas.end());
-      const Errors trial_errors = measure(trial.areas, nu);
-      if (trial.empty_cells == 0 && min_area >= eps0 &&
-          trial_errors.gradient_norm <= (1.0 - 0.5 * alpha) * errors.gradient_norm) {
-        errors = trial_errors;
-        break;
-      }
-      if (++halvings > kMaxHalvings) {
-        // All cells fine but the error no longer decreases: the double-precision floor of the
-        // areas was reached (seen at max error ~3e-6 with L1 ~2e-12 for 50k points and mass
-        // ratio 1e4). Report it as "not converged" rather than as a broken solve.
-        if (trial.empty_cells == 0 && min_area >= eps0 && errors.l1_rel <= 1e-9) {
-          result.stalled = true;
-          return finish();
-        }
-        throw SolverError("ot", "line search found no admissible step at Newton iteration " +
-                                    std::to_string(iteration) + " after " + std::to_string(kMaxHalvings) +
-                                    " halvings (max relative error " + std::to_string(errors.max_rel) + ")");
-      }
-      alpha *= 0.5;
+  // Hierarchy: hierarchy[0] is the input; each further entry is the next coarser level.
+  constexpr int kRatio = 8;
+  std::vector<detail::CoarseLevel> coarse;  // coarse[l] is coarser than level l (points of level l+1)
+  if (options.multilevel) {
+    const std::vector<Eigen::Vector2d>* points = &problem.points;
+    const std::vector<double>* masses = &problem.masses;
+    while (static_cast<int>(points->size()) >= kRatio * std::max(options.coarsest_points, 1)) {
+      coarse.push_back(detail::coarsen(*points, *masses, kRatio));
+      points = &coarse.back().points;
+      masses = &coarse.back().masses;
     }
-    alpha_prev = alpha;
-    result.weights.swap(trial_weights);
-    std::swap(current, trial);
-
-    OtIteration record;
-    record.iteration = iteration;
-    record.max_rel_error = errors.max_rel;
-    record.l1_rel_error = errors.l1_rel;
-    record.step = alpha;
-    record.halvings = halvings;
-    record.min_cell_over_target = errors.min_cell_over_target;
-    record.empty_cells = empty_met;
-    record.seconds = timer.seconds();
-    result.trace.push_back(record);
-    report_progress(progress, {"ot", iteration, errors.max_rel});
-    if (on_iteration) on_iteration(record, current.centroids);
   }
-  result.converged = true;
-  return finish();
+
+  // Coarsest to finest; `prolonged` carries the weights down.
+  std::vector<double> prolonged;
+  const double coarse_tolerance = std::max(options.tolerance, options.coarse_tolerance);
+  for (int l = static_cast<int>(coarse.size()); l >= 1; --l) {
+    throw_if_stopped(stop);
+    Timer level_timer;
+    const detail::CoarseLevel& level = coarse[l - 1];
+    NewtonLevel newton(level.points, problem.domain, normalised(level.masses, domain_area));
+    OtLevel record;
+    record.points = static_cast<int>(level.points.size());
+    if (prolonged.empty()) {
+      if (!newton.start(std::vector<double>(level.points.size(), 0.0)))
+        throw SolverError("ot", std::to_string(newton.empty_cells()) + " Voronoi cells are empty at the start");
+    } else {
+      record.blend = start_from_prolongation(newton, prolonged);
+    }
+    bool converged = false;
+    try {
+      converged = newton.run(coarse_tolerance, options.max_iterations, timer, stop,
+                             [](const OtIteration&, const std::vector<Eigen::Vector2d>&) {});
+    } catch (const SolverError&) {
+      // A coarse level that fails only loses its head start: its current weights (all cells
+      // non-empty) are still a valid start for the finer level.
+    }
+    newton.add_times(result);
+    const std::vector<Eigen::Vector2d>& finer = l >= 2 ? coarse[l - 2].points : problem.points;
+    prolonged = detail::prolong_weights(level.points, newton.weights(), newton.current().offsets,
+                                        newton.current().neighbours, finer, level.parent);
+    record.iterations = newton.iterations();
+    record.evaluations = newton.evaluations();
+    record.initial_max_rel_error = newton.initial_error();
+    record.max_rel_error = newton.max_rel_error();
+    record.converged = converged;
+    record.seconds = level_timer.seconds();
+    result.levels.push_back(record);
+  }
+
+  Timer level_timer;
+  NewtonLevel newton(problem.points, problem.domain, normalised(problem.masses, domain_area));
+  OtLevel record;
+  record.points = n;
+  if (prolonged.empty()) {
+    if (!newton.start(std::vector<double>(n, 0.0)))
+      throw SolverError("ot", std::to_string(newton.empty_cells()) + " Voronoi cells are empty at the start");
+  } else {
+    record.blend = start_from_prolongation(newton, prolonged);
+  }
+  result.initial_max_rel_error = newton.initial_error();
+  report_progress(progress, {"ot", 0, newton.initial_error()});
+  auto finish = [&](bool converged) {
+    newton.add_times(result);
+    result.converged = converged;
+    result.stalled = newton.stalled();
+    result.weights = newton.weights();
+    result.areas = newton.current().areas;
+    result.centroids = newton.current().centroids;
+    result.seconds = timer.seconds();
+    record.iterations = newton.iterations();
+    record.evaluations = newton.evaluations();
+    record.initial_max_rel_error = newton.initial_error();
+    record.max_rel_error = newton.max_rel_error();
+    record.converged = converged;
+    record.seconds = level_timer.seconds();
+    result.levels.push_back(record);
+    return std::move(result);
+  };
+  const bool converged = newton.run(options.tolerance, options.max_iterations, timer, stop,
+                                    [&](const OtIteration& it, const std::vector<Eigen::Vector2d>& centroids) {
+                                      result.trace.push_back(it);
+                                      report_progress(progress, {"ot", it.iteration, it.max_rel_error});
+                                      if (on_iteration) on_iteration(it, centroids);
+                                    });
+  return finish(converged);
 }
 
 }  // namespace otquad

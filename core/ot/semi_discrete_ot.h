@@ -21,7 +21,19 @@ struct OtProblem {
 
 struct OtOptions {
   double tolerance = 1e-3;  // stop when max_i |area_i - nu_i| / nu_i <= tolerance
-  int max_iterations = 200; // Newton iterations
+  int max_iterations = 200; // Newton iterations (per level)
+  // Coarse-to-fine start (Merigot 2011, Levy 2015): while a level has at least
+  // 8 * coarsest_points points, solve first on every 8th point (Hilbert order) with the masses
+  // aggregated to the nearest kept point, then prolong its weights (local quadratic fits) as the
+  // finer level's start, blended towards w = 0 while a cell is empty. Off by default: on the
+  // pipeline's problems the prolonged start leaves 5-10% of the fine cells empty, the blend
+  // falls back to (nearly) the Voronoi start and the coarse solves are extra cost (see
+  // start_from_prolongation in semi_discrete_ot.cpp). false: one level, Voronoi start.
+  bool multilevel = false;
+  int coarsest_points = 1000;
+  // Coarse levels stop at max(tolerance, coarse_tolerance): more accuracy than the prolongation
+  // keeps is wasted.
+  double coarse_tolerance = 1e-2;
 };
 
 // One Newton iteration, as reported in the convergence trace.
@@ -36,21 +48,38 @@ struct OtIteration {
   double seconds = 0;               // wall time since the solve started
 };
 
+// One level of the coarse-to-fine solve, coarsest first; the last one is the input's points.
+struct OtLevel {
+  int points = 0;
+  int iterations = 0;                  // Newton iterations on this level
+  int evaluations = 0;                 // power diagrams computed on this level
+  double initial_max_rel_error = 0;    // at the level's start (prolonged or Voronoi weights)
+  double max_rel_error = 0;            // at the level's end
+  double blend = 0;                    // t in w = (1 - t) * prolonged: 0 unless cells were empty; 1 = Voronoi
+  bool converged = false;
+  double seconds = 0;                  // wall time spent on this level (including its prolongation)
+};
+
 struct OtResult {
   bool converged = false;
   std::vector<double> weights;                // w_i: cell i = {x : |x-y_i|^2 - w_i <= |x-y_j|^2 - w_j}
   std::vector<double> areas;                  // |W_i clipped to the domain|
   std::vector<Eigen::Vector2d> centroids;     // of the clipped cells
+  // One record per Newton iteration on the input's points (the finest level); the coarse levels
+  // are summarised in `levels`.
   std::vector<OtIteration> trace;
-  double initial_max_rel_error = 0;           // of the Voronoi start (w = 0)
-  int evaluations = 0;                        // power diagrams computed
+  std::vector<OtLevel> levels;
+  // At the start of the finest level: of the Voronoi start (w = 0) for a single level, else of the
+  // weights prolonged from the coarser level.
+  double initial_max_rel_error = 0;
+  int evaluations = 0;                        // power diagrams computed, all levels
   double seconds = 0;
   // Wall-time split of `seconds` (cumulative): regular triangulation, cell clipping and
   // integration, Cholesky analysis + factorisation + solves.
   double triangulation_seconds = 0;
   double integration_seconds = 0;
   double factorization_seconds = 0;
-  int analyses = 0;                           // symbolic Cholesky analyses (pattern changes)
+  int analyses = 0;                           // symbolic Cholesky analyses (pattern changes), all levels
   // converged == false because the error stopped decreasing at the floating-point floor of the
   // cell areas (L1 error <= 1e-9 but max error still above the tolerance).
   bool stalled = false;

@@ -8,8 +8,10 @@
 #include <string>
 
 #include "core/common/errors.h"
+#include "core/ot/ot_multilevel.h"
 #include "core/ot/ot_problem_io.h"
 #include "core/ot/power_diagram.h"
+#include "core/ot/power_diagram_engine.h"
 #include "core/ot/semi_discrete_ot.h"
 
 namespace otquad {
@@ -118,6 +120,22 @@ TEST_CASE("power cells: degenerate configurations") {
   }
 }
 
+TEST_CASE("power cells: near-degenerate power tests (filtered predicate falls back to exact)") {
+  // A co-circular grid far from the origin with weights perturbed at the rounding level: almost
+  // every power test is within the floating-point filter's error bound.
+  const Box2 far{{1000.0, 2000.0}, {1001.5, 2001.0}};
+  std::vector<Eigen::Vector2d> points;
+  for (int a = 0; a < 15; ++a)
+    for (int b = 0; b < 10; ++b) points.emplace_back(far.lo.x() + 1.5 * (a + 0.5) / 15, far.lo.y() + (b + 0.5) / 10);
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(-1e-15, 1e-15);
+  std::vector<double> w;
+  for (std::size_t i = 0; i < points.size(); ++i) w.push_back(u(rng));
+  check_tiling(points, w, far);
+  const PowerCells cells = compute_power_cells(points, w, far, false);
+  for (double a : cells.areas) CHECK(a == doctest::Approx(far.area() / points.size()).epsilon(1e-6));
+}
+
 TEST_CASE("power cells: a point hidden by a heavy neighbour is an empty cell") {
   std::vector<Eigen::Vector2d> points = {{0.5, 0.4}, {0.51, 0.4}, {0.0, 0.0}, {1.0, 0.8}, {0.0, 0.8}, {1.0, 0.0}};
   std::vector<double> w(points.size(), 0.0);
@@ -196,6 +214,65 @@ TEST_CASE("solve_semi_discrete_ot: converges on strongly non-uniform masses") {
     CHECK(it.step > 0);
     CHECK(it.step <= 1);
     CHECK(it.min_cell_over_target > 0);
+  }
+}
+
+TEST_CASE("multilevel: coarsening keeps every mass, coarse points are their own nearest") {
+  const auto points = random_points(4000, kDomain, 12);
+  const auto masses = bump_masses(points, kDomain, 50.0);
+  const detail::CoarseLevel level = detail::coarsen(points, masses, 8);
+  CHECK(level.points.size() == 500);
+  REQUIRE(level.picked.size() == level.points.size());
+  REQUIRE(level.parent.size() == points.size());
+  CHECK(sum(level.masses) == doctest::Approx(sum(masses)).epsilon(1e-12));
+  for (std::size_t c = 0; c < level.points.size(); ++c) {
+    CHECK(points[level.picked[c]] == level.points[c]);
+    CHECK(level.parent[level.picked[c]] == static_cast<int>(c));
+    CHECK(level.masses[c] >= masses[level.picked[c]]);
+  }
+  // The parent is the nearest coarse point (checked by brute force on a sample).
+  for (std::size_t i = 0; i < points.size(); i += 37) {
+    double best = HUGE_VAL;
+    for (const auto& c : level.points) best = std::min(best, (c - points[i]).squaredNorm());
+    CHECK((level.points[level.parent[i]] - points[i]).squaredNorm() == doctest::Approx(best));
+  }
+}
+
+TEST_CASE("multilevel: the prolongation reproduces quadratic weights") {
+  const auto points = random_points(3000, kDomain, 13);
+  const detail::CoarseLevel level = detail::coarsen(points, std::vector<double>(points.size(), 1.0), 8);
+  auto quadratic = [](const Eigen::Vector2d& y) { return 0.3 - 0.2 * y.x() + 0.7 * y.y() + 0.4 * y.x() * y.x() - 0.25 * y.x() * y.y() + 0.1 * y.y() * y.y(); };
+  std::vector<double> wc;
+  for (const auto& y : level.points) wc.push_back(quadratic(y));
+  // Coarse neighbour graph: the regular triangulation of the coarse points.
+  detail::PowerDiagramEngine engine(level.points, kDomain);
+  detail::PowerEvaluation evaluation;
+  engine.evaluate(wc, evaluation);
+  const auto wf = detail::prolong_weights(level.points, wc, evaluation.offsets, evaluation.neighbours, points, level.parent);
+  REQUIRE(wf.size() == points.size());
+  double worst = 0;
+  for (std::size_t i = 0; i < points.size(); ++i) worst = std::max(worst, std::abs(wf[i] - quadratic(points[i])));
+  CHECK(worst <= 1e-10);
+}
+
+TEST_CASE("solve_semi_discrete_ot: multilevel start converges and reports its levels") {
+  OtProblem problem{kDomain, random_points(4000, kDomain, 14), {}};
+  problem.masses = bump_masses(problem.points, kDomain, 100.0);
+  OtOptions options;
+  options.tolerance = 1e-6;
+  options.multilevel = true;
+  options.coarsest_points = 250;
+  const OtResult result = solve_semi_discrete_ot(problem, options);
+  check_solution(problem, result, options.tolerance);
+  REQUIRE(result.levels.size() == 2);
+  CHECK(result.levels[0].points == 500);
+  CHECK(result.levels[1].points == 4000);
+  CHECK(result.levels[1].iterations == static_cast<int>(result.trace.size()));
+  CHECK(result.levels[0].evaluations + result.levels[1].evaluations == result.evaluations);
+  CHECK(result.levels[1].initial_max_rel_error == result.initial_max_rel_error);
+  for (const auto& level : result.levels) {
+    CHECK(level.blend >= 0);
+    CHECK(level.blend <= 1);
   }
 }
 
