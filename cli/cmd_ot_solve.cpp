@@ -53,6 +53,7 @@ nlohmann::json trace_json(const OtProblem& problem, const OtOptions& options, co
           {"initial_max_rel_error", result.initial_max_rel_error},
           {"evaluations", result.evaluations},
           {"analyses", result.analyses},
+          {"triangulation_rebuilds", result.triangulation_rebuilds},
           {"seconds", result.seconds},
           {"triangulation_seconds", result.triangulation_seconds},
           {"integration_seconds", result.integration_seconds},

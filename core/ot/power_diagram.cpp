@@ -134,7 +134,80 @@ struct PowerDiagramEngine::Impl {
   std::vector<int> degree;
   std::vector<std::pair<int, int>> edges;
   std::vector<double> facet_lengths;  // per adjacency slot, as seen from the slot's row cell
+  // The last evaluation's triangulation, kept when it hides no point so that the next one can be
+  // reached by flips; `handles[i]` is point i's vertex.
+  RegularTriangulation rt;
+  std::vector<RegularTriangulation::Vertex_handle> handles;
+  bool reusable = false;
+  std::vector<RegularTriangulation::Edge> stack;
+  int rebuilds = 0, flip_updates = 0;
 };
+
+namespace {
+
+// Moves the triangulation `rt` (all points visible) to the new weights by Lawson flips: every
+// edge whose opposite vertex conflicts with its face (CGAL's perturbed power test, so the result
+// is exactly the triangulation a rebuild would give) is flipped, and the four edges around it
+// are re-checked. A regular triangulation needs no flip beyond the 2-2 ones when no point
+// becomes hidden; when one does, an edge with a non-convex quad (a 3-1 flip would be needed)
+// or a collinear hull point above its neighbours' chord shows it and the caller rebuilds
+// (Edelsbrunner-Shah 1996: flipping is only guaranteed for incremental insertion). Near the
+// solution the weights change little and few edges flip, so this costs a fraction of a rebuild.
+bool update_by_flips(RegularTriangulation& rt, const std::vector<RegularTriangulation::Vertex_handle>& handles,
+                     const std::vector<Kernel::Point_2>& points, const std::vector<double>& weights,
+                     std::vector<RegularTriangulation::Edge>& stack) {
+  using Face_handle = RegularTriangulation::Face_handle;
+  for (std::size_t i = 0; i < handles.size(); ++i) handles[i]->set_point(WeightedPoint(points[i], weights[i]));
+  const auto orientation = rt.geom_traits().orientation_2_object();
+  const auto power_side = rt.geom_traits().power_side_of_oriented_power_circle_2_object();
+  // Collinear points on the convex hull: the middle one must stay strictly below its neighbours'
+  // chord (on it, CGAL's perturbation decides: rebuild).
+  {
+    auto circulator = rt.incident_vertices(rt.infinite_vertex()), done = circulator;
+    std::vector<RegularTriangulation::Vertex_handle> hull;
+    do hull.push_back(circulator); while (++circulator != done);
+    const std::size_t m = hull.size();
+    for (std::size_t k = 0; k < m; ++k) {
+      const auto& u = hull[(k + m - 1) % m]->point();
+      const auto& v = hull[k]->point();
+      const auto& w = hull[(k + 1) % m]->point();
+      if (orientation(u.point(), v.point(), w.point()) == CGAL::COLLINEAR && power_side(u, w, v) != CGAL::ON_POSITIVE_SIDE)
+        return false;
+    }
+  }
+  stack.clear();
+  for (auto e = rt.finite_edges_begin(); e != rt.finite_edges_end(); ++e) stack.push_back(*e);
+  const std::size_t max_flips = 20 * handles.size() + 100;
+  std::size_t flips = 0;
+  while (!stack.empty()) {
+    Face_handle f = stack.back().first;
+    int i = stack.back().second;
+    stack.pop_back();
+    Face_handle g = f->neighbor(i);
+    if (rt.is_infinite(f)) {
+      std::swap(f, g);
+      i = f->index(g);
+    }
+    if (rt.is_infinite(f) || rt.is_infinite(g)) continue;  // hull edge: checked above
+    const auto& opposite = g->vertex(g->index(f))->point();
+    if (rt.power_test(f, opposite, true) != CGAL::ON_POSITIVE_SIDE) continue;
+    // The quad (a, d, b, c) with diagonal ab = edge (f, i) must be strictly convex to flip.
+    const auto& a = f->vertex(RegularTriangulation::ccw(i))->point().point();
+    const auto& b = f->vertex(RegularTriangulation::cw(i))->point().point();
+    const auto& c = f->vertex(i)->point().point();
+    const auto& d = opposite.point();
+    if (orientation(c, d, a) != CGAL::RIGHT_TURN || orientation(c, d, b) != CGAL::LEFT_TURN) return false;
+    rt.flip(f, i);
+    if (++flips > max_flips) return false;
+    for (int k = 0; k < 3; ++k) {
+      stack.emplace_back(f, k);
+      stack.emplace_back(g, k);
+    }
+  }
+  return true;
+}
+
+}  // namespace
 
 PowerDiagramEngine::PowerDiagramEngine(const std::vector<Eigen::Vector2d>& points, const Box2& domain)
     : impl_(std::make_unique<Impl>()) {
@@ -153,23 +226,33 @@ PowerDiagramEngine::PowerDiagramEngine(const std::vector<Eigen::Vector2d>& point
 
 PowerDiagramEngine::~PowerDiagramEngine() = default;
 
+int PowerDiagramEngine::rebuilds() const { return impl_->rebuilds; }
+
 void PowerDiagramEngine::evaluate(const std::vector<double>& weights, PowerEvaluation& out, bool reject_hidden) {
   Impl& s = *impl_;
   const int n = static_cast<int>(s.points.size());
   Timer triangulation_timer;
 
   // --- regular triangulation: combinatorics only ---
-  RegularTriangulation rt;
-  {
+  RegularTriangulation& rt = s.rt;
+  if (s.reusable && update_by_flips(rt, s.handles, s.cgal_points, weights, s.stack)) {
+    ++s.flip_updates;
+  } else {
+    ++s.rebuilds;
+    rt.clear();
+    s.handles.assign(n, RegularTriangulation::Vertex_handle());
     RegularTriangulation::Face_handle hint;
     for (std::size_t idx : s.order) {
       auto v = rt.insert(WeightedPoint(s.cgal_points[idx], weights[idx]), hint);
       if (v != RegularTriangulation::Vertex_handle()) {
         v->info() = static_cast<int>(idx);
+        s.handles[idx] = v;
         hint = v->face();
       }
     }
   }
+  s.reusable = rt.dimension() == 2 && rt.number_of_hidden_vertices() == 0 &&
+               static_cast<int>(rt.number_of_vertices()) == n;
   s.present.assign(n, 0);
   for (auto v = rt.finite_vertices_begin(); v != rt.finite_vertices_end(); ++v) s.present[v->info()] = 1;
   out.hidden_points = n - static_cast<int>(rt.number_of_vertices());

@@ -42,6 +42,8 @@ class PowerDiagramEngine {
   // Cumulative wall time of all evaluations so far.
   double triangulation_seconds() const { return triangulation_seconds_; }
   double integration_seconds() const { return integration_seconds_; }
+  // Evaluations that rebuilt the triangulation (the others flipped the previous one).
+  int rebuilds() const;
 
  private:
   struct Impl;

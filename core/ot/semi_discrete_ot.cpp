@@ -308,6 +308,7 @@ class NewtonLevel {
     result.integration_seconds += engine_.integration_seconds();
     result.factorization_seconds += factor_seconds_;
     result.analyses += system_.analyses();
+    result.triangulation_rebuilds += engine_.rebuilds();
     result.evaluations += evaluations_;
   }
 

@@ -80,6 +80,7 @@ struct OtResult {
   double integration_seconds = 0;
   double factorization_seconds = 0;
   int analyses = 0;                           // symbolic Cholesky analyses (pattern changes), all levels
+  int triangulation_rebuilds = 0;             // evaluations that rebuilt the triangulation (others flipped)
   // converged == false because the error stopped decreasing at the floating-point floor of the
   // cell areas (L1 error <= 1e-9 but max error still above the tolerance).
   bool stalled = false;

@@ -136,6 +136,56 @@ TEST_CASE("power cells: near-degenerate power tests (filtered predicate falls ba
   for (double a : cells.areas) CHECK(a == doctest::Approx(far.area() / points.size()).epsilon(1e-6));
 }
 
+// The engine reaches the next weights by flipping its previous triangulation when it can; the
+// result must be the one a fresh triangulation gives, bit for bit.
+void check_flip_update(const std::vector<Eigen::Vector2d>& points, const std::vector<std::vector<double>>& sequence) {
+  detail::PowerDiagramEngine reused(points, kDomain);
+  detail::PowerEvaluation a, b;
+  for (const auto& w : sequence) {
+    reused.evaluate(w, a);
+    detail::PowerDiagramEngine fresh(points, kDomain);
+    fresh.evaluate(w, b);
+    CHECK(a.hidden_points == b.hidden_points);
+    CHECK(a.offsets == b.offsets);
+    CHECK(a.neighbours == b.neighbours);
+    CHECK(a.areas == b.areas);
+    CHECK(a.coefficients == b.coefficients);
+  }
+}
+
+TEST_CASE("power cells: flip updates give the rebuilt triangulation") {
+  std::mt19937 rng(21);
+  SUBCASE("random points, shrinking random weights, then a hidden point and back") {
+    const auto points = random_points(600, kDomain, 22);
+    std::vector<std::vector<double>> sequence;
+    for (double scale : {0.0, 4e-3, 2e-3, 1e-3, 1e-4, 1e-6, 0.0}) {
+      std::uniform_real_distribution<double> u(-scale, scale);
+      std::vector<double> w;
+      for (std::size_t i = 0; i < points.size(); ++i) w.push_back(scale > 0 ? u(rng) : 0.0);
+      sequence.push_back(w);
+    }
+    std::vector<double> heavy(points.size(), 0.0);
+    heavy[17] = 0.05;  // hides its neighbours
+    sequence.push_back(heavy);
+    sequence.push_back(std::vector<double>(points.size(), 0.0));
+    check_flip_update(points, sequence);
+  }
+  SUBCASE("co-circular grid with points on the domain sides") {
+    std::vector<Eigen::Vector2d> points;
+    for (int a = 0; a <= 12; ++a)
+      for (int b = 0; b <= 8; ++b) points.emplace_back(kDomain.lo.x() + kDomain.width() * a / 12, kDomain.lo.y() + kDomain.height() * b / 8);
+    std::vector<std::vector<double>> sequence(1, std::vector<double>(points.size(), 0.0));
+    std::uniform_real_distribution<double> u(-1e-3, 1e-3);
+    for (int k = 0; k < 3; ++k) {
+      std::vector<double> w;
+      for (std::size_t i = 0; i < points.size(); ++i) w.push_back(u(rng));
+      sequence.push_back(w);
+    }
+    sequence.push_back(std::vector<double>(points.size(), 0.0));
+    check_flip_update(points, sequence);
+  }
+}
+
 TEST_CASE("power cells: a point hidden by a heavy neighbour is an empty cell") {
   std::vector<Eigen::Vector2d> points = {{0.5, 0.4}, {0.51, 0.4}, {0.0, 0.0}, {1.0, 0.8}, {0.0, 0.8}, {1.0, 0.0}};
   std::vector<double> w(points.size(), 0.0);
