@@ -1,6 +1,7 @@
 # Benchmark programs (not run by ctest: they time things and print markdown tables).
 add_executable(bench_ot bench_ot.cpp)
 target_link_libraries(bench_ot PRIVATE otquad_ot otquad_flags)
+target_compile_definitions(bench_ot PRIVATE OTQUAD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 add_executable(bench_mesh_io bench_mesh_io.cpp)
 target_link_libraries(bench_mesh_io PRIVATE otquad_mesh otquad_flags)

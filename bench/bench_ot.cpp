@@ -3,14 +3,20 @@
 // density (uniform masses, and a Gaussian mass bump) and for problem files given on the command
 // line. Each case runs in a forked child so its peak RSS is its own.
 //
-//   bench_ot [--sizes 5000,20000,...] [--tolerances 1e-3,1e-6] [--bump-ratio R] [PROBLEM.txt...]
+//   bench_ot [--sizes 5000,20000,...] [--tolerances 1e-3,1e-6] [--bump-ratio R] [--multilevel]
+//            [PROBLEM.txt...]
 //   bench_ot --write N RATIO OUT.txt     (write a random problem file and exit)
+// Without problem files it runs the pipeline's problems in ../problems next to the source tree
+// (e.g. /work/problems for /work/wt-ot) when that folder exists. The machine may be shared:
+// each row gives the process CPU time and the 1-minute load average next to the wall time.
 #include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
+#include <algorithm>
 #include <cstdlib>
 #include <functional>
 #include <random>
@@ -56,7 +62,7 @@ std::vector<double> parse_list(const std::string& text) {
   return values;
 }
 
-void run_case(const std::string& name, const std::function<OtProblem()>& make, double tolerance) {
+void run_case(const std::string& name, const std::function<OtProblem()>& make, double tolerance, bool multilevel) {
   std::fflush(stdout);
   const pid_t child = fork();
   if (child < 0) {
@@ -68,6 +74,7 @@ void run_case(const std::string& name, const std::function<OtProblem()>& make, d
     OtOptions options;
     options.tolerance = tolerance;
     options.max_iterations = 200;
+    options.multilevel = multilevel;
     std::string status = "ok";
     OtResult r;
     try {
@@ -86,9 +93,12 @@ void run_case(const std::string& name, const std::function<OtProblem()>& make, d
     const int evals = std::max(r.evaluations, 1);
     const int factorisations = std::max(static_cast<int>(r.trace.size()), 1);
     const double cpu = usage.ru_utime.tv_sec + usage.ru_stime.tv_sec + 1e-6 * (usage.ru_utime.tv_usec + usage.ru_stime.tv_usec);
-    std::printf("| %s | %zu | %.1e | %.0e | %s | %zu | %d | %d | %.3f | %.3f | %.1f | %.1f | %.1f | %.0f |\n", name.c_str(),
-                problem.points.size(), masses_ratio, tolerance, status.c_str(), r.trace.size(), r.evaluations,
-                r.analyses, r.seconds, cpu, 1e3 * r.triangulation_seconds / evals, 1e3 * r.integration_seconds / evals,
+    double load[1] = {0};
+    if (getloadavg(load, 1) != 1) load[0] = -1;
+    std::printf("| %s | %zu | %.1e | %.0e | %s | %zu | %d | %d | %d | %.3f | %.3f | %.1f | %.1f | %.1f | %.1f | %.0f |\n",
+                name.c_str(), problem.points.size(), masses_ratio, tolerance, status.c_str(), r.trace.size(),
+                r.evaluations, r.triangulation_rebuilds, r.analyses, r.seconds, cpu, load[0],
+                1e3 * r.triangulation_seconds / evals, 1e3 * r.integration_seconds / evals,
                 1e3 * r.factorization_seconds / factorisations, usage.ru_maxrss / 1024.0);
     std::fflush(stdout);
     std::_Exit(0);
@@ -96,7 +106,7 @@ void run_case(const std::string& name, const std::function<OtProblem()>& make, d
   int wstatus = 0;
   waitpid(child, &wstatus, 0);
   if (!WIFEXITED(wstatus) || WEXITSTATUS(wstatus) != 0)
-    std::printf("| %s | | | %.0e | crashed | | | | | | | | | |\n", name.c_str(), tolerance);
+    std::printf("| %s | | | %.0e | crashed | | | | | | | | | | | |\n", name.c_str(), tolerance);
 }
 
 }  // namespace
@@ -106,6 +116,7 @@ int main(int argc, char** argv) {
   std::vector<double> tolerances = {1e-3, 1e-6};
   double bump_ratio = 1e4;
   std::vector<std::string> files;
+  bool multilevel = false;
   for (int k = 1; k < argc; ++k) {
     const std::string a = argv[k];
     if (a == "--sizes" && k + 1 < argc) {
@@ -114,25 +125,35 @@ int main(int argc, char** argv) {
       tolerances = parse_list(argv[++k]);
     } else if (a == "--bump-ratio" && k + 1 < argc) {
       bump_ratio = std::stod(argv[++k]);
+    } else if (a == "--multilevel") {
+      multilevel = true;
     } else if (a == "--write" && k + 3 < argc) {
       write_ot_problem(random_problem(std::atoi(argv[k + 1]), std::stod(argv[k + 2]), 1), argv[k + 3]);
       return 0;
     } else if (!a.empty() && a[0] == '-') {
-      std::fprintf(stderr, "usage: bench_ot [--sizes N,N,..] [--tolerances T,T] [--bump-ratio R] [PROBLEM.txt...]\n");
+      std::fprintf(stderr, "usage: bench_ot [--sizes N,N,..] [--tolerances T,T] [--bump-ratio R] [--multilevel] [PROBLEM.txt...]\n");
       return 1;
     } else {
       files.push_back(a);
     }
   }
-  std::printf("| case | n | mass ratio | tolerance | status | Newton its | evaluations | analyses | seconds | process CPU s | "
-              "RT ms/eval | clip ms/eval | Cholesky ms/it | peak RSS MB |\n");
-  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  if (files.empty()) {
+    const std::filesystem::path dir = std::filesystem::path(OTQUAD_SOURCE_DIR) / ".." / "problems";
+    std::error_code ec;
+    if (std::filesystem::is_directory(dir, ec))
+      for (const auto& entry : std::filesystem::directory_iterator(dir, ec))
+        if (entry.path().extension() == ".txt") files.push_back(entry.path().lexically_normal().string());
+    std::sort(files.begin(), files.end());
+  }
+  std::printf("| case | n | mass ratio | tolerance | status | Newton its | evaluations | RT rebuilds | analyses | wall s | "
+              "process CPU s | load avg | RT ms/eval | clip ms/eval | Cholesky ms/it | peak RSS MB |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   for (const std::string& file : files)
-    for (double tol : tolerances) run_case(file, [&] { return read_ot_problem(file); }, tol);
+    for (double tol : tolerances) run_case(file, [&] { return read_ot_problem(file); }, tol, multilevel);
   for (double ratio : {1.0, bump_ratio})
     for (double n : sizes)
       for (double tol : tolerances)
         run_case(ratio == 1.0 ? "random, uniform masses" : "random, mass bump",
-                 [&] { return random_problem(static_cast<int>(n), ratio, 1); }, tol);
+                 [&] { return random_problem(static_cast<int>(n), ratio, 1); }, tol, multilevel);
   return 0;
 }

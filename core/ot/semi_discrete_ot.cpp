@@ -81,7 +81,7 @@ Errors measure(const std::vector<double>& areas, const std::vector<double>& nu) 
 }
 
 // The Jacobian with the last point's row and column deleted (its weight stays fixed: the
-// energy is invariant under adding a constant to all weights), lower triangle only, in CSC.
+// energy is invariant under adding a constant to all weights), upper triangle only, in CSC.
 // CHOLMOD's symbolic analysis is kept while the graph's pattern stays inside the analysed one
 // (missing entries become explicit zeros); a new pattern is analysed as the union with the old
 // one unless that has grown too much, so re-analyses become rare once the diagram settles.
@@ -89,54 +89,118 @@ Errors measure(const std::vector<double>& areas, const std::vector<double>& nu) 
 // a 3-5x slower analysis (measured at 100k). Computing one order up front and analysing the
 // permuted matrix in natural order was tried (Eigen's AMDOrdering, a geometric nested
 // dissection): both gave 6x the fill of CHOLMOD's AMD at 20k points, so it was dropped.
+// Eigen's CHOLMOD wrapper, fed straight from our CSC arrays (Eigen's analyzePattern/factorize take
+// a SparseMatrix and copied our Map into one each call), and able to re-analyse a changed pattern
+// with the fill-reducing order of the previous analysis: the Jacobian's graph changes by a few
+// flipped edges between Newton iterations, so the old AMD order stays good and the analysis skips
+// AMD (about half of its cost; callgrind, 21k points). A fresh AMD runs when the predicted fill
+// has grown by more than 20% over the last AMD analysis.
+class NewtonCholmod : public Eigen::CholmodDecomposition<Eigen::SparseMatrix<double>, Eigen::Upper> {
+ public:
+  NewtonCholmod() {
+    setMode(Eigen::CholmodSupernodalLLt);
+    cholmod().nmethods = 1;
+    cholmod().method[0].ordering = CHOLMOD_AMD;
+    cholmod().postorder = 1;
+  }
+  // Upper triangle of a symmetric m x m matrix in CSC (rows sorted); the arrays must outlive use.
+  static cholmod_sparse view(int m, std::vector<int>& outer, std::vector<int>& inner, std::vector<double>& values) {
+    cholmod_sparse a{};
+    a.nrow = a.ncol = static_cast<std::size_t>(m);
+    a.nzmax = inner.size();
+    a.p = outer.data();
+    a.i = inner.data();
+    a.x = values.data();
+    a.stype = 1;
+    a.itype = CHOLMOD_INT;
+    a.xtype = CHOLMOD_REAL;
+    a.dtype = CHOLMOD_DOUBLE;
+    a.sorted = 1;
+    a.packed = 1;
+    return a;
+  }
+  void analyze(cholmod_sparse& a, bool keep_order) {
+    std::vector<int> order;
+    if (keep_order && m_cholmodFactor && m_cholmodFactor->n == a.nrow && amd_lnz_ > 0)
+      order.assign(static_cast<const int*>(m_cholmodFactor->Perm), static_cast<const int*>(m_cholmodFactor->Perm) + a.nrow);
+    if (m_cholmodFactor) cholmod_free_factor(&m_cholmodFactor, &cholmod());
+    bool fresh = order.empty();
+    if (!fresh) {
+      cholmod().method[0].ordering = CHOLMOD_GIVEN;
+      m_cholmodFactor = cholmod_analyze_p(&a, order.data(), nullptr, 0, &cholmod());
+      cholmod().method[0].ordering = CHOLMOD_AMD;
+      if (!m_cholmodFactor || cholmod().lnz > 1.2 * amd_lnz_ * static_cast<double>(a.nzmax) / amd_nnz_) {
+        if (m_cholmodFactor) cholmod_free_factor(&m_cholmodFactor, &cholmod());
+        fresh = true;
+      }
+    }
+    if (fresh) {
+      m_cholmodFactor = cholmod_analyze(&a, &cholmod());
+      amd_lnz_ = cholmod().lnz;
+      amd_nnz_ = static_cast<double>(a.nzmax);
+      ++amd_analyses_;
+    }
+    m_isInitialized = true;
+    m_info = m_cholmodFactor ? Eigen::Success : Eigen::NumericalIssue;
+    m_analysisIsOk = m_cholmodFactor != nullptr;
+    m_factorizationIsOk = false;
+  }
+  bool factorize(cholmod_sparse& a) {
+    if (!m_analysisIsOk) return false;
+    cholmod_factorize_p(&a, m_shiftOffset, nullptr, 0, m_cholmodFactor, &cholmod());
+    m_info = m_cholmodFactor->minor == m_cholmodFactor->n ? Eigen::Success : Eigen::NumericalIssue;
+    m_factorizationIsOk = true;
+    return m_info == Eigen::Success;
+  }
+  int amd_analyses() const { return amd_analyses_; }
+
+ private:
+  double amd_lnz_ = 0, amd_nnz_ = 1;
+  int amd_analyses_ = 0;
+};
+
 class NewtonSystem {
  public:
-  NewtonSystem() {
-    solver_.setMode(Eigen::CholmodSupernodalLLt);
-    solver_.cholmod().nmethods = 1;
-    solver_.cholmod().method[0].ordering = CHOLMOD_AMD;
-    solver_.cholmod().postorder = 1;
-  }
-
   // Solves J d = rhs with d[n-1] = 0. Returns false when the factorisation fails.
   bool solve(const PowerEvaluation& evaluation, const std::vector<double>& rhs, std::vector<double>& d) {
     const int n = static_cast<int>(evaluation.areas.size());
     const int m = n - 1;
-    // This evaluation's lower-triangular pattern and values.
+    // This evaluation's upper-triangular pattern and values (CHOLMOD's supernodal factorisation
+    // transposes a lower-stored matrix once more than an upper-stored one).
     outer_.assign(m + 1, 0);
     inner_.clear();
     values_.clear();
     for (int i = 0; i < m; ++i) {
       double diagonal = 0;
-      for (int k = evaluation.offsets[i]; k < evaluation.offsets[i + 1]; ++k) diagonal += evaluation.coefficients[k];
-      inner_.push_back(i);
-      values_.push_back(diagonal);
       for (int k = evaluation.offsets[i]; k < evaluation.offsets[i + 1]; ++k) {
+        diagonal += evaluation.coefficients[k];
         const int j = evaluation.neighbours[k];  // sorted ascending
-        if (j > i && j < m) {
+        if (j < i) {
           inner_.push_back(j);
           values_.push_back(-evaluation.coefficients[k]);
         }
       }
+      inner_.push_back(i);
+      values_.push_back(diagonal);
       outer_[i + 1] = static_cast<int>(inner_.size());
     }
     if (!analysed_ || !scatter_into_analysed(m)) {
-      if (analysed_) merge_with_analysed(m);  // union, or restart when it has grown too much
+      // Union, or restart when it has grown too much. The old order is kept only for a pattern
+      // that changed little: early (damped) iterations move the cells so far that the old AMD order
+      // gave 2-4x the fill (Alex), near the solution it stays within 10%.
+      new_entries_ = inner_.size();
+      if (analysed_) merge_with_analysed(m);
+      const bool keep_order = new_entries_ * 50 < inner_.size();
       analysed_outer_ = outer_;
       analysed_inner_ = inner_;
       analysed_values_ = values_;
-      Eigen::Map<const Eigen::SparseMatrix<double>> pattern(m, m, static_cast<int>(analysed_inner_.size()),
-                                                            analysed_outer_.data(), analysed_inner_.data(),
-                                                            analysed_values_.data());
-      solver_.analyzePattern(pattern);
+      cholmod_sparse pattern = NewtonCholmod::view(m, analysed_outer_, analysed_inner_, analysed_values_);
+      solver_.analyze(pattern, keep_order);
       analysed_ = true;
       ++analyses_;
     }
-    Eigen::Map<const Eigen::SparseMatrix<double>> matrix(m, m, static_cast<int>(analysed_inner_.size()),
-                                                         analysed_outer_.data(), analysed_inner_.data(),
-                                                         analysed_values_.data());
-    solver_.factorize(matrix);
-    if (solver_.info() != Eigen::Success) return false;
+    cholmod_sparse matrix = NewtonCholmod::view(m, analysed_outer_, analysed_inner_, analysed_values_);
+    if (!solver_.factorize(matrix)) return false;
     const Eigen::VectorXd x = solver_.solve(Eigen::Map<const Eigen::VectorXd>(rhs.data(), m));
     if (solver_.info() != Eigen::Success || !x.allFinite()) return false;
     d.assign(n, 0.0);
@@ -164,6 +228,7 @@ class NewtonSystem {
   // outer_/inner_/values_ become the union of the new and the analysed pattern (old-only
   // entries as zeros), unless that is more than 25% larger than the new pattern.
   void merge_with_analysed(int m) {
+    new_entries_ = 0;
     std::vector<int> outer(m + 1, 0), inner;
     std::vector<double> values;
     inner.reserve(inner_.size() + inner_.size() / 4);
@@ -172,7 +237,10 @@ class NewtonSystem {
       const int a_end = analysed_outer_[p + 1], k_end = outer_[p + 1];
       while (a < a_end || k < k_end) {
         if (k < k_end && (a == a_end || inner_[k] <= analysed_inner_[a])) {
-          if (a < a_end && analysed_inner_[a] == inner_[k]) ++a;
+          if (a < a_end && analysed_inner_[a] == inner_[k])
+            ++a;
+          else
+            ++new_entries_;
           inner.push_back(inner_[k]);
           values.push_back(values_[k++]);
         } else {
@@ -188,9 +256,10 @@ class NewtonSystem {
     values_.swap(values);
   }
 
-  Eigen::CholmodDecomposition<Eigen::SparseMatrix<double>, Eigen::Lower> solver_;
+  NewtonCholmod solver_;
   std::vector<int> outer_, inner_, analysed_outer_, analysed_inner_;
   std::vector<double> values_, analysed_values_;
+  std::size_t new_entries_ = 0;  // of the last merge: entries not in the analysed pattern
   bool analysed_ = false;
   int analyses_ = 0;
 };
