@@ -45,6 +45,16 @@ json to_json(const OtIteration& it) {
 json to_json(const OtResult& result, const OtProblem& problem, const OtOptions& options) {
   json iterations = json::array();
   for (const OtIteration& it : result.trace) iterations.push_back(to_json(it));
+  json levels = json::array();
+  for (const OtLevel& level : result.levels)
+    levels.push_back({{"points", level.points},
+                      {"iterations", level.iterations},
+                      {"evaluations", level.evaluations},
+                      {"initial_max_rel_error", level.initial_max_rel_error},
+                      {"max_rel_error", level.max_rel_error},
+                      {"blend", level.blend},
+                      {"converged", level.converged},
+                      {"seconds", level.seconds}});
   return {{"points", problem.points.size()},
           {"tolerance", options.tolerance},
           {"converged", result.converged},
@@ -52,10 +62,12 @@ json to_json(const OtResult& result, const OtProblem& problem, const OtOptions& 
           {"initial_max_rel_error", result.initial_max_rel_error},
           {"evaluations", result.evaluations},
           {"analyses", result.analyses},
+          {"triangulation_rebuilds", result.triangulation_rebuilds},
           {"seconds", result.seconds},
           {"triangulation_seconds", result.triangulation_seconds},
           {"integration_seconds", result.integration_seconds},
           {"factorization_seconds", result.factorization_seconds},
+          {"levels", std::move(levels)},
           {"iterations", std::move(iterations)}};
 }
 
