@@ -503,7 +503,7 @@ OtResult solve_semi_discrete_ot(const OtProblem& problem, const OtOptions& optio
                                     [&](const OtIteration& it, const std::vector<Eigen::Vector2d>& centroids) {
                                       result.trace.push_back(it);
                                       report_progress(progress, {"ot", it.iteration, it.max_rel_error});
-                                      if (on_iteration) on_iteration(it, centroids);
+                                      if (on_iteration) on_iteration(it, centroids, newton.weights());
                                     });
   return finish(converged);
 }

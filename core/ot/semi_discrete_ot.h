@@ -86,9 +86,9 @@ struct OtResult {
   bool stalled = false;
 };
 
-// Called after every accepted Newton step with the current cell centroids (snapshots).
-using OtIterationHook =
-    std::function<void(const OtIteration&, const std::vector<Eigen::Vector2d>& centroids)>;
+// Called after every accepted Newton step with the current cell centroids and weights (snapshots).
+using OtIterationHook = std::function<void(const OtIteration&, const std::vector<Eigen::Vector2d>& centroids,
+                                           const std::vector<double>& weights)>;
 
 // Returns with converged == false after max_iterations or when stalled at the precision floor
 // (the caller decides). Throws SolverError

@@ -138,11 +138,16 @@ PipelineResult run_pipeline(const PolygonSoup& soup, const PipelineSpec& spec,
   };
 
   Timer ot_timer;
+  // Where the vertices go, from the OT state (the snapshots use the same rule as the result).
+  auto placed = [&](const std::vector<Eigen::Vector2d>& centroids, const std::vector<double>& weights) {
+    return spec.placement == VertexPlacement::brenier ? brenier_positions(map.mesh, prepared.problem.points, weights)
+                                                      : centroids;
+  };
   OtIterationHook hook;
   if (snapshots.every > 0 && snapshots.write)
-    hook = [&](const OtIteration& it, const std::vector<Eigen::Vector2d>& centroids) {
+    hook = [&](const OtIteration& it, const std::vector<Eigen::Vector2d>& centroids, const std::vector<double>& weights) {
       if (it.iteration % snapshots.every != 0) return;
-      const auto uv = conform(centroids, nullptr);
+      const auto uv = conform(placed(centroids, weights), nullptr);
       snapshots.write(it.iteration, pull_back_grid(map.mesh, uv, domain, map.sides, nx, ny));
     };
   const OtResult ot = solve_semi_discrete_ot(prepared.problem, spec.solver, progress, stop, hook);
@@ -163,10 +168,7 @@ PipelineResult run_pipeline(const PolygonSoup& soup, const PipelineSpec& spec,
   Timer quad_timer;
   report_progress(progress, {"quads", 0, 0});
   UntangleResult untangled;
-  std::vector<Eigen::Vector2d> uv =
-      conform(spec.placement == VertexPlacement::brenier ? brenier_positions(map.mesh, prepared.problem.points, ot.weights)
-                                                         : ot.centroids,
-              &untangled);
+  std::vector<Eigen::Vector2d> uv = conform(placed(ot.centroids, ot.weights), &untangled);
   report.placement = spec.placement == VertexPlacement::brenier ? "brenier" : "centroid";
   report.inverted_before_repair = untangled.inverted_before;
   report.inverted_after_repair = untangled.inverted_after;

@@ -251,7 +251,7 @@ TEST_CASE("solve_semi_discrete_ot: converges on strongly non-uniform masses") {
   int hook_calls = 0, progress_calls = 0;
   const OtResult result = solve_semi_discrete_ot(
       problem, options, [&](const ProgressEvent& e) { progress_calls += e.stage == "ot"; }, {},
-      [&](const OtIteration& it, const std::vector<Eigen::Vector2d>& centroids) {
+      [&](const OtIteration& it, const std::vector<Eigen::Vector2d>& centroids, const std::vector<double>&) {
         ++hook_calls;
         CHECK(it.iteration == hook_calls);
         CHECK(centroids.size() == problem.points.size());
@@ -368,7 +368,7 @@ TEST_CASE("solve_semi_discrete_ot: a stop request throws Cancelled") {
   OtOptions options;
   options.tolerance = 1e-9;
   CHECK_THROWS_AS(solve_semi_discrete_ot(problem, options, {}, stop.get_token(),
-                                         [&](const OtIteration&, const std::vector<Eigen::Vector2d>&) {
+                                         [&](const OtIteration&, const std::vector<Eigen::Vector2d>&, const std::vector<double>&) {
                                            stop.request_stop();
                                          }),
                   Cancelled);
