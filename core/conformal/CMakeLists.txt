@@ -8,4 +8,4 @@ otquad_stage(otquad_conformal
   layout.cpp
   harmonic_fallback.cpp
 )
-target_link_libraries(otquad_conformal PUBLIC otquad_mesh PRIVATE otquad_cholmod)
+target_link_libraries(otquad_conformal PUBLIC otquad_mesh PRIVATE otquad_cholmod TBB::tbb)

@@ -4,6 +4,9 @@
 #include <cmath>
 #include <numbers>
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
 #include "core/conformal/laplacian_system.h"
 #include "core/conformal/triangle_metric.h"
 
@@ -11,9 +14,11 @@ namespace otquad::conformal_detail {
 
 namespace {
 
-constexpr double kMaxLogStep = 4.0;
+constexpr double kMaxLogSpread = 4.0;  // max spread (max - min) of the log scale step
 constexpr double kMinLinearTolerance = 1e-9, kMaxLinearTolerance = 1e-2;
 constexpr int kMaxPcgIterations = 20;
+constexpr int kGrain = 8192;  // faces or vertices per parallel task
+constexpr int kMaxLineSearchTrials = 60;
 
 struct Evaluation {
   std::vector<double> residual;  // Theta - angle sum, per vertex
@@ -24,28 +29,39 @@ struct Evaluation {
 class CetmProblem {
  public:
   CetmProblem(const TriMesh& mesh, const EdgeTopology& topology, const std::vector<double>& lengths0,
-              const std::vector<double>& target, int fixed_vertex)
-      : mesh_(mesh), topology_(topology), lengths0_(lengths0), target_(target), fixed_(fixed_vertex) {
-    std::vector<int> column(mesh.num_vertices());
-    int next = 0;
-    for (int v = 0; v < mesh.num_vertices(); ++v) column[v] = v == fixed_ ? -1 : next++;
-    system_ = std::make_unique<LaplacianSystem>(topology.edge_vertices, std::move(column));
+              const std::vector<double>& target, LaplacianSystem& system)
+      : mesh_(mesh), topology_(topology), lengths0_(lengths0), target_(target), system_(&system) {
+    const auto& column = system.column();
+    fixed_ = static_cast<int>(std::find(column.begin(), column.end(), -1) - column.begin());
   }
+  int fixed_vertex() const { return fixed_; }
 
   // Angle sums at u (and the Hessian into the system when asked).
   Evaluation evaluate(const std::vector<double>& u, bool hessian) {
-    const int n = mesh_.num_vertices();
+    const int n = mesh_.num_vertices(), m = mesh_.num_faces();
     scale_.resize(n);
-    for (int v = 0; v < n; ++v) scale_[v] = std::exp(0.5 * u[v]);
+    angles_.resize(m);
+    // The angles (the cost: square roots and arc tangents) in parallel, the sums serially (they
+    // scatter to shared vertices and edges), which also keeps them deterministic.
+    tbb::parallel_for(tbb::blocked_range<int>(0, n, kGrain), [&](const tbb::blocked_range<int>& range) {
+      for (int v = range.begin(); v < range.end(); ++v) scale_[v] = std::exp(0.5 * u[v]);
+    });
+    tbb::parallel_for(tbb::blocked_range<int>(0, m, kGrain), [&](const tbb::blocked_range<int>& range) {
+      for (int f = range.begin(); f < range.end(); ++f) {
+        const auto& t = mesh_.faces[f];
+        const auto& fe = topology_.face_edges[f];
+        std::array<double, 3> l;
+        for (int k = 0; k < 3; ++k) l[k] = lengths0_[fe[k]] * scale_[t[(k + 1) % 3]] * scale_[t[(k + 2) % 3]];
+        angles_[f] = triangle_angles(l);
+      }
+    });
     Evaluation ev;
     ev.residual = target_;
     if (hessian) system_->clear();
-    for (int f = 0; f < mesh_.num_faces(); ++f) {
+    for (int f = 0; f < m; ++f) {
       const auto& t = mesh_.faces[f];
       const auto& fe = topology_.face_edges[f];
-      std::array<double, 3> l;
-      for (int k = 0; k < 3; ++k) l[k] = lengths0_[fe[k]] * scale_[t[(k + 1) % 3]] * scale_[t[(k + 2) % 3]];
-      const TriangleAngles a = triangle_angles(l);
+      const TriangleAngles& a = angles_[f];
       ev.degenerate_faces += a.degenerate;
       for (int k = 0; k < 3; ++k) ev.residual[t[k]] -= a.angle[k];
       if (hessian)
@@ -83,21 +99,31 @@ class CetmProblem {
   const EdgeTopology& topology_;
   const std::vector<double>& lengths0_;
   const std::vector<double>& target_;
-  int fixed_;
-  std::unique_ptr<LaplacianSystem> system_;
+  LaplacianSystem* system_;
+  int fixed_ = -1;
   std::vector<double> scale_;
+  std::vector<TriangleAngles> angles_;  // per face, of the last evaluation
 };
 
 }  // namespace
 
+std::unique_ptr<LaplacianSystem> make_cetm_system(const TriMesh& mesh, const EdgeTopology& topology,
+                                                  int fixed_vertex) {
+  std::vector<int> column(mesh.num_vertices());
+  int next = 0;
+  for (int v = 0; v < mesh.num_vertices(); ++v) column[v] = v == fixed_vertex ? -1 : next++;
+  return std::make_unique<LaplacianSystem>(topology.edge_vertices, std::move(column));
+}
+
 CetmResult solve_cetm(const TriMesh& mesh, const EdgeTopology& topology, const std::vector<double>& lengths0,
                       const std::vector<double>& target, const std::vector<double>& initial_u,
-                      const CetmOptions& options, const ProgressSink& progress, const std::stop_token& stop) {
-  CetmProblem problem(mesh, topology, lengths0, target, options.fixed_vertex);
+                      LaplacianSystem& system, const CetmOptions& options, const ProgressSink& progress,
+                      const std::stop_token& stop) {
+  CetmProblem problem(mesh, topology, lengths0, target, system);
   CetmResult result;
   const int n = mesh.num_vertices();
   std::vector<double> u = initial_u.empty() ? std::vector<double>(n, 0.0) : initial_u, trial(n);
-  u[options.fixed_vertex] = 0.0;
+  u[problem.fixed_vertex()] = 0.0;
   Evaluation ev = problem.evaluate(u, true);
   const auto& column = problem.system().column();
 
@@ -124,13 +150,14 @@ CetmResult solve_cetm(const TriMesh& mesh, const EdgeTopology& topology, const s
     const Eigen::VectorXd rhs = -problem.free_part(ev.residual);
     const double linear_tolerance = std::clamp(0.1 * ev.max_error, kMinLinearTolerance, kMaxLinearTolerance);
     Eigen::VectorXd d;
-    if (!problem.system().has_factorization() ||
-        !problem.system().solve_preconditioned(rhs, d, linear_tolerance, kMaxPcgIterations)) {
-      if (problem.system().factorize() < 0) {
+    LaplacianSystem& hessian = problem.system();
+    if (!hessian.has_factorization() ||
+        !hessian.solve_preconditioned(rhs, d, linear_tolerance, kMaxPcgIterations)) {
+      if (hessian.factorize() < 0) {
         result.failure = "Hessian not positive definite even with a diagonal shift";
         break;
       }
-      d = problem.system().solve(rhs);
+      d = hessian.solve(rhs);
     }
     if (!d.allFinite()) {
       result.failure = "non-finite Newton step";
@@ -138,17 +165,27 @@ CetmResult solve_cetm(const TriMesh& mesh, const EdgeTopology& topology, const s
     }
 
     // Backtracking: accept a step when the residual norm drops, or when the directional derivative
-    // of the convex energy, residual . d, is still <= 0 (the energy then decreased).
-    // A step that rescales some edge by more than e^{kMaxLogStep} is cut back first: far from the
-    // solution a nearly singular Hessian can propose steps that overflow the lengths.
-    const double largest = d.cwiseAbs().maxCoeff();
-    double step = largest > kMaxLogStep ? kMaxLogStep / largest : 1.0;
+    // of the convex energy, slope(t) = residual(u + t d) . d, is still <= 0 (the energy then
+    // decreased). A rejected t has slope > 0, past the minimum along d: the next trial is where the
+    // secant through slope(0) < 0 and slope(t) vanishes, kept within [0.05 t, 0.8 t] (halving cost
+    // several evaluations when the slope is far from linear near triangles about to degenerate).
+    // A step whose spread max - min exceeds kMaxLogSpread is cut back first: far from the solution
+    // a nearly singular Hessian can propose steps that overflow the lengths. The cap is on the
+    // spread (the fixed vertex moves by 0), so it does not depend on which vertex is fixed.
+    const double spread = std::max(d.maxCoeff(), 0.0) - std::min(d.minCoeff(), 0.0);
+    double step = spread > kMaxLogSpread ? kMaxLogSpread / spread : 1.0;
+    double slope0 = 0;
+    for (int v = 0; v < n; ++v)
+      if (column[v] >= 0) slope0 += ev.residual[v] * d[column[v]];
     bool accepted = false;
     Evaluation next;
-    for (int halving = 0; halving < 40; ++halving, step *= 0.5) {
+    for (int trial_count = 0; trial_count < kMaxLineSearchTrials && step > 1e-14; ++trial_count) {
       for (int v = 0; v < n; ++v) trial[v] = column[v] >= 0 ? u[v] + step * d[column[v]] : u[v];
       next = problem.evaluate(trial, true);  // the accepted trial leaves its Hessian in place
-      if (!std::isfinite(next.norm2)) continue;
+      if (!std::isfinite(next.norm2)) {
+        step *= 0.5;
+        continue;
+      }
       double slope = 0;
       for (int v = 0; v < n; ++v)
         if (column[v] >= 0) slope += next.residual[v] * d[column[v]];
@@ -156,6 +193,8 @@ CetmResult solve_cetm(const TriMesh& mesh, const EdgeTopology& topology, const s
         accepted = true;
         break;
       }
+      const double secant = slope0 < 0 ? -slope0 / (slope - slope0) : 0.5;
+      step *= std::clamp(secant, 0.05, 0.8);
     }
     if (!accepted) {
       result.failure = "line search stalled at max angle error " + std::to_string(ev.max_error);

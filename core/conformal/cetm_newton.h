@@ -3,11 +3,13 @@
 // Springborn-Schroeder-Pinkall 2008: lengths l'_ij = l_ij exp((u_i + u_j) / 2), gradient
 // Theta - angle sum, Hessian the cotangent Laplacian of the current metric.
 #include <array>
+#include <memory>
 #include <stop_token>
 #include <string>
 #include <vector>
 
 #include "core/common/progress.h"
+#include "core/conformal/laplacian_system.h"
 #include "core/mesh/topology.h"
 #include "core/mesh/tri_mesh.h"
 
@@ -16,7 +18,6 @@ namespace otquad::conformal_detail {
 struct CetmOptions {
   double angle_tolerance = 1e-10;  // max |Theta_i - angle sum_i|, radians
   int max_iterations = 60;
-  int fixed_vertex = 0;            // its u stays 0 (the energy is invariant under a common shift)
 };
 
 struct CetmResult {
@@ -34,10 +35,18 @@ struct CetmResult {
 
 inline constexpr double kNearFlatAngle = 1e-6;  // radians
 
+// The Hessian's system: every vertex but `fixed_vertex` free (its u stays 0: the energy is invariant
+// under a common shift), columns in vertex order, so vertices appended later get the last columns.
+std::unique_ptr<LaplacianSystem> make_cetm_system(const TriMesh& mesh, const EdgeTopology& topology,
+                                                  int fixed_vertex);
+
 // `lengths0` per edge (edge ids of `topology`), `target` per vertex (radians).
 // `initial_u` per vertex (empty: all 0) warm-starts a re-solve after refinement.
+// `system` from make_cetm_system for this mesh (its values are overwritten); a factorization it
+// holds preconditions the first step, so call forget_factorization() when it is of another problem.
 CetmResult solve_cetm(const TriMesh& mesh, const EdgeTopology& topology, const std::vector<double>& lengths0,
                       const std::vector<double>& target, const std::vector<double>& initial_u,
-                      const CetmOptions& options, const ProgressSink& progress, const std::stop_token& stop);
+                      LaplacianSystem& system, const CetmOptions& options, const ProgressSink& progress,
+                      const std::stop_token& stop);
 
 }  // namespace otquad::conformal_detail

@@ -9,6 +9,8 @@
 #include <Eigen/Geometry>
 
 #include "core/common/errors.h"
+#include "core/conformal/cetm_newton.h"
+#include "core/conformal/corner_choice.h"
 #include "core/conformal/harmonic_fallback.h"
 #include "core/conformal/laplacian_system.h"
 #include "core/conformal/rectangle_map.h"
@@ -184,11 +186,16 @@ std::optional<std::array<int, 4>> corners_at_turns(const BoundaryCurve& c) {
 // The interior vertex farthest (Dijkstra over edge lengths) from the boundary.
 int central_vertex(const TriMesh& mesh, const EdgeTopology& topology, const std::vector<char>& on_boundary) {
   const int n = mesh.num_vertices();
-  std::vector<std::vector<std::pair<int, double>>> adjacency(n);
+  // Adjacency in compressed rows: one allocation instead of one per vertex.
+  std::vector<int> start(n + 1, 0);
+  for (const auto& [a, b] : topology.edge_vertices) ++start[a + 1], ++start[b + 1];
+  for (int v = 0; v < n; ++v) start[v + 1] += start[v];
+  std::vector<std::pair<int, double>> adjacency(start[n]);
+  std::vector<int> fill(start.begin(), start.end() - 1);
   for (const auto& [a, b] : topology.edge_vertices) {
     const double l = (mesh.positions[a] - mesh.positions[b]).norm();
-    adjacency[a].push_back({b, l});
-    adjacency[b].push_back({a, l});
+    adjacency[fill[a]++] = {b, l};
+    adjacency[fill[b]++] = {a, l};
   }
   std::vector<double> dist(n, std::numeric_limits<double>::infinity());
   using Entry = std::pair<double, int>;
@@ -199,8 +206,10 @@ int central_vertex(const TriMesh& mesh, const EdgeTopology& topology, const std:
     const auto [d, v] = queue.top();
     queue.pop();
     if (d > dist[v]) continue;
-    for (const auto& [w, l] : adjacency[v])
+    for (int k = start[v]; k < start[v + 1]; ++k) {
+      const auto [w, l] = adjacency[k];
       if (d + l < dist[w]) dist[w] = d + l, queue.push({d + l, w});
+    }
   }
   int best = -1;
   for (int v = 0; v < n; ++v)
@@ -212,37 +221,38 @@ int central_vertex(const TriMesh& mesh, const EdgeTopology& topology, const std:
 // loop (mid-interval: position[i] is the measure before loop vertex i plus half its own), in [0, 1).
 // Harmonic measure from p is arc length on the circle after the conformal map of the disk that
 // sends p to 0 (divided by 2 pi).
-std::vector<double> harmonic_positions(const TriMesh& mesh, const BoundaryCurve& c) {
+std::vector<double> harmonic_positions(const TriMesh& mesh, const EdgeTopology& topology, LaplacianSystem& system,
+                                       const BoundaryCurve& c) {
   const int n = static_cast<int>(c.loop.size());
-  const EdgeTopology topology = build_edge_topology(mesh);
   std::vector<char> on_boundary(mesh.num_vertices(), 0);
   for (int v : c.loop) on_boundary[v] = 1;
   const int centre = central_vertex(mesh, topology, on_boundary);
 
   std::vector<double> measure(n, 1.0 / n);
-  if (centre >= 0) {
+  const auto& column = system.column();
+  if (centre >= 0 && column[centre] >= 0) {
+    // The Green's function of the centre, zero on the boundary; its flux into each boundary vertex
+    // is the harmonic measure there. The boundary is held at zero by a penalty on its diagonal (a
+    // relative 1e-10 of the flux stays there), which keeps Newton's sparsity pattern.
     const std::vector<double> w = conformal_detail::clamped_cotan_weights(mesh, topology);
-    std::vector<int> column(mesh.num_vertices(), -1);
-    int next = 0;
-    for (int v = 0; v < mesh.num_vertices(); ++v)
-      if (!on_boundary[v]) column[v] = next++;
-    LaplacianSystem system(topology.edge_vertices, column);
     system.clear();
-    for (size_t e = 0; e < w.size(); ++e) system.add_edge(static_cast<int>(e), w[e]);
+    double largest = 0;
+    for (size_t e = 0; e < w.size(); ++e) system.add_edge(static_cast<int>(e), w[e]), largest = std::max(largest, w[e]);
+    for (int v : c.loop) system.add_diagonal(v, 1e10 * largest);
     if (system.factorize() >= 0) {
       Eigen::VectorXd rhs = Eigen::VectorXd::Zero(system.size());
       rhs[column[centre]] = 1.0;
       const Eigen::VectorXd g = system.solve(rhs);
-      std::vector<double> flux(mesh.num_vertices(), 0.0);
+      std::vector<double> flux(n, 0.0);
       for (size_t e = 0; e < w.size(); ++e) {
         const auto [a, b] = topology.edge_vertices[e];
-        if (on_boundary[a] && !on_boundary[b]) flux[a] += w[e] * g[column[b]];
-        if (on_boundary[b] && !on_boundary[a]) flux[b] += w[e] * g[column[a]];
+        if (on_boundary[a] && !on_boundary[b]) flux[c.index[a]] += w[e] * g[column[b]];
+        if (on_boundary[b] && !on_boundary[a]) flux[c.index[b]] += w[e] * g[column[a]];
       }
       double total = 0;
-      for (int i = 0; i < n; ++i) total += std::max(flux[c.loop[i]], 0.0);
+      for (int i = 0; i < n; ++i) total += std::max(flux[i], 0.0);
       if (total > 0 && std::isfinite(total))
-        for (int i = 0; i < n; ++i) measure[i] = std::max(flux[c.loop[i]], 0.0) / total;
+        for (int i = 0; i < n; ++i) measure[i] = std::max(flux[i], 0.0) / total;
     }
   }
   std::vector<double> position(n);
@@ -269,10 +279,11 @@ double quadrilateral_modulus(const std::array<double, 4>& t) {
 }
 
 // Rule 2 (see choose_rectangle_corners): returns loop indices and describes the choice.
-std::array<int, 4> corners_by_harmonic_measure(const TriMesh& mesh, const BoundaryCurve& c, double scale,
+std::array<int, 4> corners_by_harmonic_measure(const TriMesh& mesh, const EdgeTopology& topology,
+                                               LaplacianSystem& system, const BoundaryCurve& c, double scale,
                                                std::string* detail) {
   const int n = static_cast<int>(c.loop.size());
-  const std::vector<double> position = harmonic_positions(mesh, c);
+  const std::vector<double> position = harmonic_positions(mesh, topology, system, c);
   // The corner quad's angle follows the boundary angle at one to two quad edges (see bench_corners):
   // per loop vertex, the one of the two farther from 90 degrees, and that distance.
   std::vector<double> angle(n), badness(n);
@@ -361,6 +372,17 @@ double boundary_corner_angle_deg(const TriMesh& mesh, int vertex, double arc) {
 }
 
 std::array<int, 4> choose_rectangle_corners(const TriMesh& mesh, std::string* method, double corner_scale) {
+  const EdgeTopology topology = build_edge_topology(mesh);
+  const std::vector<int> loop = boundary_loop(mesh);
+  const auto system = conformal_detail::make_cetm_system(mesh, topology, loop.empty() ? 0 : loop[0]);
+  return conformal_detail::choose_corners(mesh, topology, *system,
+                                          corner_scale > 0 ? corner_scale : default_corner_scale(mesh), method);
+}
+
+namespace conformal_detail {
+
+std::array<int, 4> choose_corners(const TriMesh& mesh, const EdgeTopology& topology, LaplacianSystem& system,
+                                  double corner_scale, std::string* method) {
   const BoundaryCurve c = boundary_curve(mesh, true);
   if (c.loop.size() < 4)
     throw InputError("invalid-corners", "the boundary has " + std::to_string(c.loop.size()) +
@@ -370,12 +392,25 @@ std::array<int, 4> choose_rectangle_corners(const TriMesh& mesh, std::string* me
     at = *turns;
     if (method) *method = "boundary-turns";
   } else {
-    const double scale = corner_scale > 0 ? corner_scale : default_corner_scale(mesh);
     std::string detail;
-    at = corners_by_harmonic_measure(mesh, c, scale, &detail);
+    at = corners_by_harmonic_measure(mesh, topology, system, c, corner_scale, &detail);
     if (method) *method = "harmonic-measure+corner-angles" + detail;
   }
   return {c.loop[at[0]], c.loop[at[1]], c.loop[at[2]], c.loop[at[3]]};
 }
+
+std::array<double, 4> corner_angles_deg(const TriMesh& mesh, const std::array<int, 4>& corners, double arc) {
+  const BoundaryCurve c = boundary_curve(mesh, false);
+  std::array<double, 4> out{};
+  for (int k = 0; k < 4; ++k) {
+    const int v = corners[k];
+    if (v < 0 || v >= mesh.num_vertices() || c.index.empty() || c.index[v] < 0)
+      throw InputError("invalid-corners", "vertex " + std::to_string(v) + " is not on the boundary");
+    out[k] = corner_angle(mesh, c, c.index[v], arc);
+  }
+  return out;
+}
+
+}  // namespace conformal_detail
 
 }  // namespace otquad

@@ -50,6 +50,9 @@ class LaplacianSystem {
   bool solve_preconditioned(const Eigen::VectorXd& rhs, Eigen::VectorXd& x, double rtol, int max_iterations,
                             int* iterations = nullptr) const;
   bool has_factorization() const { return factorized_; }
+  // Marks the factorization as unusable (of another problem) while keeping the symbolic analysis
+  // and the factor's memory for the next factorize().
+  void forget_factorization() { factorized_ = false; }
 
   // y = A x for the current values (x by column).
   Eigen::VectorXd multiply(const Eigen::VectorXd& x) const;

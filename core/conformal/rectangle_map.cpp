@@ -10,6 +10,7 @@
 #include "core/common/errors.h"
 #include "core/common/timer.h"
 #include "core/conformal/cetm_newton.h"
+#include "core/conformal/corner_choice.h"
 #include "core/conformal/disk_sides.h"
 #include "core/conformal/harmonic_fallback.h"
 #include "core/conformal/layout.h"
@@ -116,16 +117,22 @@ RectangleMap map_to_rectangle(const TriMesh& input, const ConformalOptions& opti
 
   const std::vector<int> loop = boundary_loop(input);
   if (loop.empty()) throw InputError("boundary-loops", "the mesh has no boundary (a disk has one boundary loop)");
+  // One sparse system serves the corner choice's harmonic measure and Newton (same pattern: every
+  // vertex but one boundary vertex free), so its symbolic analysis and memory are made once.
+  EdgeTopology topology = build_edge_topology(input);
+  const int fixed_vertex = loop[0];
+  std::unique_ptr<LaplacianSystem> system = make_cetm_system(input, topology, fixed_vertex);
   std::array<int, 4> corners;
   report.corner_scale = options.corner_scale > 0 ? options.corner_scale : default_corner_scale(input);
   if (options.corners) {
     corners = *options.corners;
     report.corner_method = "user";
   } else {
-    corners = choose_rectangle_corners(input, &report.corner_method, report.corner_scale);
+    corners = choose_corners(input, topology, *system, report.corner_scale, &report.corner_method);
+    system->forget_factorization();
   }
   DiskSides sides = make_disk_sides(input.num_vertices(), loop, corners);
-  for (int k = 0; k < 4; ++k) report.corner_angles_deg[k] = boundary_corner_angle_deg(input, corners[k], report.corner_scale);
+  report.corner_angles_deg = corner_angles_deg(input, corners, report.corner_scale);
   throw_if_stopped(stop);
 
   out.mesh = input;
@@ -151,10 +158,9 @@ RectangleMap map_to_rectangle(const TriMesh& input, const ConformalOptions& opti
     surface_area += 0.5 * (mesh.positions[t[1]] - mesh.positions[t[0]])
                               .cross(mesh.positions[t[2]] - mesh.positions[t[0]])
                               .norm();
-  EdgeTopology topology;
   std::vector<double> target;
   auto rebuild = [&] {
-    topology = build_edge_topology(mesh);
+    if (mesh.num_vertices() != input.num_vertices()) topology = build_edge_topology(mesh);
     target.assign(mesh.num_vertices(), 2.0 * std::numbers::pi);
     for (int v = 0; v < mesh.num_vertices(); ++v)
       if (sides.is_corner(v)) target[v] = 0.5 * std::numbers::pi;
@@ -173,7 +179,6 @@ RectangleMap map_to_rectangle(const TriMesh& input, const ConformalOptions& opti
     CetmOptions cetm_options;
     cetm_options.angle_tolerance = options.angle_tolerance;
     cetm_options.max_iterations = options.max_iterations;
-    cetm_options.fixed_vertex = corners[0];
     CetmResult cetm;
     for (int round = 0;; ++round) {
       std::vector<double> lengths0(topology.edge_vertices.size());
@@ -181,7 +186,14 @@ RectangleMap map_to_rectangle(const TriMesh& input, const ConformalOptions& opti
         const auto [a, b] = topology.edge_vertices[e];
         lengths0[e] = scale * (mesh.positions[a] - mesh.positions[b]).norm();
       }
-      cetm = solve_cetm(mesh, topology, lengths0, target, u0, cetm_options, progress, stop);
+      // Refinement changes the pattern. (Preconditioning the re-solve with the old factor, extended
+      // by the diagonal, was tried: the split triangles' large cotangents cost ~10 extra PCG
+      // iterations per step, more than a new factorization.)
+      if (static_cast<int>(system->column().size()) != mesh.num_vertices()) {
+        system.reset();  // its factor's memory first
+        system = make_cetm_system(mesh, topology, fixed_vertex);
+      }
+      cetm = solve_cetm(mesh, topology, lengths0, target, u0, *system, cetm_options, progress, stop);
       report.iterations += cetm.iterations;
       if (!cetm.converged || cetm.flat_corners.empty() || round >= kMaxFlatRounds) break;
       // A triangle (nearly) flat in the conformal metric cannot be laid out: split the edge opposite

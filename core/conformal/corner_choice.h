@@ -1,0 +1,22 @@
+#pragma once
+// choose_rectangle_corners (rectangle_map.h) with the pieces map_to_rectangle shares with Newton.
+#include <array>
+#include <string>
+
+#include "core/conformal/laplacian_system.h"
+#include "core/mesh/topology.h"
+#include "core/mesh/tri_mesh.h"
+
+namespace otquad::conformal_detail {
+
+// `system`: make_cetm_system(mesh, topology, f) with f a boundary vertex. When the harmonic measure
+// is needed, its Dirichlet problem (boundary held by a penalty, so the pattern is Newton's) is
+// factorized in `system`: the symbolic analysis and the factor's memory then serve Newton, whose
+// first step must not use that factor (forget_factorization). `corner_scale` > 0, mesh units.
+std::array<int, 4> choose_corners(const TriMesh& mesh, const EdgeTopology& topology, LaplacianSystem& system,
+                                  double corner_scale, std::string* method);
+
+// boundary_corner_angle_deg of four boundary vertices (one pass over the mesh instead of four).
+std::array<double, 4> corner_angles_deg(const TriMesh& mesh, const std::array<int, 4>& corners, double arc);
+
+}  // namespace otquad::conformal_detail
