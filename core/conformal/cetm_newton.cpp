@@ -77,6 +77,15 @@ class CetmProblem {
 
   LaplacianSystem& system() { return *system_; }
 
+  // Of the last evaluation.
+  bool has_flat_triangle() const {
+    for (const TriangleAngles& a : angles_)
+      if (a.angle[0] > std::numbers::pi - kNearFlatAngle || a.angle[1] > std::numbers::pi - kNearFlatAngle ||
+          a.angle[2] > std::numbers::pi - kNearFlatAngle)
+        return true;
+    return false;
+  }
+
   Eigen::VectorXd free_part(const std::vector<double>& per_vertex) const {
     Eigen::VectorXd x(system_->size());
     const auto& column = system_->column();
@@ -137,6 +146,10 @@ CetmResult solve_cetm(const TriMesh& mesh, const EdgeTopology& topology, const s
     }
     if (ev.max_error < options.angle_tolerance) {
       result.converged = true;
+      break;
+    }
+    if (options.stop_at_flat && ev.max_error < kFlatCheckError && problem.has_flat_triangle()) {
+      result.stopped_at_flat = true;
       break;
     }
     if (it >= options.max_iterations) {

@@ -18,10 +18,17 @@ namespace otquad::conformal_detail {
 struct CetmOptions {
   double angle_tolerance = 1e-10;  // max |Theta_i - angle sum_i|, radians
   int max_iterations = 60;
+  // Return (stopped_at_flat) once the angle error is below kFlatCheckError while some triangle is
+  // flat: the caller splits it and re-solves, so converging further here would be wasted (and
+  // Newton is slow with degenerate triangles).
+  bool stop_at_flat = false;
 };
+
+inline constexpr double kFlatCheckError = 1e-3;  // radians
 
 struct CetmResult {
   bool converged = false;
+  bool stopped_at_flat = false;    // see CetmOptions::stop_at_flat (converged is then false)
   std::string failure;             // why not (empty when converged)
   std::vector<double> u;           // per vertex
   std::vector<double> lengths;     // per edge, final metric (scaled to unit input area)

@@ -193,9 +193,10 @@ RectangleMap map_to_rectangle(const TriMesh& input, const ConformalOptions& opti
         system.reset();  // its factor's memory first
         system = make_cetm_system(mesh, topology, fixed_vertex);
       }
+      cetm_options.stop_at_flat = round < kMaxFlatRounds;
       cetm = solve_cetm(mesh, topology, lengths0, target, u0, *system, cetm_options, progress, stop);
       report.iterations += cetm.iterations;
-      if (!cetm.converged || cetm.flat_corners.empty() || round >= kMaxFlatRounds) break;
+      if (!(cetm.converged || cetm.stopped_at_flat) || cetm.flat_corners.empty() || round >= kMaxFlatRounds) break;
       // A triangle (nearly) flat in the conformal metric cannot be laid out: split the edge opposite
       // its flat corner where that corner projects onto it (clamped away from the ends), which gives
       // the conformal factor room to vary across the old triangle; then re-solve from the old u.
