@@ -38,7 +38,7 @@ double quad_angle_at(const QuadMesh& quads, const std::array<int, 4>& q, int at)
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::printf("| mesh | corners | method | modulus | predicted h / 2h (deg) | corner quads (deg) | min SJ | max angle |\n");
+  std::printf("| mesh | corners | method | modulus | predicted h / 2h (deg) | corner quads (deg) | min SJ at quad (i, j) | max angle |\n");
   std::printf("|---|---|---|---|---|---|---|---|\n");
   bool choose_only = false;
   for (int i = 1; i < argc; ++i) {
@@ -91,9 +91,11 @@ int main(int argc, char** argv) {
               std::snprintf(text, sizeof text, "%s%.0f", actual.empty() ? "" : ", ", quad_angle_at(quads, q, at));
               actual += text;
             }
-      std::printf("| %s | %d,%d,%d,%d | %s | %.3f | %s | %s | %.3f | %.1f |\n", fs::path(file).filename().c_str(),
-                  c.corners[0], c.corners[1], c.corners[2], c.corners[3], c.corner_method.c_str(), c.modulus,
-                  predicted.c_str(), actual.c_str(), r.quality.scaled_jacobian.min, r.quality.max_angle_deg.max);
+      const int worst = r.quality.worst_quad;
+      std::printf("| %s | %d,%d,%d,%d | %s | %.3f | %s | %s | %.3f at (%d, %d) of %d x %d | %.1f |\n",
+                  fs::path(file).filename().c_str(), c.corners[0], c.corners[1], c.corners[2], c.corners[3],
+                  c.corner_method.c_str(), c.modulus, predicted.c_str(), actual.c_str(), r.quality.scaled_jacobian.min,
+                  worst % quads.nx, worst / quads.nx, quads.nx, quads.ny, r.quality.max_angle_deg.max);
       std::fflush(stdout);
     } catch (const std::exception& e) {
       std::printf("| %s | error: %s |\n", fs::path(file).filename().c_str(), e.what());

@@ -331,13 +331,15 @@ std::array<int, 4> corners_by_harmonic_measure(const TriMesh& mesh, const EdgeTo
             int descents = 0;
             for (int k = 0; k < 4; ++k) descents += pick[(k + 1) % 4] <= pick[k];
             if (descents != 1) continue;
+            double worst = 0, sum = 0;
+            for (int i : pick) worst = std::max(worst, badness[i]), sum += badness[i];
+            const double angle_cost = worst + kMeanAngleWeight * 0.25 * sum;
+            if (angle_cost >= best_cost) continue;  // the modulus only adds (and its elliptic integrals cost)
             const double modulus =
                 quadrilateral_modulus({position[a], position[b], position[d], position[e]});
             const double log_modulus = std::abs(std::log(modulus));
             if (!(log_modulus <= std::log(kMaxModulus))) continue;
-            double worst = 0, sum = 0;
-            for (int i : pick) worst = std::max(worst, badness[i]), sum += badness[i];
-            const double cost = worst + kMeanAngleWeight * 0.25 * sum + kLogModulusCost * log_modulus;
+            const double cost = angle_cost + kLogModulusCost * log_modulus;
             if (cost < best_cost) best_cost = cost, best = pick;
           }
   }
