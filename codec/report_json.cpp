@@ -26,6 +26,7 @@ json to_json(const ConformalReport& r) {
           {"log_scale_spread", r.log_scale_spread},
           {"split_ears", r.split_ears},
           {"split_chords", r.split_chords},
+          {"split_flat", r.split_flat},
           {"inverted_triangles", r.inverted_triangles},
           {"seconds", r.seconds}};
 }
@@ -39,6 +40,35 @@ json to_json(const OtIteration& it) {
           {"min_cell_over_target", it.min_cell_over_target},
           {"empty_cells", it.empty_cells},
           {"seconds", it.seconds}};
+}
+
+json to_json(const OtResult& result, const OtProblem& problem, const OtOptions& options) {
+  json iterations = json::array();
+  for (const OtIteration& it : result.trace) iterations.push_back(to_json(it));
+  json levels = json::array();
+  for (const OtLevel& level : result.levels)
+    levels.push_back({{"points", level.points},
+                      {"iterations", level.iterations},
+                      {"evaluations", level.evaluations},
+                      {"initial_max_rel_error", level.initial_max_rel_error},
+                      {"max_rel_error", level.max_rel_error},
+                      {"blend", level.blend},
+                      {"converged", level.converged},
+                      {"seconds", level.seconds}});
+  return {{"points", problem.points.size()},
+          {"tolerance", options.tolerance},
+          {"converged", result.converged},
+          {"stalled", result.stalled},
+          {"initial_max_rel_error", result.initial_max_rel_error},
+          {"evaluations", result.evaluations},
+          {"analyses", result.analyses},
+          {"triangulation_rebuilds", result.triangulation_rebuilds},
+          {"seconds", result.seconds},
+          {"triangulation_seconds", result.triangulation_seconds},
+          {"integration_seconds", result.integration_seconds},
+          {"factorization_seconds", result.factorization_seconds},
+          {"levels", std::move(levels)},
+          {"iterations", std::move(iterations)}};
 }
 
 json to_json(const QuadQuality& q) {
@@ -66,6 +96,7 @@ json to_json(const PipelineReport& r) {
         {"final_max_rel_error", r.ot_final_max_rel_error}}},
       {"density", {{"rho_min", r.rho_min}, {"rho_max", r.rho_max}}},
       {"area_fidelity", {{"conformal", to_json(r.area_fidelity.conformal)}, {"after_ot", to_json(r.area_fidelity.after_ot)}}},
+      {"placement", r.placement},
       {"inverted_triangles", {{"before_repair", r.inverted_before_repair}, {"after_repair", r.inverted_after_repair}}},
       {"quads",
        {{"nx", r.nx}, {"ny", r.ny}, {"count", r.num_quads}, {"nodes", r.num_nodes},
