@@ -308,15 +308,21 @@ DiskMap map_to_disk(const TriMesh& input, const DiskMapOptions& options, const P
     CetmOptions cetm_options;
     cetm_options.angle_tolerance = options.angle_tolerance;
     cetm_options.max_iterations = options.max_iterations;
-    cetm_options.fixed_vertex = loop.front();
     CetmResult cetm;
+    // One system per mesh: the curvature rounds reuse its analysis, and its last factorization
+    // preconditions the next round's first steps (the warm start keeps the Hessian close).
+    std::unique_ptr<LaplacianSystem> system;
     std::vector<double> metric = lengths0;  // lengths the curvature is measured in
     for (int flat_round = 0;; ++flat_round) {
+      if (!system || static_cast<int>(system->column().size()) != mesh.num_vertices()) {
+        system.reset();
+        system = make_cetm_system(mesh, topology, loop.front());
+      }
       std::vector<double> kappa = boundary_curvature(boundary_edge, metric);
       std::vector<double> target(mesh.num_vertices(), kTwoPi);
       for (int round = 0; round < options.max_curvature_rounds; ++round) {
         for (size_t i = 0; i < loop.size(); ++i) target[loop[i]] = std::numbers::pi - kappa[i];
-        cetm = solve_cetm(mesh, topology, lengths0, target, u0, cetm_options, progress, stop);
+        cetm = solve_cetm(mesh, topology, lengths0, target, u0, *system, cetm_options, progress, stop);
         report.iterations += cetm.iterations;
         ++report.curvature_rounds;
         if (!cetm.converged) break;
