@@ -1,6 +1,7 @@
 #include "core/pipeline/pipeline.h"
 
 #include <algorithm>
+#include <cmath>
 #include <sstream>
 
 #include "core/common/timer.h"
@@ -80,6 +81,12 @@ PreparedProblem prepare_ot_problem(const PolygonSoup& soup, const PipelineSpec& 
 
   Timer conformal_timer;
   ConformalOptions conformal;
+  // Judge candidate corners at the size of the quads asked for (about one grid edge).
+  const int quad_count = spec.quads.resolution ? (*spec.quads.resolution)[0] * (*spec.quads.resolution)[1]
+                                               : spec.quads.target_count;
+  double surface_area = 0;
+  for (double a : face_areas(mesh)) surface_area += a;
+  conformal.corner_scale = std::sqrt(surface_area / std::max(1, quad_count));
   if (spec.corners) {
     std::vector<int> compact(soup.num_vertices(), -1);
     for (int i = 0; i < mesh.num_vertices(); ++i) compact[input_vertex[i]] = i;
