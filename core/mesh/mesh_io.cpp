@@ -401,18 +401,26 @@ PolygonSoup read_with_openmesh(std::string_view bytes, const std::string& ext, c
   if (binary) options += OpenMesh::IO::Options::Binary;
   std::istringstream in(std::string(bytes), std::ios::in | std::ios::binary);
   bool ok = false;
-  std::ostringstream reader_messages;
+  std::string reader_messages;
   {
     // OpenMesh's readers are process-wide singletons that keep per-read state in members, so two
     // reads at once (server workers) would race: serialise them.
     static std::mutex openmesh_readers;
     const std::lock_guard lock(openmesh_readers);
-    // OpenMesh reports problems on its own log streams (std::cerr/std::clog): capture them into
-    // the error message instead, so callers see one clear error and nothing else.
-    ::omerr().disconnect(std::cerr);
-    ::omlog().disconnect(std::clog);
-    ::omerr().connect(reader_messages);
-    ::omlog().connect(reader_messages);
+    // OpenMesh reports problems on its own process-wide log streams (std::cerr/std::clog):
+    // redirect them, once, into a capture buffer whose text goes into our error message, so
+    // callers see one clear error and nothing else. Once, because OpenMesh's mostream never
+    // frees a connected target on disconnect (connecting per read leaked under LeakSanitizer).
+    static std::ostringstream captured;
+    static const bool redirected = [] {
+      ::omerr().disconnect(std::cerr);
+      ::omlog().disconnect(std::clog);
+      ::omerr().connect(captured);
+      ::omlog().connect(captured);
+      return true;
+    }();
+    (void)redirected;
+    captured.str("");
     try {
       ok = OpenMesh::IO::IOManager().read(in, ext, importer, options);
     } catch (...) {
@@ -420,13 +428,10 @@ PolygonSoup read_with_openmesh(std::string_view bytes, const std::string& ext, c
     }
     ::omerr().flush();
     ::omlog().flush();
-    ::omerr().disconnect(reader_messages);
-    ::omlog().disconnect(reader_messages);
-    ::omerr().connect(std::cerr);
-    ::omlog().connect(std::clog);
+    reader_messages = captured.str();
   }
   if (!ok) {
-    std::string detail = reader_messages.str();
+    std::string detail = reader_messages;
     std::replace(detail.begin(), detail.end(), '\n', ' ');
     while (!detail.empty() && detail.back() == ' ') detail.pop_back();
     parse_error(filename, "the " + ext + " reader (OpenMesh) could not read the data (malformed or truncated)" +
