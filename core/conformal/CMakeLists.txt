@@ -1,5 +1,6 @@
 otquad_stage(otquad_conformal
   rectangle_map.cpp
+  distortion.cpp
   corners.cpp
   disk_sides.cpp
   refine.cpp
