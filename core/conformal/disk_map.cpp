@@ -1,4 +1,3 @@
-#include "core/conformal/distortion.h"
 #include "core/conformal/disk_map.h"
 
 #include <algorithm>
@@ -9,11 +8,12 @@
 
 #include <Eigen/Geometry>
 #include <Eigen/LU>
-#include <Eigen/SparseLU>
 
 #include "core/common/errors.h"
 #include "core/common/timer.h"
 #include "core/conformal/cetm_newton.h"
+#include "core/conformal/distortion.h"
+#include "core/conformal/harmonic_fallback.h"
 #include "core/conformal/laplacian_system.h"
 #include "core/conformal/layout.h"
 #include "core/conformal/refine.h"
@@ -152,49 +152,14 @@ bool solve_symmetric_interior(const EdgeTopology& topology, const std::vector<ch
   return true;
 }
 
-// Floater's mean-value weights from the metric `lengths` (per edge): positive for any triangle
-// shape, so with a convex boundary the map is bijective (Floater 2003). In the flat CETM metric
-// they reproduce its layout exactly, so they keep the conformal map where cotan weights fold.
-// Non-symmetric: SparseLU.
+// Mean-value interior from the metric `lengths` (per edge). In the flat CETM metric these weights
+// reproduce its layout exactly, so they keep the conformal map where cotan weights fold.
 void mean_value_interior(const TriMesh& mesh, const EdgeTopology& topology, const std::vector<double>& lengths,
                          const std::vector<char>& on_boundary, std::vector<Eigen::Vector2d>& uv) {
-  const int n = mesh.num_vertices();
-  std::vector<int> row(n, -1);
-  int next = 0;
-  for (int v = 0; v < n; ++v)
-    if (!on_boundary[v]) row[v] = next++;
-  if (next == 0) return;
-  std::vector<Eigen::Triplet<double>> triplets;
-  triplets.reserve(12 * mesh.num_faces());
-  Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(next, 2);
-  for (int f = 0; f < mesh.num_faces(); ++f) {
-    const auto& t = mesh.faces[f];
-    const auto& fe = topology.face_edges[f];
-    const std::array<double, 3> l = {lengths[fe[0]], lengths[fe[1]], lengths[fe[2]]};
-    const TriangleAngles a = triangle_angles(l);
-    for (int k = 0; k < 3; ++k) {
-      const int i = t[k];
-      if (row[i] < 0) continue;
-      const double half = std::min(std::tan(0.5 * a.angle[k]), 1e8);
-      for (int step = 1; step <= 2; ++step) {
-        const int j = t[(k + step) % 3];
-        const double len = l[(k + 3 - step) % 3];
-        const double weight = half / std::max(len, 1e-300);
-        triplets.emplace_back(row[i], row[i], weight);
-        if (row[j] >= 0) triplets.emplace_back(row[i], row[j], -weight);
-        else rhs.row(row[i]) += weight * uv[j].transpose();
-      }
-    }
-  }
-  Eigen::SparseMatrix<double> matrix(next, next);
-  matrix.setFromTriplets(triplets.begin(), triplets.end());
-  matrix.makeCompressed();
-  Eigen::SparseLU<Eigen::SparseMatrix<double>> lu;
-  lu.compute(matrix);
-  if (lu.info() != Eigen::Success) throw SolverError("conformal", "disk map: mean-value system: sparse LU failed");
-  const Eigen::MatrixXd solution = lu.solve(rhs);
-  for (int v = 0; v < n; ++v)
-    if (row[v] >= 0) uv[v] = solution.row(row[v]).transpose();
+  std::vector<std::array<double, 3>> face_lengths(mesh.num_faces());
+  for (int f = 0; f < mesh.num_faces(); ++f)
+    for (int k = 0; k < 3; ++k) face_lengths[f][k] = lengths[topology.face_edges[f][k]];
+  solve_mean_value_interior(mesh, face_lengths, on_boundary, uv, "disk map: mean-value system");
 }
 
 // Moebius normalisation: repeatedly z -> (z - c) / (1 - conj(c) z), c the area-weighted centre of

@@ -82,6 +82,50 @@ std::vector<Eigen::Vector2d> mixed_harmonic_rectangle(const TriMesh& mesh, const
   return uv;
 }
 
+void solve_mean_value_interior(const TriMesh& mesh, const std::vector<std::array<double, 3>>& face_lengths,
+                               const std::vector<char>& fixed, std::vector<Eigen::Vector2d>& uv,
+                               const std::string& what) {
+  const int n = mesh.num_vertices();
+  std::vector<int> row(n, -1);
+  int next = 0;
+  for (int v = 0; v < n; ++v)
+    if (!fixed[v]) row[v] = next++;
+  if (next == 0) return;
+  std::vector<Eigen::Triplet<double>> triplets;
+  triplets.reserve(12 * mesh.num_faces());
+  Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(next, 2);
+  for (int f = 0; f < mesh.num_faces(); ++f) {
+    const auto& t = mesh.faces[f];
+    const auto& l = face_lengths[f];
+    const TriangleAngles a = triangle_angles(l);
+    for (int k = 0; k < 3; ++k) {
+      const int i = t[k];
+      if (row[i] < 0) continue;
+      // tan(theta/2) of the metric's angle, bounded for (invalid) flat triangles.
+      const double half = std::min(std::tan(0.5 * a.angle[k]), 1e8);
+      for (int step = 1; step <= 2; ++step) {
+        const int j = t[(k + step) % 3];
+        const double len = l[(k + 3 - step) % 3];  // edge i-j is opposite the third corner
+        const double weight = half / std::max(len, 1e-300);
+        triplets.emplace_back(row[i], row[i], weight);
+        if (row[j] >= 0)
+          triplets.emplace_back(row[i], row[j], -weight);
+        else
+          rhs.row(row[i]) += weight * uv[j].transpose();
+      }
+    }
+  }
+  Eigen::SparseMatrix<double> matrix(next, next);
+  matrix.setFromTriplets(triplets.begin(), triplets.end());
+  matrix.makeCompressed();
+  Eigen::SparseLU<Eigen::SparseMatrix<double>> lu;
+  lu.compute(matrix);
+  if (lu.info() != Eigen::Success) throw SolverError("conformal", what + ": sparse LU failed");
+  const Eigen::MatrixXd solution = lu.solve(rhs);
+  for (int v = 0; v < n; ++v)
+    if (row[v] >= 0) uv[v] = solution.row(row[v]).transpose();
+}
+
 void floater_interior(const TriMesh& mesh, const EdgeTopology& topology, const DiskSides& sides,
                       std::vector<Eigen::Vector2d>& uv) {
   (void)topology;
@@ -104,43 +148,11 @@ void floater_interior(const TriMesh& mesh, const EdgeTopology& topology, const D
       uv[side[i]][coordinate] = from + (to - from) * arc[i] / arc.back();
   }
 
-  std::vector<int> row(n, -1);
-  int next = 0;
-  for (int v = 0; v < n; ++v)
-    if (!sides.is_boundary(v)) row[v] = next++;
-  std::vector<Eigen::Triplet<double>> triplets;
-  triplets.reserve(12 * mesh.num_faces());
-  Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(next, 2);
-  for (int f = 0; f < mesh.num_faces(); ++f) {
-    const auto& t = mesh.faces[f];
-    const auto l = face_lengths(mesh, f);
-    const TriangleAngles a = triangle_angles(l);
-    for (int k = 0; k < 3; ++k) {
-      const int i = t[k];
-      if (row[i] < 0) continue;
-      // tan(theta/2) of the 3D angle, bounded for (invalid) flat triangles.
-      const double half = std::min(std::tan(0.5 * a.angle[k]), 1e8);
-      for (int step = 1; step <= 2; ++step) {
-        const int j = t[(k + step) % 3];
-        const double len = l[(k + 3 - step) % 3];  // edge i-j is opposite the third corner
-        const double weight = half / std::max(len, 1e-300);
-        triplets.emplace_back(row[i], row[i], weight);
-        if (row[j] >= 0)
-          triplets.emplace_back(row[i], row[j], -weight);
-        else
-          rhs.row(row[i]) += weight * uv[j].transpose();
-      }
-    }
-  }
-  Eigen::SparseMatrix<double> matrix(next, next);
-  matrix.setFromTriplets(triplets.begin(), triplets.end());
-  matrix.makeCompressed();
-  Eigen::SparseLU<Eigen::SparseMatrix<double>> lu;
-  lu.compute(matrix);
-  if (lu.info() != Eigen::Success) throw SolverError("conformal", "Floater fallback: sparse LU failed");
-  const Eigen::MatrixXd solution = lu.solve(rhs);
-  for (int v = 0; v < n; ++v)
-    if (row[v] >= 0) uv[v] = solution.row(row[v]).transpose();
+  std::vector<char> fixed(n, 0);
+  std::vector<std::array<double, 3>> lengths(mesh.num_faces());
+  for (int v = 0; v < n; ++v) fixed[v] = sides.is_boundary(v) ? 1 : 0;
+  for (int f = 0; f < mesh.num_faces(); ++f) lengths[f] = face_lengths(mesh, f);
+  solve_mean_value_interior(mesh, lengths, fixed, uv, "Floater fallback");
 }
 
 }  // namespace otquad::conformal_detail

@@ -1,6 +1,8 @@
 #pragma once
 // The fallback map that is always bijective: the mixed-boundary harmonic pair (Gu's extremal
 // length; notes A.3) and, if that folds, Floater's mean-value map with the same boundary.
+#include <array>
+#include <string>
 #include <vector>
 
 #include <Eigen/Core>
@@ -20,6 +22,15 @@ std::vector<double> clamped_cotan_weights(const TriMesh& mesh, const EdgeTopolog
 // sides are exactly on the lines x = 0, x = 1, y = 0, y = H/W.
 std::vector<Eigen::Vector2d> mixed_harmonic_rectangle(const TriMesh& mesh, const EdgeTopology& topology,
                                                       const DiskSides& sides);
+
+// Re-solves the vertices with fixed[v] == 0 with Floater's mean-value weights computed from
+// `face_lengths` (per face, the length of the edge opposite corner k), the other vertices' uv
+// being the boundary values. The weights are positive for any triangle shape, so with a convex
+// boundary the result is bijective (Floater 2003). Non-symmetric: SparseLU. `what` names the
+// caller in the SolverError thrown if the factorisation fails.
+void solve_mean_value_interior(const TriMesh& mesh, const std::vector<std::array<double, 3>>& face_lengths,
+                               const std::vector<char>& fixed, std::vector<Eigen::Vector2d>& uv,
+                               const std::string& what);
 
 // Keeps the boundary positions of `uv` (made strictly monotone along each side if needed) and
 // re-solves the interior with Floater's mean-value weights (positive for any triangle shape).

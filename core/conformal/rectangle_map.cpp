@@ -1,4 +1,3 @@
-#include "core/conformal/distortion.h"
 #include "core/conformal/rectangle_map.h"
 
 #include <algorithm>
@@ -13,6 +12,7 @@
 #include "core/conformal/cetm_newton.h"
 #include "core/conformal/corner_choice.h"
 #include "core/conformal/disk_sides.h"
+#include "core/conformal/distortion.h"
 #include "core/conformal/harmonic_fallback.h"
 #include "core/conformal/layout.h"
 #include "core/conformal/refine.h"
