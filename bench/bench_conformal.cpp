@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "bench/bench_support.h"
 #include "core/common/errors.h"
 #include "core/conformal/rectangle_map.h"
 #include "core/mesh/mesh_io.h"
@@ -20,11 +21,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
-double peak_rss_mib() {
-  rusage usage{};
-  getrusage(RUSAGE_SELF, &usage);
-  return usage.ru_maxrss / 1024.0;  // KiB on Linux
-}
+using otquad::bench::peak_rss_mib;
 
 double cpu_seconds() {
   rusage usage{};
@@ -35,9 +32,9 @@ double cpu_seconds() {
 double now() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
 
 std::vector<std::string> default_files() {
-  fs::path dir = fs::path(OTQUAD_SOURCE_DIR).parent_path() / "shared" / "data" / "meshes";
-  if (const char* env = std::getenv("OTQUAD_SHARED_DATA")) dir = fs::path(env) / "meshes";
+  const fs::path dir = otquad::bench::shared_meshes_dir(OTQUAD_SOURCE_DIR);
   std::vector<std::string> files;
+  if (dir.empty()) return files;
   for (const char* name : {"face_modelled_sub_103k.obj.gz", "aphrodite_sub_221k.obj.gz"})
     if (fs::exists(dir / name)) files.push_back((dir / name).string());
   return files;

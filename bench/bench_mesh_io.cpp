@@ -9,50 +9,38 @@
 #include <cstdlib>
 #include <filesystem>
 #include <string>
+#include <utility>
 #include <vector>
 
+#include "bench/bench_support.h"
 #include "core/common/errors.h"
 #include "core/mesh/mesh_io.h"
 #include "core/mesh/validate.h"
 
 namespace fs = std::filesystem;
 using otquad::PolygonSoup;
+namespace bench = otquad::bench;
 
 namespace {
 
 constexpr int kRuns = 5;
 
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
-}
-
-double peak_rss_mib() {
-  rusage usage{};
-  getrusage(RUSAGE_SELF, &usage);
-  return usage.ru_maxrss / 1024.0;  // ru_maxrss is in KiB on Linux
-}
+using bench::median;
+using bench::peak_rss_mib;
 
 template <class F>
 double seconds(F&& f) {
-  const auto t0 = std::chrono::steady_clock::now();
-  f();
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return bench::seconds_of(std::forward<F>(f));
 }
 
 std::vector<std::string> default_files() {
-  std::vector<fs::path> dirs;
-  if (const char* env = std::getenv("OTQUAD_SHARED_DATA")) dirs.push_back(fs::path(env) / "meshes");
-  dirs.push_back(fs::path(OTQUAD_SOURCE_DIR).parent_path() / "shared" / "data" / "meshes");
-  for (const auto& dir : dirs) {
-    if (!fs::is_directory(dir)) continue;
-    std::vector<std::string> files;
-    for (const auto& e : fs::directory_iterator(dir))
-      if (otquad::is_supported_mesh_file(e.path().string())) files.push_back(e.path().string());
-    std::sort(files.begin(), files.end());
-    return files;
-  }
-  return {};
+  const fs::path dir = bench::shared_meshes_dir(OTQUAD_SOURCE_DIR);
+  if (dir.empty()) return {};
+  std::vector<std::string> files;
+  for (const auto& e : fs::directory_iterator(dir))
+    if (otquad::is_supported_mesh_file(e.path().string())) files.push_back(e.path().string());
+  std::sort(files.begin(), files.end());
+  return files;
 }
 
 }  // namespace
