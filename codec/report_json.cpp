@@ -89,6 +89,7 @@ json to_json(const PipelineReport& r) {
        {{"load", t.load}, {"check", t.check}, {"conformal", t.conformal}, {"density", t.density},
         {"ot", t.ot}, {"quads", t.quads}, {"write", t.write}, {"total", t.total}}},
       {"layout", r.layout},
+      {"layout_reason", r.layout_reason},
       {"conformal", to_json(r.conformal)},
       {"domain", {{"x0", r.domain.lo.x()}, {"y0", r.domain.lo.y()}, {"x1", r.domain.hi.x()}, {"y1", r.domain.hi.y()}}},
       {"ot",

@@ -88,6 +88,10 @@ PipelineSpec to_spec(const json& d) {
       }
     if (den.contains("vertex_scale")) spec.density.vertex_scale = den["vertex_scale"].get<std::vector<double>>();
   }
+  if (d.contains("layout")) {
+    const std::string layout = d["layout"];
+    spec.layout = layout == "ogrid" ? Layout::ogrid : layout == "auto" ? Layout::automatic : Layout::rectangle;
+  }
   if (d.contains("corners")) {
     const auto c = d["corners"].get<std::vector<int>>();
     spec.corners = std::array<int, 4>{c[0], c[1], c[2], c[3]};
@@ -129,6 +133,12 @@ SpecParse parse_spec(const json& document) {
   PipelineSpec spec = to_spec(document);
   // Finite-value rules that JSON Schema cannot express (e.g. 1e999 parses as infinity).
   result.errors = check_density_values(spec.density);
+  // The O-grid has neither corners nor an nx x ny grid.
+  if (spec.layout == Layout::ogrid && spec.corners)
+    result.errors.push_back({"/corners", "corners apply only to the rectangle layout, not to layout \"ogrid\""});
+  if (spec.layout == Layout::ogrid && spec.quads.resolution)
+    result.errors.push_back({"/quads/resolution", "an [nx, ny] grid applies only to the rectangle layout; use "
+                                                  "quads.target_count with layout \"ogrid\""});
   if (!result.errors.empty()) return result;
   result.spec = std::move(spec);
   return result;

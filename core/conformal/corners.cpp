@@ -151,8 +151,10 @@ std::vector<double> windowed_turn(const BoundaryCurve& c, double radius) {
   return out;
 }
 
-// Rule 1: four clear turns, pairwise at least L/8 apart. Returns loop indices or nothing.
-std::optional<std::array<int, 4>> corners_at_turns(const BoundaryCurve& c) {
+// Rule 1: four clear turns, pairwise at least L/8 apart, carrying most of the boundary's turning.
+// `search` gets loop indices.
+ClearCorners corners_at_turns(const BoundaryCurve& c) {
+  ClearCorners search;
   const int n = static_cast<int>(c.loop.size());
   const double radius = c.length / 40;
   const std::vector<double> window = windowed_turn(c, radius);
@@ -161,26 +163,29 @@ std::optional<std::array<int, 4>> corners_at_turns(const BoundaryCurve& c) {
   std::sort(order.begin(), order.end(), [&](int a, int b) { return window[a] > window[b]; });
   std::vector<int> picked;
   for (int i : order) {
-    if (window[i] < kClearTurn || picked.size() == 4) break;
+    if (window[i] < kClearTurn) break;
     bool apart = true;
     for (int p : picked) apart = apart && arc_distance(c, i, p) >= c.length / 8;
     if (!apart) continue;
+    ++search.clear_turns;
+    if (picked.size() == 4) continue;  // counted, not kept: a fifth clear turn
     // The sharpest single vertex within the window is the corner itself.
     int best = i;
     for (int j = 0; j < n; ++j)
       if (arc_distance(c, i, j) <= radius && c.turn[j] > c.turn[best]) best = j;
     picked.push_back(best);
   }
-  if (picked.size() < 4) return std::nullopt;
   // Clear turns carry most of the boundary's turning; on a jagged scan boundary (a face) the
   // positive turning is spread everywhere and the harmonic-measure rule is the better choice.
   double positive = 0, at_picks = 0;
   for (double t : c.turn) positive += std::max(t, 0.0);
   for (int p : picked) at_picks += std::max(window[p], 0.0);
-  if (at_picks < kTurnShare * positive) return std::nullopt;
+  search.turn_share = positive > 0 ? at_picks / positive : 0.0;
+  if (picked.size() < 4 || search.turn_share < kTurnShare) return search;
   std::sort(picked.begin(), picked.end());
-  if (std::adjacent_find(picked.begin(), picked.end()) != picked.end()) return std::nullopt;
-  return std::array<int, 4>{picked[0], picked[1], picked[2], picked[3]};
+  if (std::adjacent_find(picked.begin(), picked.end()) != picked.end()) return search;
+  search.corners = std::array<int, 4>{picked[0], picked[1], picked[2], picked[3]};
+  return search;
 }
 
 // The interior vertex farthest (Dijkstra over edge lengths) from the boundary.
@@ -373,6 +378,15 @@ double boundary_corner_angle_deg(const TriMesh& mesh, int vertex, double arc) {
   return corner_angle(mesh, c, c.index[vertex], arc);
 }
 
+ClearCorners find_clear_corners(const TriMesh& mesh) {
+  const BoundaryCurve c = boundary_curve(mesh, true);
+  if (c.loop.size() < 4) return {};
+  ClearCorners search = corners_at_turns(c);
+  if (search.corners)
+    for (int& k : *search.corners) k = c.loop[k];
+  return search;
+}
+
 std::array<int, 4> choose_rectangle_corners(const TriMesh& mesh, std::string* method, double corner_scale) {
   const EdgeTopology topology = build_edge_topology(mesh);
   const std::vector<int> loop = boundary_loop(mesh);
@@ -390,8 +404,8 @@ std::array<int, 4> choose_corners(const TriMesh& mesh, const EdgeTopology& topol
     throw InputError("invalid-corners", "the boundary has " + std::to_string(c.loop.size()) +
                                             " vertices; four distinct corners need at least 4");
   std::array<int, 4> at;
-  if (auto turns = corners_at_turns(c)) {
-    at = *turns;
+  if (const ClearCorners turns = corners_at_turns(c); turns.corners) {
+    at = *turns.corners;
     if (method) *method = "boundary-turns";
   } else {
     std::string detail;

@@ -79,6 +79,18 @@ double boundary_corner_angle_deg(const TriMesh& mesh, int vertex, double arc);
 // sqrt(surface area / 4000): the edge of a square quad in a 4000-quad grid (the pipeline's default).
 double default_corner_scale(const TriMesh& mesh);
 
+// The boundary's clear corners: vertices where the boundary tangent turns by at least 0.8 rad
+// (46 degrees) within +-1/40 of the boundary length, pairwise at least 1/8 of it apart. `corners`
+// is set (in loop order) when four of them carry at least 60% of the boundary's positive turning:
+// a boundary with four clear corners, like a sheet or a square patch; a face scan's boundary turns
+// everywhere a little and has none.
+struct ClearCorners {
+  int clear_turns = 0;
+  double turn_share = 0;  // share of the positive turning at the (up to four) strongest clear turns
+  std::optional<std::array<int, 4>> corners;
+};
+ClearCorners find_clear_corners(const TriMesh& mesh);
+
 // Four boundary corners for a disk. On boundaries with sharp turns, the four largest turns that
 // are well apart. Otherwise harmonic measure seen from the surface's centre: four points a
 // quarter of it apart bound a conformal square (modulus 1); each corner is then moved within a

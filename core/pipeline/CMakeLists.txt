@@ -3,5 +3,6 @@ otquad_stage(otquad_pipeline
   boundary_conform.cpp
   fidelity.cpp
   brenier_positions.cpp
+  layout_choice.cpp
 )
 target_link_libraries(otquad_pipeline PUBLIC otquad_conformal otquad_density otquad_ot otquad_quad)

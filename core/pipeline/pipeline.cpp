@@ -10,6 +10,7 @@
 #include "core/pipeline/boundary_conform.h"
 #include "core/pipeline/brenier_positions.h"
 #include "core/pipeline/fidelity.h"
+#include "core/pipeline/layout_choice.h"
 
 namespace otquad {
 namespace {
@@ -60,13 +61,9 @@ std::array<int, 2> resolution_for(const QuadTarget& target, const Box2& domain) 
   return grid_resolution(target.target_count, domain.width() / domain.height());
 }
 
-}  // namespace
-
-PreparedProblem prepare_ot_problem(const PolygonSoup& soup, const PipelineSpec& spec,
-                                   const ProgressSink& progress, std::stop_token stop) {
-  PreparedProblem out;
-  Timer check_timer;
-  report_progress(progress, {"check", 0, 0});
+// The mesh as a validated TriMesh (input_vertex: its vertex -> the file's), or InputError for a
+// mesh that is no disk or a spec that does not fit it.
+TriMesh checked_mesh(const PolygonSoup& soup, const PipelineSpec& spec, std::vector<int>& input_vertex) {
   const ValidationReport validation = validate_mesh(soup);
   if (!validation.is_valid_disk()) throw InputError("invalid-mesh", describe_invalid_mesh(validation));
   std::vector<FieldError> spec_errors = check_density_field(spec.density, soup.positions);
@@ -75,10 +72,13 @@ PreparedProblem prepare_ot_problem(const PolygonSoup& soup, const PipelineSpec& 
       if ((*spec.corners)[k] < 0 || (*spec.corners)[k] >= soup.num_vertices())
         spec_errors.push_back({"/corners/" + std::to_string(k), "vertex id out of range"});
   if (!spec_errors.empty()) throw InputError("invalid-spec", describe(spec_errors));
-  std::vector<int> input_vertex;
-  const TriMesh mesh = to_tri_mesh(soup, &input_vertex);
-  out.seconds.check = check_timer.seconds();
+  return to_tri_mesh(soup, &input_vertex);
+}
 
+PreparedProblem prepare_rectangle_problem(const PolygonSoup& soup, const TriMesh& mesh,
+                                          const std::vector<int>& input_vertex, const PipelineSpec& spec,
+                                          const ProgressSink& progress, std::stop_token stop) {
+  PreparedProblem out;
   Timer conformal_timer;
   ConformalOptions conformal;
   // Judge candidate corners at the size of the quads asked for (about one grid edge).
@@ -115,6 +115,20 @@ PreparedProblem prepare_ot_problem(const PolygonSoup& soup, const PipelineSpec& 
   return out;
 }
 
+}  // namespace
+
+PreparedProblem prepare_ot_problem(const PolygonSoup& soup, const PipelineSpec& spec,
+                                   const ProgressSink& progress, std::stop_token stop) {
+  Timer check_timer;
+  report_progress(progress, {"check", 0, 0});
+  std::vector<int> input_vertex;
+  const TriMesh mesh = checked_mesh(soup, spec, input_vertex);
+  const double check_seconds = check_timer.seconds();
+  PreparedProblem out = prepare_rectangle_problem(soup, mesh, input_vertex, spec, progress, stop);
+  out.seconds.check = check_seconds;
+  return out;
+}
+
 PipelineResult run_pipeline(const PolygonSoup& soup, const PipelineSpec& spec,
                             const ProgressSink& progress, std::stop_token stop,
                             const SnapshotRequest& snapshots) {
@@ -124,7 +138,18 @@ PipelineResult run_pipeline(const PolygonSoup& soup, const PipelineSpec& spec,
   report.input_vertices = soup.num_vertices();
   report.input_faces = soup.num_faces();
 
-  PreparedProblem prepared = prepare_ot_problem(soup, spec, progress, stop);
+  Timer check_timer;
+  report_progress(progress, {"check", 0, 0});
+  std::vector<int> input_vertex;
+  const TriMesh checked = checked_mesh(soup, spec, input_vertex);
+  const LayoutChoice choice = choose_layout(checked, spec);
+  const double check_seconds = check_timer.seconds();
+  if (choice.layout != Layout::rectangle)
+    throw InputError("unsupported-layout", "the O-grid layout is not available yet (" + choice.reason + ")");
+  report.layout = layout_name(choice.layout);
+  report.layout_reason = choice.reason;
+  PreparedProblem prepared = prepare_rectangle_problem(soup, checked, input_vertex, spec, progress, stop);
+  prepared.seconds.check = check_seconds;
   const RectangleMap& map = prepared.map;
   const Box2 domain = prepared.problem.domain;
   const auto [nx, ny] = resolution_for(spec.quads, domain);

@@ -29,6 +29,10 @@ struct QuadTarget {
 // targets (alex_face_21k, uniform rho: Figure-9 std 0.028 against 0.10 for centroids).
 enum class VertexPlacement { brenier, centroid };
 
+// The parameter domain: the rectangle with a structured grid, the unit disk with an O-grid, or
+// the rectangle only when the boundary has four clear corners (layout_choice.h).
+enum class Layout { rectangle, ogrid, automatic };
+
 struct PipelineSpec {
   DensityField density;
   std::optional<std::array<int, 4>> corners;  // input vertex ids; automatic if empty
@@ -36,6 +40,7 @@ struct PipelineSpec {
   OtOptions solver;           // tolerance, max_iterations
   double domain_scale = 1.1;  // OT source = conformal rectangle scaled about its centre
   VertexPlacement placement = VertexPlacement::brenier;
+  Layout layout = Layout::rectangle;
 };
 
 struct StageSeconds {
@@ -59,7 +64,8 @@ struct PipelineReport {
   int input_vertices = 0, input_faces = 0;
   StageSeconds seconds;
   ConformalReport conformal;
-  std::string layout = "rectangle";
+  std::string layout = "rectangle";   // the one that ran
+  std::string layout_reason;
   Box2 domain;
   int ot_iterations = 0, ot_evaluations = 0;
   bool ot_converged = false;

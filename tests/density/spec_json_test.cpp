@@ -21,6 +21,19 @@ TEST_CASE("parse_spec: empty object gives the documented defaults") {
   CHECK(parsed.spec->solver.max_iterations == 200);
   CHECK(parsed.spec->domain_scale == 1.1);
   CHECK_FALSE(parsed.spec->corners.has_value());
+  CHECK(parsed.spec->layout == Layout::rectangle);
+}
+
+TEST_CASE("parse_spec: layout names map to the pipeline's layouts; the O-grid refuses rectangle-only keys") {
+  CHECK(codec::parse_spec(std::string(R"({"layout": "ogrid"})")).spec->layout == Layout::ogrid);
+  CHECK(codec::parse_spec(std::string(R"({"layout": "auto"})")).spec->layout == Layout::automatic);
+  CHECK(codec::parse_spec(std::string(R"({"layout": "rectangle"})")).spec->layout == Layout::rectangle);
+  CHECK(has_error_at(codec::parse_spec(std::string(R"({"layout": "disk"})")), "/layout"));
+  CHECK(has_error_at(codec::parse_spec(std::string(R"({"layout": "ogrid", "corners": [1, 2, 3, 4]})")), "/corners"));
+  CHECK(has_error_at(codec::parse_spec(std::string(R"({"layout": "ogrid", "quads": {"resolution": [4, 4]}})")),
+                     "/quads/resolution"));
+  // With auto, corners simply pin the rectangle.
+  CHECK(codec::parse_spec(std::string(R"({"layout": "auto", "corners": [1, 2, 3, 4]})")).spec.has_value());
 }
 
 TEST_CASE("parse_spec: a full spec is read member by member") {
