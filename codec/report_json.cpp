@@ -31,6 +31,24 @@ json to_json(const ConformalReport& r) {
           {"seconds", r.seconds}};
 }
 
+json to_json(const DiskMapReport& r) {
+  return {{"path", r.path},
+          {"fallback_reason", r.fallback_reason},
+          {"iterations", r.iterations},
+          {"curvature_rounds", r.curvature_rounds},
+          {"curvature_change", r.curvature_change},
+          {"max_angle_error", r.max_angle_error},
+          {"mobius_shift", r.mobius_shift},
+          {"centre_offset", r.centre_offset},
+          {"quasi_conformal", to_json(r.quasi_conformal)},
+          {"log_area_ratio", to_json(r.log_area_ratio)},
+          {"log_scale_spread", r.log_scale_spread},
+          {"split_ears", r.split_ears},
+          {"split_flat", r.split_flat},
+          {"inverted_triangles", r.inverted_triangles},
+          {"seconds", r.seconds}};
+}
+
 json to_json(const OtIteration& it) {
   return {{"iteration", it.iteration},
           {"max_rel_error", it.max_rel_error},
@@ -90,7 +108,7 @@ json to_json(const PipelineReport& r) {
         {"ot", t.ot}, {"quads", t.quads}, {"write", t.write}, {"total", t.total}}},
       {"layout", r.layout},
       {"layout_reason", r.layout_reason},
-      {"conformal", to_json(r.conformal)},
+      {"conformal", r.disk_conformal ? to_json(*r.disk_conformal) : to_json(r.conformal)},
       {"domain", {{"x0", r.domain.lo.x()}, {"y0", r.domain.lo.y()}, {"x1", r.domain.hi.x()}, {"y1", r.domain.hi.y()}}},
       {"ot",
        {{"converged", r.ot_converged}, {"iterations", r.ot_iterations}, {"evaluations", r.ot_evaluations},
@@ -111,7 +129,7 @@ json to_json(const PipelineReport& r) {
 json to_json(const PipelineTrace& trace) {
   json ot = json::array();
   for (const auto& it : trace.ot) ot.push_back(to_json(it));
-  return {{"conformal", to_json(trace.conformal)}, {"ot", ot}};
+  return {{"conformal", trace.disk_conformal ? to_json(*trace.disk_conformal) : to_json(trace.conformal)}, {"ot", ot}};
 }
 
 }  // namespace otquad::codec

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 
 #include "core/mesh/parameterization_check.h"
 
@@ -40,6 +41,28 @@ void snap_to_domain_boundary(std::vector<Eigen::Vector2d>& uv, const Box2& domai
       uv[side[i]][1 - axis] = fixed;
     }
   }
+}
+
+void snap_to_circle(std::vector<Eigen::Vector2d>& uv, const std::vector<int>& boundary,
+                    const Eigen::Vector2d& center, double radius) {
+  for (auto& p : uv) {
+    const Eigen::Vector2d d = p - center;
+    if (d.norm() > radius) p = center + d * (radius / d.norm());
+  }
+  if (boundary.size() < 3) return;
+  // Angles unwrapped along the loop from the first vertex, then forced strictly increasing over
+  // one turn: a centroid can overtake its neighbour, but the loop must stay in order on the circle.
+  auto angle_of = [&](int v) { return std::atan2(uv[v].y() - center.y(), uv[v].x() - center.x()); };
+  std::vector<double> t(boundary.size() + 1);
+  t[0] = angle_of(boundary[0]);
+  for (size_t i = 1; i < boundary.size(); ++i) {
+    const double step = std::remainder(angle_of(boundary[i]) - angle_of(boundary[i - 1]), 2 * std::numbers::pi);
+    t[i] = t[i - 1] + step;
+  }
+  t.back() = t[0] + 2 * std::numbers::pi;
+  make_strictly_increasing(t);
+  for (size_t i = 0; i < boundary.size(); ++i)
+    uv[boundary[i]] = center + radius * Eigen::Vector2d(std::cos(t[i]), std::sin(t[i]));
 }
 
 namespace {

@@ -17,6 +17,12 @@ namespace otquad {
 void snap_to_domain_boundary(std::vector<Eigen::Vector2d>& uv, const Box2& domain,
                              const std::array<std::vector<int>, 4>& sides);
 
+// The disk's version: boundary vertices (`boundary`, counter-clockwise loop order) radially onto
+// the circle with strictly increasing angle (the first keeps its angle), other vertices pulled
+// inside the circle.
+void snap_to_circle(std::vector<Eigen::Vector2d>& uv, const std::vector<int>& boundary,
+                    const Eigen::Vector2d& center, double radius);
+
 struct UntangleResult {
   int inverted_before = 0;  // faces not strictly counter-clockwise, checked exactly
   int inverted_after = 0;

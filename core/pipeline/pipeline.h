@@ -10,6 +10,7 @@
 
 #include "core/common/progress.h"
 #include "core/common/stats.h"
+#include "core/conformal/disk_map.h"
 #include "core/conformal/rectangle_map.h"
 #include "core/density/density.h"
 #include "core/mesh/tri_mesh.h"
@@ -63,7 +64,8 @@ struct DensityFidelity {
 struct PipelineReport {
   int input_vertices = 0, input_faces = 0;
   StageSeconds seconds;
-  ConformalReport conformal;
+  ConformalReport conformal;                 // layout rectangle
+  std::optional<DiskMapReport> disk_conformal;  // layout ogrid (then `conformal` is unused)
   std::string layout = "rectangle";   // the one that ran
   std::string layout_reason;
   Box2 domain;
@@ -81,7 +83,8 @@ struct PipelineReport {
 };
 
 struct PipelineTrace {
-  ConformalReport conformal;
+  ConformalReport conformal;                    // layout rectangle
+  std::optional<DiskMapReport> disk_conformal;  // layout ogrid
   std::vector<OtIteration> ot;
 };
 

@@ -1,5 +1,8 @@
 #include <doctest/doctest.h>
 
+#include <cmath>
+#include <numbers>
+
 #include "core/mesh/parameterization_check.h"
 #include "core/pipeline/boundary_conform.h"
 #include "tests/support/procedural_meshes.h"
@@ -43,6 +46,32 @@ TEST_CASE("snap_to_domain_boundary: corners on corners, sides on sides in strict
       CHECK(std::abs(step.x() * dir.y() - step.y() * dir.x()) == 0.0);  // exactly on the side line
     }
   }
+}
+
+TEST_CASE("snap_to_circle: boundary on the circle in strict counter-clockwise order, the rest inside") {
+  const Eigen::Vector2d centre(0.5, -0.25);
+  const double radius = 1.1;
+  std::vector<Eigen::Vector2d> uv;
+  std::vector<int> loop;
+  const int n = 40;
+  for (int i = 0; i < n; ++i) {  // a loop shrunk inside the circle, as centroids sit half a cell in
+    const double a = 2.0 * std::numbers::pi * i / n + 0.3;
+    uv.push_back(centre + 0.9 * Eigen::Vector2d(std::cos(a), std::sin(a)));
+    loop.push_back(i);
+  }
+  std::swap(uv[5], uv[6]);        // two vertices out of order
+  uv.push_back(centre + Eigen::Vector2d(1.5, 0.2));  // an interior vertex outside the circle
+  snap_to_circle(uv, loop, centre, radius);
+  double previous = -1e9;
+  for (int i = 0; i < n; ++i) {
+    const Eigen::Vector2d d = uv[loop[i]] - centre;
+    CHECK(d.norm() == doctest::Approx(radius).epsilon(1e-12));
+    double a = std::atan2(d.y(), d.x());
+    while (a <= previous) a += 2 * std::numbers::pi;
+    if (i > 0) CHECK(a - previous < std::numbers::pi);  // the next one counter-clockwise, no jump round
+    previous = a;
+  }
+  CHECK((uv.back() - centre).norm() <= radius * (1 + 1e-12));
 }
 
 TEST_CASE("untangle: a folded interior vertex is moved back and nothing stays inverted") {
