@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <sstream>
 
 #include "core/common/timer.h"
@@ -129,6 +130,94 @@ PreparedProblem prepare_ot_problem(const PolygonSoup& soup, const PipelineSpec& 
   return out;
 }
 
+namespace {
+
+// What differs between the layouts, behind one shape: the refined mesh with its conformal map and
+// OT problem, how a moved parameterisation is made boundary-conforming again, and how the quad
+// template is pulled back through it.
+struct LayoutStages {
+  const TriMesh* mesh = nullptr;
+  OtProblem problem;
+  std::vector<double> rho;
+  std::vector<char> on_boundary;
+  std::function<void(std::vector<Eigen::Vector2d>&)> snap_boundary;
+  std::function<QuadMesh(const std::vector<Eigen::Vector2d>&, PullbackStats*)> pull_back;
+};
+
+void throw_unless_converged(const OtResult& ot, const PipelineSpec& spec, double final_error) {
+  if (ot.converged) return;
+  std::ostringstream msg;
+  msg << "optimal transport did not reach the tolerance " << spec.solver.tolerance << " within "
+      << spec.solver.max_iterations << " Newton iterations (max relative cell-area error " << final_error
+      << "); raise solver.max_iterations or smooth the density";
+  throw SolverError("ot", msg.str());
+}
+
+// OT, vertex placement, boundary snapping, untangling, pull-back and the report's measures.
+void transport_and_pull_back(const LayoutStages& stages, const PipelineSpec& spec, const ProgressSink& progress,
+                             std::stop_token stop, const SnapshotRequest& snapshots, PipelineResult& result) {
+  PipelineReport& report = result.report;
+  const TriMesh& mesh = *stages.mesh;
+  report.rho_min = *std::min_element(stages.rho.begin(), stages.rho.end());
+  report.rho_max = *std::max_element(stages.rho.begin(), stages.rho.end());
+  report.area_fidelity.conformal = area_log_ratio(mesh, stages.problem.points, stages.rho);
+
+  // Moved vertices -> boundary-conforming, untangled parameterisation.
+  auto conform = [&](std::vector<Eigen::Vector2d> uv, UntangleResult* untangled) {
+    stages.snap_boundary(uv);
+    const UntangleResult u = untangle(mesh, stages.on_boundary, uv);
+    if (untangled) *untangled = u;
+    return uv;
+  };
+  // Where the vertices go, from the OT state (the snapshots use the same rule as the result).
+  auto placed = [&](const std::vector<Eigen::Vector2d>& centroids, const std::vector<double>& weights) {
+    return spec.placement == VertexPlacement::brenier ? brenier_positions(mesh, stages.problem.points, weights)
+                                                      : centroids;
+  };
+  OtIterationHook hook;
+  if (snapshots.every > 0 && snapshots.write)
+    hook = [&](const OtIteration& it, const std::vector<Eigen::Vector2d>& centroids, const std::vector<double>& weights) {
+      if (it.iteration % snapshots.every != 0) return;
+      snapshots.write(it.iteration, stages.pull_back(conform(placed(centroids, weights), nullptr), nullptr));
+    };
+
+  Timer ot_timer;
+  const OtResult ot = solve_semi_discrete_ot(stages.problem, spec.solver, progress, stop, hook);
+  report.seconds.ot = ot_timer.seconds();
+  report.ot_iterations = static_cast<int>(ot.trace.size());
+  report.ot_evaluations = ot.evaluations;
+  report.ot_converged = ot.converged;
+  report.ot_final_max_rel_error = ot.trace.empty() ? ot.initial_max_rel_error : ot.trace.back().max_rel_error;
+  throw_unless_converged(ot, spec, report.ot_final_max_rel_error);
+  throw_if_stopped(stop);
+
+  Timer quad_timer;
+  report_progress(progress, {"quads", 0, 0});
+  UntangleResult untangled;
+  std::vector<Eigen::Vector2d> uv = conform(placed(ot.centroids, ot.weights), &untangled);
+  report.placement = spec.placement == VertexPlacement::brenier ? "brenier" : "centroid";
+  report.inverted_before_repair = untangled.inverted_before;
+  report.inverted_after_repair = untangled.inverted_after;
+  if (untangled.inverted_after > 0)
+    throw SolverError("quads", std::to_string(untangled.inverted_after) +
+                                   " triangles stay inverted after moving vertices to their cell centroids "
+                                   "and untangling; the grid cannot be pulled back");
+  result.quads = stages.pull_back(uv, &report.pullback);
+  report.seconds.quads = quad_timer.seconds();
+
+  report.area_fidelity.after_ot = area_log_ratio(mesh, uv, stages.rho);
+  report.num_quads = static_cast<int>(result.quads.quads.size());
+  report.num_nodes = static_cast<int>(result.quads.nodes.size());
+  report.quality = measure_quad_quality(result.quads);
+  report.density_fidelity = density_fidelity(result.quads, rho_at_nodes(result.quads, mesh, uv, stages.rho));
+  result.trace.ot = ot.trace;
+  result.mesh = mesh;
+  result.uv = std::move(uv);
+  result.rho = stages.rho;
+}
+
+}  // namespace
+
 PipelineResult run_pipeline(const PolygonSoup& soup, const PipelineSpec& spec,
                             const ProgressSink& progress, std::stop_token stop,
                             const SnapshotRequest& snapshots) {
@@ -148,83 +237,30 @@ PipelineResult run_pipeline(const PolygonSoup& soup, const PipelineSpec& spec,
     throw InputError("unsupported-layout", "the O-grid layout is not available yet (" + choice.reason + ")");
   report.layout = layout_name(choice.layout);
   report.layout_reason = choice.reason;
+
   PreparedProblem prepared = prepare_rectangle_problem(soup, checked, input_vertex, spec, progress, stop);
   prepared.seconds.check = check_seconds;
+  report.seconds = prepared.seconds;
   const RectangleMap& map = prepared.map;
   const Box2 domain = prepared.problem.domain;
   const auto [nx, ny] = resolution_for(spec.quads, domain);
-  report.seconds = prepared.seconds;
   report.conformal = map.report;
   report.domain = domain;
-  report.rho_min = *std::min_element(prepared.rho.begin(), prepared.rho.end());
-  report.rho_max = *std::max_element(prepared.rho.begin(), prepared.rho.end());
-  report.area_fidelity.conformal = area_log_ratio(map.mesh, map.uv, prepared.rho);
-  const std::vector<char> on_boundary = boundary_flags(map);
-
-  // Centroids -> boundary-conforming, untangled parameterisation.
-  auto conform = [&](std::vector<Eigen::Vector2d> uv, UntangleResult* untangled) {
-    snap_to_domain_boundary(uv, domain, map.sides);
-    const UntangleResult u = untangle(map.mesh, on_boundary, uv);
-    if (untangled) *untangled = u;
-    return uv;
-  };
-
-  Timer ot_timer;
-  // Where the vertices go, from the OT state (the snapshots use the same rule as the result).
-  auto placed = [&](const std::vector<Eigen::Vector2d>& centroids, const std::vector<double>& weights) {
-    return spec.placement == VertexPlacement::brenier ? brenier_positions(map.mesh, prepared.problem.points, weights)
-                                                      : centroids;
-  };
-  OtIterationHook hook;
-  if (snapshots.every > 0 && snapshots.write)
-    hook = [&](const OtIteration& it, const std::vector<Eigen::Vector2d>& centroids, const std::vector<double>& weights) {
-      if (it.iteration % snapshots.every != 0) return;
-      const auto uv = conform(placed(centroids, weights), nullptr);
-      snapshots.write(it.iteration, pull_back_grid(map.mesh, uv, domain, map.sides, nx, ny));
-    };
-  const OtResult ot = solve_semi_discrete_ot(prepared.problem, spec.solver, progress, stop, hook);
-  report.seconds.ot = ot_timer.seconds();
-  report.ot_iterations = static_cast<int>(ot.trace.size());
-  report.ot_evaluations = ot.evaluations;
-  report.ot_converged = ot.converged;
-  report.ot_final_max_rel_error = ot.trace.empty() ? ot.initial_max_rel_error : ot.trace.back().max_rel_error;
-  if (!ot.converged) {
-    std::ostringstream msg;
-    msg << "optimal transport did not reach the tolerance " << spec.solver.tolerance << " within "
-        << spec.solver.max_iterations << " Newton iterations (max relative cell-area error "
-        << report.ot_final_max_rel_error << "); raise solver.max_iterations or smooth the density";
-    throw SolverError("ot", msg.str());
-  }
-  throw_if_stopped(stop);
-
-  Timer quad_timer;
-  report_progress(progress, {"quads", 0, 0});
-  UntangleResult untangled;
-  std::vector<Eigen::Vector2d> uv = conform(placed(ot.centroids, ot.weights), &untangled);
-  report.placement = spec.placement == VertexPlacement::brenier ? "brenier" : "centroid";
-  report.inverted_before_repair = untangled.inverted_before;
-  report.inverted_after_repair = untangled.inverted_after;
-  if (untangled.inverted_after > 0)
-    throw SolverError("quads", std::to_string(untangled.inverted_after) +
-                                   " triangles stay inverted after moving vertices to their cell centroids "
-                                   "and untangling; the grid cannot be pulled back");
-  result.quads = pull_back_grid(map.mesh, uv, domain, map.sides, nx, ny, &report.pullback);
-  report.seconds.quads = quad_timer.seconds();
-
-  report.area_fidelity.after_ot = area_log_ratio(map.mesh, uv, prepared.rho);
   report.nx = nx;
   report.ny = ny;
-  report.num_quads = static_cast<int>(result.quads.quads.size());
-  report.num_nodes = static_cast<int>(result.quads.nodes.size());
-  report.quality = measure_quad_quality(result.quads);
-  report.density_fidelity = density_fidelity(result.quads, rho_at_nodes(result.quads, map.mesh, uv, prepared.rho));
-
   result.trace.conformal = map.report;
-  result.trace.ot = ot.trace;
-  result.mesh = map.mesh;
   result.sides = map.sides;
-  result.uv = std::move(uv);
-  result.rho = std::move(prepared.rho);
+
+  LayoutStages stages;
+  stages.mesh = &map.mesh;
+  stages.problem = std::move(prepared.problem);
+  stages.rho = std::move(prepared.rho);
+  stages.on_boundary = boundary_flags(map);
+  stages.snap_boundary = [&](std::vector<Eigen::Vector2d>& uv) { snap_to_domain_boundary(uv, domain, map.sides); };
+  stages.pull_back = [&, nx = nx, ny = ny](const std::vector<Eigen::Vector2d>& uv, PullbackStats* stats) {
+    return pull_back_grid(map.mesh, uv, domain, map.sides, nx, ny, stats);
+  };
+  transport_and_pull_back(stages, spec, progress, stop, snapshots, result);
   report.seconds.total = total.seconds();
   return result;
 }
