@@ -21,8 +21,8 @@ int ot_command(const Args& args) {
   write_ot_problem(prepared.problem, dump);
   const auto [lo, hi] = std::minmax_element(prepared.problem.masses.begin(), prepared.problem.masses.end());
   std::printf("%s: %zu points, domain [%g, %g] x [%g, %g], mass ratio %.3g (conformal path %s)\n", dump.c_str(),
-              prepared.problem.points.size(), prepared.problem.domain.lo.x(), prepared.problem.domain.hi.x(),
-              prepared.problem.domain.lo.y(), prepared.problem.domain.hi.y(), *hi / *lo,
+              prepared.problem.points.size(), prepared.problem.domain.bounds().lo.x(), prepared.problem.domain.bounds().hi.x(),
+              prepared.problem.domain.bounds().lo.y(), prepared.problem.domain.bounds().hi.y(), *hi / *lo,
               prepared.map.report.path.c_str());
   return 0;
 }

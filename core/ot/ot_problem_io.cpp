@@ -5,6 +5,7 @@
 #include <iterator>
 #include <sstream>
 
+#include "core/common/convex_domain.h"
 #include "core/common/errors.h"
 
 namespace otquad {
@@ -27,8 +28,29 @@ class LineParser {
     return false;
   }
 
+  // True when the current line starts with `word` followed by a blank; the numbers then come
+  // after it.
+  bool starts_with_keyword(std::string_view word) const {
+    const std::size_t start = line_.find_first_not_of(" \t");
+    return line_.substr(start, word.size()) == word &&
+           (line_.size() == start + word.size() || line_[start + word.size()] == ' ' || line_[start + word.size()] == '\t' ||
+            line_[start + word.size()] == '\r');
+  }
+
+  // "word N" with an integer N in [lo, hi].
+  long keyword_count(std::string_view word, long lo, long hi, const char* expected) const {
+    const std::size_t start = line_.find_first_not_of(" \t") + word.size();
+    const char* p = line_.data() + start;
+    const char* end = line_.data() + line_.size();
+    while (p < end && (*p == ' ' || *p == '\t')) ++p;
+    long value = 0;
+    const auto [next, ec] = std::from_chars(p, end, value);
+    if (ec != std::errc() || next == p || !rest_is_blank(next, end) || value < lo || value > hi) fail(expected);
+    return value;
+  }
+
   // Exactly `count` numbers on the current line.
-  void numbers(double* out, int count, const char* expected) {
+  void numbers(double* out, int count, const char* expected) const {
     const char* p = line_.data();
     const char* end = line_.data() + line_.size();
     for (int k = 0; k < count; ++k) {
@@ -38,8 +60,15 @@ class LineParser {
       if (ec != std::errc() || next == p) fail(expected);
       p = next;
     }
+    if (!rest_is_blank(p, end)) fail(expected);
+  }
+
+  int line_number() const { return line_number_; }
+  const std::string& name() const { return name_; }
+
+  static bool rest_is_blank(const char* p, const char* end) {
     while (p < end && (*p == ' ' || *p == '\t' || *p == '\r')) ++p;
-    if (p != end) fail(expected);
+    return p == end;
   }
 
   [[noreturn]] void fail(const char* expected) const {
@@ -61,16 +90,45 @@ void append_number(std::string& out, double value) {
   out.append(buffer, end);
 }
 
+// "polygon N" then N vertex lines; the convexity check names the offending vertex's line.
+ConvexDomain parse_polygon(LineParser& parser) {
+  // The bound only keeps a corrupt count from reserving gigabytes.
+  const long n = parser.keyword_count("polygon", 3, 10'000'000, "'polygon N' with an integer N >= 3");
+  const int first_line = parser.line_number() + 1;
+  std::vector<Eigen::Vector2d> vertices;
+  vertices.reserve(static_cast<std::size_t>(n));
+  std::vector<int> lines;
+  lines.reserve(static_cast<std::size_t>(n));
+  double xy[2];
+  for (long k = 0; k < n; ++k) {
+    if (!parser.next_line())
+      throw InputError("parse-error", parser.name() + ":" + std::to_string(parser.line_number()) + ": the polygon has " +
+                                          std::to_string(k) + " of its " + std::to_string(n) +
+                                          " vertices (from line " + std::to_string(first_line) + ")");
+    parser.numbers(xy, 2, "a polygon vertex 'x y'");
+    vertices.emplace_back(xy[0], xy[1]);
+    lines.push_back(parser.line_number());
+  }
+  if (const auto defect = convex_polygon_defect(vertices)) {
+    const int line = defect->vertex >= 0 ? lines[defect->vertex] : first_line - 1;
+    throw InputError("ot-bad-domain", parser.name() + ":" + std::to_string(line) + ": " + defect->message);
+  }
+  return ConvexDomain::polygon(std::move(vertices));
+}
+
 }  // namespace
 
 OtProblem parse_ot_problem(std::string_view text, const std::string& name) {
   LineParser parser(text, name);
   OtProblem problem;
   if (!parser.next_line()) throw InputError("parse-error", name + ": empty OT problem (no domain line)");
-  double box[4];
-  parser.numbers(box, 4, "the domain 'x0 y0 x1 y1'");
-  problem.domain.lo = {box[0], box[1]};
-  problem.domain.hi = {box[2], box[3]};
+  if (parser.starts_with_keyword("polygon")) {
+    problem.domain = parse_polygon(parser);
+  } else {
+    double box[4];
+    parser.numbers(box, 4, "the domain 'x0 y0 x1 y1' or 'polygon N'");
+    problem.domain = Box2{{box[0], box[1]}, {box[2], box[3]}};
+  }
   problem.points.reserve(text.size() / 40);
   problem.masses.reserve(text.size() / 40);
   double row[3];
@@ -100,10 +158,22 @@ OtProblem read_ot_problem(const std::string& path) {
 std::string format_ot_problem(const OtProblem& problem) {
   std::string out;
   out.reserve(64 * (problem.points.size() + 1));
-  const double box[4] = {problem.domain.lo.x(), problem.domain.lo.y(), problem.domain.hi.x(), problem.domain.hi.y()};
-  for (int k = 0; k < 4; ++k) {
-    append_number(out, box[k]);
-    out += k < 3 ? ' ' : '\n';
+  if (problem.domain.is_box()) {
+    const Box2& b = problem.domain.bounds();
+    const double box[4] = {b.lo.x(), b.lo.y(), b.hi.x(), b.hi.y()};
+    for (int k = 0; k < 4; ++k) {
+      append_number(out, box[k]);
+      out += k < 3 ? ' ' : '\n';
+    }
+  } else {
+    const auto& vertices = problem.domain.polygon_vertices();
+    out += "polygon " + std::to_string(vertices.size()) + '\n';
+    for (const Eigen::Vector2d& v : vertices) {
+      append_number(out, v.x());
+      out += ' ';
+      append_number(out, v.y());
+      out += '\n';
+    }
   }
   for (std::size_t i = 0; i < problem.points.size(); ++i) {
     append_number(out, problem.points[i].x());

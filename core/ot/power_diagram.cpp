@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
+#include <numbers>
 #include <utility>
 
 #include <CGAL/Delaunay_triangulation_2.h>
@@ -123,11 +124,65 @@ void clip_polygon(const Polygon& in, const Eigen::Vector2d& a, double b, int lab
   }
 }
 
+// True when the convex, counter-clockwise `poly` holds `c` (closed).
+bool surrounds(const Polygon& poly, const Eigen::Vector2d& c) {
+  const std::size_t m = poly.vertex.size();
+  for (std::size_t k = 0; k < m; ++k) {
+    const Eigen::Vector2d& p = poly.vertex[k];
+    const Eigen::Vector2d e = poly.vertex[(k + 1) % m] - p, u = c - p;
+    if (e.x() * u.y() - e.y() * u.x() < 0) return false;
+  }
+  return true;
+}
+
+// Clips the cell `*cur` (coordinates local to its site y, already inside the polygon's bounding
+// box) to the polygon domain; the result ends up in `*cur`. Clipping every cell by all N edges
+// would cost N per cell for a 1024-gon disk, so: a cell inside the polygon's inner disk is left
+// alone (most of them), and any other one only meets the edges in its angular range about the
+// inner disk's centre c: a point x of the cell outside the polygon leaves it, on the segment
+// from c, through the edge at x's own angle, so it is cut off by that edge's half-plane. A cell
+// that holds c (or nearly: its angular range is then close to pi and the atan2 rounding could
+// misplace a vertex across the cut) gets every edge.
+void clip_to_polygon(const ConvexDomain& domain, const Eigen::Vector2d& y, Polygon*& cur, Polygon*& next) {
+  if (cur->vertex.empty()) return;
+  const Eigen::Vector2d c = domain.interior_point() - y;
+  const double r2 = domain.inner_radius() * domain.inner_radius();
+  if (std::all_of(cur->vertex.begin(), cur->vertex.end(), [&](const Eigen::Vector2d& p) { return (p - c).squaredNorm() <= r2; }))
+    return;
+  const std::vector<Eigen::Vector2d>& corner = domain.polygon_vertices();
+  const int n = static_cast<int>(corner.size());
+  ConvexDomain::EdgeRange range{0, n};
+  if (!surrounds(*cur, c)) {
+    // Angles relative to the farthest vertex: a vertex at c (rounding-close) has no direction.
+    const Eigen::Vector2d u0 = *std::max_element(cur->vertex.begin(), cur->vertex.end(), [&](const auto& p, const auto& q) {
+      return (p - c).squaredNorm() < (q - c).squaredNorm();
+    }) - c;
+    double lo = 0, hi = 0;
+    for (const Eigen::Vector2d& p : cur->vertex) {
+      const Eigen::Vector2d u = p - c;
+      const double angle = std::atan2(u0.x() * u.y() - u0.y() * u.x(), u0.dot(u));
+      lo = std::min(lo, angle);
+      hi = std::max(hi, angle);
+    }
+    // The margin only adds edges, which is always safe (the polygon is inside each half-plane).
+    constexpr double kMargin = 1e-9, kNearlyHalfTurn = std::numbers::pi - 1e-6;
+    if (hi - lo < kNearlyHalfTurn) range = domain.edges_in_angles(std::atan2(u0.y(), u0.x()) + lo - kMargin, hi - lo + 2 * kMargin);
+  }
+  for (int k = 0; k < range.count && !cur->vertex.empty(); ++k) {
+    const int e = (range.first + k) % n;
+    const Eigen::Vector2d& a = corner[e];
+    const Eigen::Vector2d edge = corner[(e + 1) % n] - a;
+    const Eigen::Vector2d outward(edge.y(), -edge.x());
+    clip_polygon(*cur, outward, outward.dot(a - y), -1, *next);
+    std::swap(cur, next);
+  }
+}
+
 }  // namespace
 
 struct PowerDiagramEngine::Impl {
   std::vector<Eigen::Vector2d> points;
-  Box2 domain;
+  ConvexDomain domain;
   std::vector<Kernel::Point_2> cgal_points;
   std::vector<std::size_t> order;  // Hilbert (spatial sort) insertion order, computed once
   std::vector<char> present;
@@ -209,7 +264,7 @@ bool update_by_flips(RegularTriangulation& rt, const std::vector<RegularTriangul
 
 }  // namespace
 
-PowerDiagramEngine::PowerDiagramEngine(const std::vector<Eigen::Vector2d>& points, const Box2& domain)
+PowerDiagramEngine::PowerDiagramEngine(const std::vector<Eigen::Vector2d>& points, const ConvexDomain& domain)
     : impl_(std::make_unique<Impl>()) {
   Impl& s = *impl_;
   s.points = points;
@@ -296,7 +351,8 @@ void PowerDiagramEngine::evaluate(const std::vector<double>& weights, PowerEvalu
   out.centroids.resize(n);
   s.facet_lengths.assign(out.offsets[n], 0.0);
   out.coefficients.resize(out.offsets[n]);
-  const Box2 domain = s.domain;
+  const Box2 box = s.domain.bounds();
+  const ConvexDomain* polygon = s.domain.is_box() ? nullptr : &s.domain;
   tbb::parallel_for(tbb::blocked_range<int>(0, n), [&](const tbb::blocked_range<int>& range) {
     Polygon a_poly, b_poly;
     for (int i = range.begin(); i != range.end(); ++i) {
@@ -307,7 +363,7 @@ void PowerDiagramEngine::evaluate(const std::vector<double>& weights, PowerEvalu
       if (!s.present[i]) continue;
       // Local coordinates z = x - y_i keep the precision of tiny cells far from the origin.
       a_poly.clear();
-      for (int c = 0; c < 4; ++c) a_poly.push(domain.corner(c) - yi, -1);
+      for (int c = 0; c < 4; ++c) a_poly.push(box.corner(c) - yi, -1);
       Polygon* cur = &a_poly;
       Polygon* next = &b_poly;
       for (int k = begin; k < end && !cur->vertex.empty(); ++k) {
@@ -317,6 +373,7 @@ void PowerDiagramEngine::evaluate(const std::vector<double>& weights, PowerEvalu
         clip_polygon(*cur, d, 0.5 * (d.squaredNorm() - (weights[j] - weights[i])), k, *next);
         std::swap(cur, next);
       }
+      if (polygon) clip_to_polygon(*polygon, yi, cur, next);
       const std::size_t m = cur->vertex.size();
       double twice_area = 0;
       Eigen::Vector2d moment = Eigen::Vector2d::Zero();
@@ -406,7 +463,7 @@ Eigen::SparseMatrix<double> assemble_area_jacobian(const PowerEvaluation& evalua
 }  // namespace detail
 
 PowerCells compute_power_cells(const std::vector<Eigen::Vector2d>& points,
-                               const std::vector<double>& weights, const Box2& domain,
+                               const std::vector<double>& weights, const ConvexDomain& domain,
                                bool with_jacobian) {
   detail::PowerDiagramEngine engine(points, domain);
   detail::PowerEvaluation evaluation;

@@ -1,12 +1,12 @@
 #pragma once
-// Power diagram of weighted points clipped to a rectangle: cell areas, centroids and the Hessian
+// Power diagram of weighted points clipped to a convex domain (a box or polygon): cell areas, centroids and the Hessian
 // of the OT energy, from CGAL's regular triangulation (exact predicates) and per-cell clipping.
 #include <vector>
 
 #include <Eigen/Core>
 #include <Eigen/SparseCore>
 
-#include "core/common/box2.h"
+#include "core/common/convex_domain.h"
 
 namespace otquad {
 
@@ -22,7 +22,7 @@ struct PowerCells {
 
 // `with_jacobian` false skips the matrix (line-search trials).
 PowerCells compute_power_cells(const std::vector<Eigen::Vector2d>& points,
-                               const std::vector<double>& weights, const Box2& domain,
+                               const std::vector<double>& weights, const ConvexDomain& domain,
                                bool with_jacobian);
 
 }  // namespace otquad

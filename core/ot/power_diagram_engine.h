@@ -8,7 +8,7 @@
 #include <Eigen/Core>
 #include <Eigen/SparseCore>
 
-#include "core/common/box2.h"
+#include "core/common/convex_domain.h"
 
 namespace otquad::detail {
 
@@ -27,8 +27,9 @@ struct PowerEvaluation {
 
 class PowerDiagramEngine {
  public:
-  // `points` must be distinct and inside `domain` (checked by the caller).
-  PowerDiagramEngine(const std::vector<Eigen::Vector2d>& points, const Box2& domain);
+  // `points` must be distinct and inside `domain` (checked by the caller); a polygon domain must
+  // be convex and counter-clockwise (convex_polygon_defect).
+  PowerDiagramEngine(const std::vector<Eigen::Vector2d>& points, const ConvexDomain& domain);
   ~PowerDiagramEngine();
   PowerDiagramEngine(const PowerDiagramEngine&) = delete;
   PowerDiagramEngine& operator=(const PowerDiagramEngine&) = delete;

@@ -23,11 +23,21 @@ std::string point_text(const Eigen::Vector2d& p) {
   return "(" + std::to_string(p.x()) + ", " + std::to_string(p.y()) + ")";
 }
 
-void validate(const OtProblem& problem) {
-  const Box2& domain = problem.domain;
-  if (!(std::isfinite(domain.lo.x()) && std::isfinite(domain.lo.y()) && std::isfinite(domain.hi.x()) &&
-        std::isfinite(domain.hi.y()) && domain.width() > 0 && domain.height() > 0))
+void validate_domain(const ConvexDomain& domain) {
+  if (!domain.is_box()) {
+    if (const auto defect = convex_polygon_defect(domain.polygon_vertices()))
+      throw InputError("ot-bad-domain", "the OT domain polygon is not convex: " + defect->message);
+    return;
+  }
+  const Box2& box = domain.bounds();
+  if (!(std::isfinite(box.lo.x()) && std::isfinite(box.lo.y()) && std::isfinite(box.hi.x()) &&
+        std::isfinite(box.hi.y()) && box.width() > 0 && box.height() > 0))
     throw InputError("ot-bad-domain", "the OT domain must be a finite rectangle of positive area");
+}
+
+void validate(const OtProblem& problem) {
+  const ConvexDomain& domain = problem.domain;
+  validate_domain(domain);
   const std::size_t n = problem.points.size();
   if (n == 0) throw InputError("ot-no-points", "the OT problem has no points");
   if (problem.masses.size() != n)
@@ -37,7 +47,7 @@ void validate(const OtProblem& problem) {
     const Eigen::Vector2d& p = problem.points[i];
     if (!(std::isfinite(p.x()) && std::isfinite(p.y())))
       throw InputError("ot-bad-point", "point " + std::to_string(i) + " is not finite");
-    if (p.x() < domain.lo.x() || p.x() > domain.hi.x() || p.y() < domain.lo.y() || p.y() > domain.hi.y())
+    if (!domain.contains(p))
       throw InputError("ot-point-outside", "point " + std::to_string(i) + " " + point_text(p) +
                                                " lies outside the domain");
     const double m = problem.masses[i];
@@ -276,7 +286,7 @@ std::vector<double> normalised(std::vector<double> nu, double area) {
 // Damped Newton on one level's points. `start` evaluates the starting weights; `run` iterates.
 class NewtonLevel {
  public:
-  NewtonLevel(const std::vector<Eigen::Vector2d>& points, const Box2& domain, std::vector<double> nu)
+  NewtonLevel(const std::vector<Eigen::Vector2d>& points, const ConvexDomain& domain, std::vector<double> nu)
       : engine_(points, domain), nu_(std::move(nu)), n_(static_cast<int>(nu_.size())) {}
 
   // Evaluates `weights` as the start; false (and nothing kept) when a cell is empty.

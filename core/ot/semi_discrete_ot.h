@@ -1,5 +1,6 @@
 #pragma once
-// Semi-discrete optimal transport from the uniform measure on a rectangle to Dirac masses:
+// Semi-discrete optimal transport from the uniform measure on a convex domain (a rectangle or a
+// polygon, e.g. an N-gon standing in for the disk) to Dirac masses:
 // damped Newton (Kitagawa-Merigot-Thibert 2019) on the convex energy of Gu-Luo-Sun-Yau over
 // power diagrams clipped to the domain. Usable on its own (see `otquad ot-solve`).
 #include <functional>
@@ -8,13 +9,13 @@
 
 #include <Eigen/Core>
 
-#include "core/common/box2.h"
+#include "core/common/convex_domain.h"
 #include "core/common/progress.h"
 
 namespace otquad {
 
 struct OtProblem {
-  Box2 domain;                          // source: uniform density 1 on this rectangle
+  ConvexDomain domain;                  // source: uniform density 1 on this box or convex polygon
   std::vector<Eigen::Vector2d> points;  // y_i, distinct
   std::vector<double> masses;           // nu_i > 0; rescaled by the solver to sum to |domain|
 };
@@ -63,7 +64,7 @@ struct OtLevel {
 struct OtResult {
   bool converged = false;
   std::vector<double> weights;                // w_i: cell i = {x : |x-y_i|^2 - w_i <= |x-y_j|^2 - w_j}
-  std::vector<double> areas;                  // |W_i clipped to the domain|
+  std::vector<double> areas;                  // |W_i clipped to the domain|; sum = domain.area()
   std::vector<Eigen::Vector2d> centroids;     // of the clipped cells
   // One record per Newton iteration on the input's points (the finest level); the coarse levels
   // are summarised in `levels`.

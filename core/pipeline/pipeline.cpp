@@ -126,7 +126,7 @@ PipelineResult run_pipeline(const PolygonSoup& soup, const PipelineSpec& spec,
 
   PreparedProblem prepared = prepare_ot_problem(soup, spec, progress, stop);
   const RectangleMap& map = prepared.map;
-  const Box2 domain = prepared.problem.domain;
+  const Box2 domain = prepared.problem.domain.bounds();
   const auto [nx, ny] = resolution_for(spec.quads, domain);
   report.seconds = prepared.seconds;
   report.conformal = map.report;

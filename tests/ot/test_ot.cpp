@@ -389,8 +389,8 @@ TEST_CASE("ot problem file: round trip and parse errors") {
   OtProblem problem{kDomain, random_points(50, kDomain, 6), {}};
   problem.masses = bump_masses(problem.points, kDomain, 1e4);
   const OtProblem back = parse_ot_problem(format_ot_problem(problem), "memory");
-  CHECK(back.domain.lo == problem.domain.lo);
-  CHECK(back.domain.hi == problem.domain.hi);
+  CHECK(back.domain.bounds().lo == problem.domain.bounds().lo);
+  CHECK(back.domain.bounds().hi == problem.domain.bounds().hi);
   CHECK(back.points == problem.points);
   CHECK(back.masses == problem.masses);
 
