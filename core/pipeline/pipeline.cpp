@@ -242,7 +242,7 @@ PipelineResult run_pipeline(const PolygonSoup& soup, const PipelineSpec& spec,
   prepared.seconds.check = check_seconds;
   report.seconds = prepared.seconds;
   const RectangleMap& map = prepared.map;
-  const Box2 domain = prepared.problem.domain;
+  const Box2 domain = prepared.problem.domain.bounds();
   const auto [nx, ny] = resolution_for(spec.quads, domain);
   report.conformal = map.report;
   report.domain = domain;
