@@ -23,6 +23,7 @@
 
 #include "core/common/errors.h"
 #include "core/common/timer.h"
+#include "core/quad/param_locator.h"
 #include "core/quad/quad_mesh.h"
 
 namespace otquad {
@@ -38,10 +39,6 @@ std::array<int, 2> grid_resolution(int target_count, double aspect) {
 }
 
 namespace {
-
-// Barycentric coordinates tolerated below zero: nodes on a shared edge or a vertex must be
-// found by at least one triangle despite rounding. Barycentrics are already scale-free.
-constexpr double kBaryTolerance = 1e-12;
 
 double cross2(const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
   return a.x() * b.y() - a.y() * b.x();
@@ -63,136 +60,6 @@ void atomic_max(std::uint64_t& target, std::uint64_t value) {
   while (current < value && !ref.compare_exchange_weak(current, value, std::memory_order_relaxed)) {
   }
 }
-
-struct Barycentric {
-  std::array<double, 3> l{};
-  double min() const { return std::min({l[0], l[1], l[2]}); }
-};
-
-// Barycentrics of p in triangle (a, b, c), computed in coordinates local to `a` for precision.
-// Works for either orientation; `valid` is false for a degenerate triangle.
-bool barycentric(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen::Vector2d& c,
-                 const Eigen::Vector2d& p, Barycentric& out) {
-  const Eigen::Vector2d ab = b - a, ac = c - a, ap = p - a;
-  const double area = cross2(ab, ac);
-  const double scale = ab.squaredNorm() + ac.squaredNorm();
-  if (!(std::abs(area) > 1e-14 * scale)) return false;
-  const double l1 = cross2(ap, ac) / area, l2 = cross2(ab, ap) / area;
-  out.l = {1.0 - l1 - l2, l1, l2};
-  return true;
-}
-
-// Closest point of triangle (a, b, c) to p, as clamped barycentrics, and its squared distance.
-// Handles degenerate triangles (it only uses edge projections outside the triangle).
-double closest_on_triangle(const Eigen::Vector2d& a, const Eigen::Vector2d& b,
-                           const Eigen::Vector2d& c, const Eigen::Vector2d& p, Barycentric& out) {
-  Barycentric inside;
-  if (barycentric(a, b, c, p, inside) && inside.min() >= 0) {
-    out = inside;
-    return 0.0;
-  }
-  const Eigen::Vector2d v[3] = {a, b, c};
-  double best = std::numeric_limits<double>::infinity();
-  for (int e = 0; e < 3; ++e) {
-    const Eigen::Vector2d& s = v[e];
-    const Eigen::Vector2d d = v[(e + 1) % 3] - s;
-    const double len2 = d.squaredNorm();
-    const double t = len2 > 0 ? std::clamp((p - s).dot(d) / len2, 0.0, 1.0) : 0.0;
-    const double dist2 = (s + t * d - p).squaredNorm();
-    if (dist2 < best) {
-      best = dist2;
-      out.l = {0, 0, 0};
-      out.l[e] = 1 - t;
-      out.l[(e + 1) % 3] = t;
-    }
-  }
-  return best;
-}
-
-// Nearest triangle for nodes no triangle contains: a uniform bucket grid over the triangles'
-// bounding boxes, searched in growing square rings until no closer triangle can exist.
-class NearestTriangle {
- public:
-  NearestTriangle(const std::vector<Eigen::Vector2d>& uv, const std::vector<std::array<int, 3>>& faces)
-      : uv_(uv), faces_(faces) {
-    lo_ = Eigen::Vector2d::Constant(std::numeric_limits<double>::infinity());
-    Eigen::Vector2d hi = -lo_;
-    for (const auto& f : faces)
-      for (int k : f) {
-        lo_ = lo_.cwiseMin(uv[k]);
-        hi = hi.cwiseMax(uv[k]);
-      }
-    const Eigen::Vector2d size = (hi - lo_).cwiseMax(1e-300);
-    const double side = std::max(std::sqrt(faces.size() + 1.0), 1.0);
-    cell_ = std::max(size.x(), size.y()) / side;
-    if (!(cell_ > 0)) cell_ = 1;
-    n_[0] = std::clamp(static_cast<int>(size.x() / cell_) + 1, 1, 1 << 14);
-    n_[1] = std::clamp(static_cast<int>(size.y() / cell_) + 1, 1, 1 << 14);
-    std::vector<int> count(static_cast<size_t>(n_[0]) * n_[1] + 1, 0);
-    auto each_cell = [&](int f, auto&& visit) {
-      Eigen::Vector2d flo = uv[faces[f][0]], fhi = flo;
-      for (int k : faces[f]) {
-        flo = flo.cwiseMin(uv[k]);
-        fhi = fhi.cwiseMax(uv[k]);
-      }
-      const int i0 = cell_index(flo.x() - lo_.x(), 0), i1 = cell_index(fhi.x() - lo_.x(), 0);
-      const int j0 = cell_index(flo.y() - lo_.y(), 1), j1 = cell_index(fhi.y() - lo_.y(), 1);
-      for (int j = j0; j <= j1; ++j)
-        for (int i = i0; i <= i1; ++i) visit(j * n_[0] + i);
-    };
-    for (int f = 0; f < static_cast<int>(faces.size()); ++f)
-      each_cell(f, [&](int c) { ++count[c + 1]; });
-    for (size_t c = 1; c < count.size(); ++c) count[c] += count[c - 1];
-    start_ = count;
-    items_.resize(count.back());
-    for (int f = 0; f < static_cast<int>(faces.size()); ++f)
-      each_cell(f, [&](int c) { items_[count[c]++] = f; });
-  }
-
-  // Returns the nearest triangle (lowest id among equals) and its clamped barycentrics.
-  int find(const Eigen::Vector2d& p, Barycentric& bary) const {
-    const int ci = cell_index(p.x() - lo_.x(), 0), cj = cell_index(p.y() - lo_.y(), 1);
-    double best = std::numeric_limits<double>::infinity();
-    int best_face = -1;
-    const int max_ring = std::max(n_[0], n_[1]);
-    for (int r = 0; r <= max_ring; ++r) {
-      for (int j = cj - r; j <= cj + r; ++j) {
-        if (j < 0 || j >= n_[1]) continue;
-        const bool edge_row = (j == cj - r || j == cj + r);
-        for (int i = ci - r; i <= ci + r; i += (edge_row ? 1 : 2 * std::max(r, 1))) {
-          if (i < 0 || i >= n_[0]) continue;
-          const int c = j * n_[0] + i;
-          for (int k = start_[c]; k < start_[c + 1]; ++k) {
-            const int f = items_[k];
-            Barycentric b;
-            const double d = closest_on_triangle(uv_[faces_[f][0]], uv_[faces_[f][1]],
-                                                 uv_[faces_[f][2]], p, b);
-            if (d < best || (d == best && f < best_face)) {
-              best = d;
-              best_face = f;
-              bary = b;
-            }
-          }
-        }
-      }
-      // Every cell outside ring r is at least r cells away from p's cell.
-      if (best_face >= 0 && std::sqrt(best) <= r * cell_) break;
-    }
-    return best_face;
-  }
-
- private:
-  int cell_index(double offset, int axis) const {
-    return std::clamp(static_cast<int>(std::floor(offset / cell_)), 0, n_[axis] - 1);
-  }
-
-  const std::vector<Eigen::Vector2d>& uv_;
-  const std::vector<std::array<int, 3>>& faces_;
-  Eigen::Vector2d lo_;
-  double cell_ = 1;
-  int n_[2] = {1, 1};
-  std::vector<int> start_, items_;
-};
 
 void check_inputs(const TriMesh& mesh, const std::vector<Eigen::Vector2d>& uv, const Box2& domain,
                   const std::array<std::vector<int>, 4>& sides, int nx, int ny) {
@@ -292,10 +159,10 @@ QuadMesh pull_back_grid(const TriMesh& mesh, const std::vector<Eigen::Vector2d>&
       const int j0 = first(lo.y() - domain.lo.y(), hy, ny), j1 = last(hi.y() - domain.lo.y(), hy, ny);
       for (int j = j0; j <= j1; ++j)
         for (int i = i0; i <= i1; ++i) {
-          Barycentric bary;
-          if (!barycentric(a, b, c, {xs[i], ys[j]}, bary)) continue;
-          const double score = bary.min();
-          if (score >= -kBaryTolerance) atomic_max(best[static_cast<size_t>(j) * row + i], pack_key(score, f));
+          std::array<double, 3> bary;
+          if (!param_barycentric(a, b, c, {xs[i], ys[j]}, bary)) continue;
+          const double score = std::min({bary[0], bary[1], bary[2]});
+          if (score >= -kParamBaryTolerance) atomic_max(best[static_cast<size_t>(j) * row + i], pack_key(score, f));
         }
     }
     positive += pos;
@@ -308,33 +175,33 @@ QuadMesh pull_back_grid(const TriMesh& mesh, const std::vector<Eigen::Vector2d>&
   std::vector<size_t> missing;
   for (size_t n = 0; n < num_nodes; ++n)
     if (best[n] == 0) missing.push_back(n);
-  auto interpolate = [&](size_t n, int f, const Barycentric& bary) {
+  auto interpolate = [&](size_t n, int f, const std::array<double, 3>& bary) {
     const auto& face = mesh.faces[f];
     out.node_triangle[n] = f;
-    out.nodes[n] = bary.l[0] * mesh.positions[face[0]] + bary.l[1] * mesh.positions[face[1]] +
-                   bary.l[2] * mesh.positions[face[2]];
+    out.nodes[n] = bary[0] * mesh.positions[face[0]] + bary[1] * mesh.positions[face[1]] +
+                   bary[2] * mesh.positions[face[2]];
   };
   tbb::parallel_for(tbb::blocked_range<size_t>(0, num_nodes, 4096), [&](const tbb::blocked_range<size_t>& r) {
     for (size_t n = r.begin(); n != r.end(); ++n) {
       if (best[n] == 0) continue;
       const int f = key_triangle(best[n]);
       const auto& face = mesh.faces[f];
-      Barycentric bary;
-      barycentric(uv[face[0]], uv[face[1]], uv[face[2]], out.params[n], bary);
+      std::array<double, 3> bary;
+      param_barycentric(uv[face[0]], uv[face[1]], uv[face[2]], out.params[n], bary);
       // Within tolerance of the triangle: clamp so the node stays on the surface patch.
-      for (double& l : bary.l) l = std::max(l, 0.0);
-      const double sum = bary.l[0] + bary.l[1] + bary.l[2];
-      for (double& l : bary.l) l /= sum;
+      for (double& l : bary) l = std::max(l, 0.0);
+      const double sum = bary[0] + bary[1] + bary[2];
+      for (double& l : bary) l /= sum;
       interpolate(n, f, bary);
     }
   });
   if (!missing.empty()) {
-    const NearestTriangle nearest(uv, mesh.faces);
+    // Only the nearest search: the rasterisation already showed no triangle holds these nodes.
+    const ParamLocator locator(mesh, uv);
     tbb::parallel_for(tbb::blocked_range<size_t>(0, missing.size(), 64), [&](const tbb::blocked_range<size_t>& r) {
       for (size_t m = r.begin(); m != r.end(); ++m) {
-        Barycentric bary;
-        const int f = nearest.find(out.params[missing[m]], bary);
-        interpolate(missing[m], f, bary);
+        const ParamLocation where = locator.nearest(out.params[missing[m]]);
+        interpolate(missing[m], where.triangle, where.bary);
       }
     });
   }

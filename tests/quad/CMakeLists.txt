@@ -1,3 +1,4 @@
 # Tests of quad/: grid pull-back, quality measures, CAE exports.
-otquad_test(test_quad quad_test_helpers.cpp quad_grid_test.cpp quad_quality_test.cpp quad_export_test.cpp ogrid_test.cpp)
+otquad_test(test_quad quad_test_helpers.cpp quad_grid_test.cpp quad_quality_test.cpp quad_export_test.cpp ogrid_test.cpp param_locator_test.cpp)
 target_link_libraries(test_quad PRIVATE otquad_quad)
+
