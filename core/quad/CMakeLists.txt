@@ -3,6 +3,7 @@ otquad_stage(otquad_quad
   quad_quality.cpp
   quad_export.cpp
   ogrid.cpp
+  ogrid_pullback.cpp
   param_locator.cpp
 )
 target_link_libraries(otquad_quad PUBLIC otquad_mesh PRIVATE TBB::tbb)
