@@ -16,7 +16,6 @@ namespace otquad {
 
 namespace {
 
-double cross2(const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() * b.y() - a.y() * b.x(); }
 
 double min3(const std::array<double, 3>& l) { return std::min({l[0], l[1], l[2]}); }
 
@@ -38,17 +37,6 @@ void check_inputs(const TriMesh& mesh, const std::vector<Eigen::Vector2d>& uv) {
 }
 
 }  // namespace
-
-bool param_barycentric(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen::Vector2d& c,
-                       const Eigen::Vector2d& p, std::array<double, 3>& out) {
-  const Eigen::Vector2d ab = b - a, ac = c - a, ap = p - a;
-  const double area = cross2(ab, ac);
-  const double scale = ab.squaredNorm() + ac.squaredNorm();
-  if (!(std::abs(area) > 1e-14 * scale)) return false;
-  const double l1 = cross2(ap, ac) / area, l2 = cross2(ab, ap) / area;
-  out = {1.0 - l1 - l2, l1, l2};
-  return true;
-}
 
 double param_closest_on_triangle(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen::Vector2d& c,
                                  const Eigen::Vector2d& p, std::array<double, 3>& out) {
@@ -125,7 +113,7 @@ ParamLocation ParamLocator::locate(const Eigen::Vector2d& p) const {
   for (int k = start_[c]; k < start_[c + 1]; ++k) {
     const int f = items_[k];
     const auto& face = mesh_.faces[f];
-    std::array<double, 3> l;
+    std::array<double, 3> l{};
     if (!param_barycentric(uv_[face[0]], uv_[face[1]], uv_[face[2]], p, l)) continue;
     const double score = min3(l);
     if (score > best || (out.triangle < 0 && score >= best)) {

@@ -3,6 +3,7 @@
 // point, with what barycentrics, and where that is on the surface. Used by every pull-back of a
 // parameter-domain layout (rectangle grid, O-grid, smoothing that moves nodes in uv).
 #include <array>
+#include <cmath>
 #include <vector>
 
 #include <Eigen/Core>
@@ -23,8 +24,17 @@ inline constexpr double kParamBaryTolerance = 1e-12;
 
 // Barycentrics of p in triangle (a, b, c), in coordinates local to `a` for precision; either
 // orientation. False (and `out` untouched) for a degenerate triangle.
-bool param_barycentric(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen::Vector2d& c,
-                       const Eigen::Vector2d& p, std::array<double, 3>& out);
+// Inline: the rectangle pull-back's rasteriser calls it once per (triangle, node) pair.
+inline bool param_barycentric(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen::Vector2d& c,
+                              const Eigen::Vector2d& p, std::array<double, 3>& out) {
+  const Eigen::Vector2d ab = b - a, ac = c - a, ap = p - a;
+  const double area = ab.x() * ac.y() - ab.y() * ac.x();
+  const double scale = ab.squaredNorm() + ac.squaredNorm();
+  if (!(std::abs(area) > 1e-14 * scale)) return false;
+  const double l1 = (ap.x() * ac.y() - ap.y() * ac.x()) / area, l2 = (ab.x() * ap.y() - ab.y() * ap.x()) / area;
+  out = {1.0 - l1 - l2, l1, l2};
+  return true;
+}
 
 // The point of triangle (a, b, c) closest to p, as clamped barycentrics; returns the squared
 // distance (0 inside). Works for degenerate triangles (edge projections only).

@@ -159,7 +159,7 @@ QuadMesh pull_back_grid(const TriMesh& mesh, const std::vector<Eigen::Vector2d>&
       const int j0 = first(lo.y() - domain.lo.y(), hy, ny), j1 = last(hi.y() - domain.lo.y(), hy, ny);
       for (int j = j0; j <= j1; ++j)
         for (int i = i0; i <= i1; ++i) {
-          std::array<double, 3> bary;
+          std::array<double, 3> bary{};
           if (!param_barycentric(a, b, c, {xs[i], ys[j]}, bary)) continue;
           const double score = std::min({bary[0], bary[1], bary[2]});
           if (score >= -kParamBaryTolerance) atomic_max(best[static_cast<size_t>(j) * row + i], pack_key(score, f));
@@ -186,7 +186,7 @@ QuadMesh pull_back_grid(const TriMesh& mesh, const std::vector<Eigen::Vector2d>&
       if (best[n] == 0) continue;
       const int f = key_triangle(best[n]);
       const auto& face = mesh.faces[f];
-      std::array<double, 3> bary;
+      std::array<double, 3> bary{};
       param_barycentric(uv[face[0]], uv[face[1]], uv[face[2]], out.params[n], bary);
       // Within tolerance of the triangle: clamp so the node stays on the surface patch.
       for (double& l : bary) l = std::max(l, 0.0);
