@@ -1,30 +1,35 @@
 // O-grid template on the unit disk with equal-area cells.
 //
-// Construction (a the common cell area, s the square's half side, block 0 the right block; the
-// other three are its rotations by 90 degrees, so the template has the square's symmetry):
-//  1. Central block: the n x n grid of the square [-s, s]^2 with s = n sqrt(a) / 2, so its cells
-//     are exact squares of area a.
-//  2. Spokes: straight segments from the square's boundary nodes S_j (j = 0..n on the right edge,
-//     j = 0 and n on the diagonals) to circle nodes C_j at angles phi_j. phi_0 = -pi/4, and each
-//     next phi_{j+1} is found (bisection) so that the strip S_j C_j C_{j+1} S_{j+1} (polygon area,
-//     as the quads are straight-edged) has area m a. The cell area a itself is the root (bisection)
-//     of "the last strip ends on the diagonal, phi_n = pi/4": then square + strips tile the
-//     inscribed 4n-gon exactly.
-//  3. Rings: ring k's node on spoke j is S_j + t_kj (C_j - S_j). Initial t from a trapezoid model
-//     of each strip (width growing linearly from the square's spacing to the circle's), then per
-//     ring a regularised Gauss-Newton on t_k. so that every column's region between the square and
-//     ring k has area k a (cumulative, so errors do not pile up outward). Exact equal areas with
-//     straight spokes is a square but near-singular system (its alternating mode t_j = (-1)^j is
-//     nearly free), so a small second-difference penalty picks the smooth solution; the areas then
-//     match to about 1e-4 relative (measured in the tests).
+// Construction (a the common cell area, block 0 the right block; the other three are its
+// rotations by 90 degrees, so the template has the square's symmetry):
+//  1. Central block: the n x n grid of the square [-s, s]^2, its sides bowed outward by the
+//     parabola x' = x (1 + b (1 - (y/s)^2)), y' = y (1 + b (1 - (x/s)^2)) (b = OGridOptions::bulge).
+//     A straight square meets the ring blocks at 90/135/135 degrees at its corners; bowing turns
+//     each side by atan(2 b) there, so b = tan(15 deg) / 2 gives 120/120/120. It also takes radial
+//     room from mid-side, where the rings are tallest, which evens the outer cells' heights.
+//  2. Spokes: straight segments from the block's boundary nodes S_j (j = 0..n on the right side,
+//     j = 0 and n on the diagonals) to circle nodes C_j, spaced by a trapezoid model of each strip
+//     (model_spokes). s is tied to a by "the central polygon has area n^2 a", a = (area of the
+//     4n-gon of the C_j) / N.
+//  3. Rings: initial nodes on the spokes from a trapezoid model of each strip (width growing
+//     linearly from the square's spacing to the circle's).
+//  4. Equal areas: a minimum-norm Gauss-Newton projection of all interior nodes (2D, boundary
+//     fixed) onto "every cell has area a", which also evens the bowed central block's cells.
+//     Restricting ring nodes to their spokes, as before, made the per-ring system square and
+//     near-singular (the alternating mode t_j = (-1)^j barely changes the areas) and it failed on
+//     coarse templates; sliding nodes along the rings controls exactly that mode, so J J^T is well
+//     conditioned (4 iterations to 1e-9 measured up to n = 182). One cell's equation is dropped:
+//     the sum of all areas is the fixed boundary polygon's, so the equations are dependent.
 #include "core/quad/ogrid.h"
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <string>
 
-#include <Eigen/Cholesky>
+#include <Eigen/Sparse>
+#include <Eigen/SparseCholesky>
 
 #include "core/common/errors.h"
 
@@ -32,7 +37,10 @@ namespace otquad {
 
 namespace {
 
-constexpr double kMaxAreaRatio = 1.05;  // max / min cell area accepted from the equalisation
+constexpr double kMaxAreaRatio = 1.01;  // max / min cell area accepted from the equalisation
+// Relative area error where the projection stops: Gauss-Newton converges quadratically (0.2, 1e-2,
+// 4e-5, 4e-10 measured for n = 115), and rounding floors near 1e-12.
+constexpr double kAreaTolerance = 1e-9;
 
 double cross2(const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() * b.y() - a.y() * b.x(); }
 
@@ -42,108 +50,143 @@ double quad_area(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen
 
 Eigen::Vector2d on_circle(double phi) { return {std::cos(phi), std::sin(phi)}; }
 
+// The bowed central block: a point of the square [-s, s]^2 (corners and centre fixed).
+Eigen::Vector2d bulge_point(double x, double y, double s, double b) {
+  return {x * (1 + b * (1 - (y / s) * (y / s))), y * (1 + b * (1 - (x / s) * (x / s)))};
+}
+
+// Area of the central block's boundary polygon for s = 1 (it scales with s^2).
+double unit_block_area(int n, double b) {
+  double area = 0;
+  for (int j = 0; j < n; ++j) {  // right side, then the rotations: 4 times the fan from the origin
+    const double y0 = -1.0 + 2.0 * j / n, y1 = -1.0 + 2.0 * (j + 1) / n;
+    area += 0.5 * cross2(bulge_point(1, y0, 1, b), bulge_point(1, y1, 1, b));
+  }
+  return 4 * area;
+}
+
 struct Spokes {
   double a = 0, s = 0;
   std::vector<Eigen::Vector2d> square, circle;  // j = 0..n, block 0
 };
 
-// Circle angles for a given cell area; returns phi_n - pi/4 (increasing in a).
-double build_spokes(int n, int m, double a, Spokes& out) {
-  out.a = a;
-  out.s = 0.5 * n * std::sqrt(a);
-  out.square.resize(n + 1);
-  out.circle.resize(n + 1);
-  for (int j = 0; j <= n; ++j) out.square[j] = {out.s, -out.s + 2.0 * out.s * j / n};
-  double phi = -0.25 * std::numbers::pi;
-  out.circle[0] = on_circle(phi);
-  for (int j = 0; j < n; ++j) {
-    double lo = phi, hi = phi + std::numbers::pi;
-    for (int it = 0; it < 100; ++it) {
-      const double mid = 0.5 * (lo + hi);
-      const double area = quad_area(out.square[j], out.circle[j], on_circle(mid), out.square[j + 1]);
-      (area < m * a ? lo : hi) = mid;
+// Spokes from a strip model: strip j between the block's side segment S_j S_{j+1} (width w_s,
+// radial room h from its midpoint to the circle) gets the circle chord w_c of a trapezoid of area
+// m a, w_c = 2 m a / h - w_s; the chords are then scaled to fill the quarter circle. Solving the
+// strips' areas exactly instead (bisection spoke by spoke, as before) is a shooting problem along
+// the same near-free alternating mode as the rings: it lost the square's symmetry and, for some
+// n (8, 13), ran off to a 180 degree gap. The projection makes the areas exact anyway; here only
+// a smooth, symmetric boundary is needed. A few fixed-point rounds tie s to a = total / N.
+Spokes model_spokes(int n, int m, double b) {
+  Spokes sp;
+  const double cells = double(n) * n + 4.0 * n * m, unit = unit_block_area(n, b);
+  sp.a = std::numbers::pi / cells;
+  sp.square.resize(n + 1);
+  sp.circle.resize(n + 1);
+  for (int round = 0; round < 8; ++round) {
+    sp.s = std::sqrt(double(n) * n * sp.a / unit);
+    for (int j = 0; j <= n; ++j) sp.square[j] = bulge_point(sp.s, -sp.s + 2.0 * sp.s * j / n, sp.s, b);
+    std::vector<double> chord(n);
+    double sum = 0;
+    for (int j = 0; j < n; ++j) {
+      const double ws = (sp.square[j + 1] - sp.square[j]).norm();
+      const double h = std::max(1.0 - (0.5 * (sp.square[j] + sp.square[j + 1])).norm(), 1e-3);
+      chord[j] = std::max(2.0 * m * sp.a / h - ws, 0.25 * ws);
+      sum += chord[j];
     }
-    phi = 0.5 * (lo + hi);
-    out.circle[j + 1] = on_circle(phi);
+    double phi = -0.25 * std::numbers::pi;
+    sp.circle[0] = on_circle(phi);
+    for (int j = 0; j < n; ++j) {
+      phi += 0.5 * std::numbers::pi * chord[j] / sum;
+      sp.circle[j + 1] = on_circle(j + 1 == n ? 0.25 * std::numbers::pi : phi);
+    }
+    double total = 0;  // the 4n-gon: four rotated copies of block 0's fan
+    for (int j = 0; j < n; ++j) total += 2.0 * cross2(sp.circle[j], sp.circle[j + 1]);
+    sp.a = total / cells;
   }
-  return phi - 0.25 * std::numbers::pi;
+  return sp;
 }
 
-Spokes solve_spokes(int n, int m) {
-  Spokes spokes;
-  double lo = 0.5 * std::numbers::pi / (n * n + 4.0 * n * m), hi = std::numbers::pi / (n * n + 4.0 * n * m);
-  for (int it = 0; it < 100; ++it) {
-    const double mid = 0.5 * (lo + hi);
-    (build_spokes(n, m, mid, spokes) < 0 ? lo : hi) = mid;
-  }
-  build_spokes(n, m, 0.5 * (lo + hi), spokes);
-  return spokes;
-}
-
-// Ring parameters t[k][j], k = 0..m, j = 0..n (t[k][n] == t[k][0] by the rotation symmetry).
-std::vector<std::vector<double>> solve_rings(int n, int m, const Spokes& sp) {
-  auto point = [&](int j, double t) -> Eigen::Vector2d { return sp.square[j] + t * (sp.circle[j] - sp.square[j]); };
-  // Trapezoid model per spoke: width ratio q = circle spacing / square spacing around the spoke.
-  const double w0 = 2.0 * sp.s / n;
-  std::vector<double> q(n + 1);
+// Initial ring parameters t[k][j] along spoke j (k = 0..m, j = 0..n): the trapezoid model.
+std::vector<std::vector<double>> initial_rings(int n, int m, const Spokes& sp) {
+  std::vector<double> q(n + 1);  // width ratio circle spacing / square spacing around spoke j
   for (int j = 0; j <= n; ++j) {
     const int left = j == 0 ? 0 : j - 1, right = j == n ? n - 1 : j;  // strips beside spoke j (mirror at the diagonals)
-    q[j] = 0.5 * ((sp.circle[left + 1] - sp.circle[left]).norm() + (sp.circle[right + 1] - sp.circle[right]).norm()) / w0;
+    const double outer = (sp.circle[left + 1] - sp.circle[left]).norm() + (sp.circle[right + 1] - sp.circle[right]).norm();
+    const double inner = (sp.square[left + 1] - sp.square[left]).norm() + (sp.square[right + 1] - sp.square[right]).norm();
+    q[j] = outer / inner;
   }
   std::vector<std::vector<double>> t(m + 1, std::vector<double>(n + 1, 0.0));
-  for (int j = 0; j <= n; ++j) t[m][j] = 1.0;
-  constexpr double kSmooth = 1e-4;  // weight of the second differences against area residuals / a
-  for (int k = 1; k < m; ++k) {
-    const double f = double(k) / m;
-    std::vector<double>& tk = t[k];
+  for (int k = 1; k <= m; ++k)
     for (int j = 0; j <= n; ++j) {
-      // (q - 1)/2 r^2 + r - f (1 + q)/2 = 0, the area fraction of a trapezoid at height fraction r.
-      const double A = 0.5 * (q[j] - 1), C = -0.5 * f * (1 + q[j]);
-      tk[j] = std::abs(A) < 1e-12 ? -C : (-1 + std::sqrt(1 - 4 * A * C)) / (2 * A);
+      // (q - 1)/2 r^2 + r - f (1 + q)/2 = 0, the area fraction f of a trapezoid at height fraction r.
+      const double f = double(k) / m, A = 0.5 * (q[j] - 1), C = -0.5 * f * (1 + q[j]);
+      t[k][j] = std::abs(A) < 1e-12 ? -C : (-1 + std::sqrt(1 - 4 * A * C)) / (2 * A);
     }
-    // Gauss-Newton on tk[0..n-1] (tk[n] = tk[0]): residual_j = (Q_j - k a) / a, Q_j the area of
-    // S_j P_j P_{j+1} S_{j+1}; plus sqrt(kSmooth) (t_{j-1} - 2 t_j + t_{j+1}) cyclically.
-    auto residual = [&](const std::vector<double>& x, Eigen::VectorXd& r) {
-      r.resize(2 * n);
-      for (int j = 0; j < n; ++j) {
-        const double tj = x[j], tj1 = x[(j + 1) % n];
-        r[j] = (quad_area(sp.square[j], point(j, tj), point(j + 1, tj1), sp.square[j + 1]) - k * sp.a) / sp.a;
-        r[n + j] = std::sqrt(kSmooth) * (x[(j + n - 1) % n] - 2 * x[j] + x[(j + 1) % n]);
-      }
-    };
-    std::vector<double> x(tk.begin(), tk.begin() + n);
-    Eigen::VectorXd r, r2;
-    for (int it = 0; it < 20; ++it) {
-      residual(x, r);
-      Eigen::MatrixXd jac(2 * n, n);
-      const double h = 1e-7;
-      for (int c = 0; c < n; ++c) {
-        std::vector<double> y = x;
-        y[c] += h;
-        residual(y, r2);
-        jac.col(c) = (r2 - r) / h;
-      }
-      const Eigen::VectorXd step = (jac.transpose() * jac).ldlt().solve(-jac.transpose() * r);
-      // Backtrack until the residual drops with every node strictly outside the previous ring and
-      // inside the circle (coarse templates start far from the solution).
-      bool accepted = false;
-      for (double alpha = 1.0; alpha > 1e-6 && !accepted; alpha *= 0.5) {
-        std::vector<double> y = x;
-        bool inside = true;
-        for (int c = 0; c < n; ++c) {
-          y[c] += alpha * step[c];
-          inside = inside && y[c] > t[k - 1][c] && y[c] < 1.0;
-        }
-        if (!inside) continue;
-        residual(y, r2);
-        if (r2.squaredNorm() < r.squaredNorm()) x = y, accepted = true;
-      }
-      if (!accepted || step.cwiseAbs().maxCoeff() < 1e-13) break;
-    }
-    for (int j = 0; j < n; ++j) tk[j] = x[j];
-    tk[n] = tk[0];
-  }
   return t;
+}
+
+// Residuals area_c / a - 1 of every cell but the last (see 4. above).
+void area_residuals(const std::vector<Eigen::Vector2d>& x, const std::vector<std::array<int, 4>>& quads, double a,
+                    Eigen::VectorXd& r) {
+  r.resize(static_cast<Eigen::Index>(quads.size()) - 1);
+  for (Eigen::Index c = 0; c < r.size(); ++c) {
+    const auto& q = quads[c];
+    r[c] = quad_area(x[q[0]], x[q[1]], x[q[2]], x[q[3]]) / a - 1.0;
+  }
+}
+
+bool all_positive(const std::vector<Eigen::Vector2d>& x, const std::vector<std::array<int, 4>>& quads) {
+  for (const auto& q : quads)
+    if (!(quad_area(x[q[0]], x[q[1]], x[q[2]], x[q[3]]) > 0)) return false;
+  return true;
+}
+
+// Minimum-norm Gauss-Newton onto equal areas; nodes with var[v] < 0 stay put. Returns the final
+// max |area / a - 1| over all cells.
+double project_equal_area(std::vector<Eigen::Vector2d>& x, const std::vector<std::array<int, 4>>& quads,
+                          const std::vector<int>& var, int num_vars, double a) {
+  using Sparse = Eigen::SparseMatrix<double>;
+  const Eigen::Index rows = static_cast<Eigen::Index>(quads.size()) - 1;
+  Eigen::VectorXd r, r_trial;
+  area_residuals(x, quads, a, r);
+  Eigen::SimplicialLDLT<Sparse> ldlt;
+  for (int it = 0; it < 40 && rows > 0; ++it) {
+    if (r.lpNorm<Eigen::Infinity>() < kAreaTolerance) break;
+    std::vector<Eigen::Triplet<double>> entries;
+    entries.reserve(8 * rows);
+    for (Eigen::Index c = 0; c < rows; ++c) {
+      const auto& q = quads[c];
+      for (int k = 0; k < 4; ++k) {
+        const int v = var[q[k]];
+        if (v < 0) continue;
+        const Eigen::Vector2d &next = x[q[(k + 1) % 4]], &prev = x[q[(k + 3) % 4]];
+        entries.emplace_back(c, 2 * v, 0.5 * (next.y() - prev.y()) / a);
+        entries.emplace_back(c, 2 * v + 1, 0.5 * (prev.x() - next.x()) / a);
+      }
+    }
+    Sparse jac(rows, 2 * num_vars);
+    jac.setFromTriplets(entries.begin(), entries.end());
+    const Sparse normal = jac * jac.transpose();
+    if (it == 0) ldlt.analyzePattern(normal);  // the sparsity pattern is the template's, fixed
+    ldlt.factorize(normal);
+    if (ldlt.info() != Eigen::Success) break;
+    const Eigen::VectorXd lambda = ldlt.solve(-r);
+    const Eigen::VectorXd step = jac.transpose() * lambda;
+    bool accepted = false;
+    for (double alpha = 1.0; alpha > 1e-4 && !accepted; alpha *= 0.5) {
+      std::vector<Eigen::Vector2d> y = x;
+      for (size_t v = 0; v < x.size(); ++v)
+        if (var[v] >= 0) y[v] += alpha * step.segment<2>(2 * var[v]);
+      if (!all_positive(y, quads)) continue;
+      area_residuals(y, quads, a, r_trial);
+      if (r_trial.squaredNorm() < r.squaredNorm()) x = std::move(y), r = r_trial, accepted = true;
+    }
+    if (!accepted) break;
+  }
+  double worst = 0;
+  for (const auto& q : quads) worst = std::max(worst, std::abs(quad_area(x[q[0]], x[q[1]], x[q[2]], x[q[3]]) / a - 1.0));
+  return worst;
 }
 
 }  // namespace
@@ -170,27 +213,30 @@ std::array<int, 2> ogrid_resolution(int target_count) {
   return best;
 }
 
-OGridTemplate make_ogrid(int n, int m) {
+OGridTemplate make_ogrid(int n, int m, const OGridOptions& options) {
   if (n < 1 || m < 1 || m < 0.15 * n)
     throw InputError("bad-resolution", "make_ogrid: need n >= 1 and m >= max(1, 0.15 n), got n = " +
                                            std::to_string(n) + ", m = " + std::to_string(m));
-  const Spokes sp = solve_spokes(n, m);
-  const auto t = solve_rings(n, m, sp);
+  if (!(options.bulge >= 0 && options.bulge <= 0.3))
+    throw InputError("bad-ogrid-options", "make_ogrid: need 0 <= bulge <= 0.3, got " + std::to_string(options.bulge));
+  const double b = options.bulge;
+  const Spokes sp = model_spokes(n, m, b);
+  const auto t = initial_rings(n, m, sp);
   OGridTemplate g;
   g.n = n;
   g.m = m;
   g.half_side = sp.s;
-  g.cell_area = sp.a;
   const int row = n + 1, ring_base = row * row, around = 4 * n;
   g.nodes.resize(ring_base + around * m);
   for (int j = 0; j <= n; ++j)
-    for (int i = 0; i <= n; ++i) g.nodes[j * row + i] = {-sp.s + 2.0 * sp.s * i / n, -sp.s + 2.0 * sp.s * j / n};
+    for (int i = 0; i <= n; ++i)
+      g.nodes[j * row + i] = bulge_point(-sp.s + 2.0 * sp.s * i / n, -sp.s + 2.0 * sp.s * j / n, sp.s, b);
   // Ring 0 is the square's boundary, counter-clockwise from (s, -s).
   auto ring_node = [&](int k, int p) -> int {
     p %= around;
     if (k > 0) return ring_base + (k - 1) * around + p;
-    const int b = p / n, j = p % n;
-    switch (b) {
+    const int blk = p / n, j = p % n;
+    switch (blk) {
       case 0: return j * row + n;
       case 1: return n * row + (n - j);
       case 2: return (n - j) * row;
@@ -199,9 +245,9 @@ OGridTemplate make_ogrid(int n, int m) {
   };
   for (int k = 1; k <= m; ++k)
     for (int p = 0; p < around; ++p) {
-      const int b = p / n, j = p % n;
+      const int blk = p / n, j = p % n;
       Eigen::Vector2d q = k == m ? sp.circle[j] : Eigen::Vector2d(sp.square[j] + t[k][j] * (sp.circle[j] - sp.square[j]));
-      for (int r = 0; r < b; ++r) q = Eigen::Vector2d(-q.y(), q.x());
+      for (int r = 0; r < blk; ++r) q = Eigen::Vector2d(-q.y(), q.x());
       g.nodes[ring_node(k, p)] = q;
     }
   for (int j = 0; j < n; ++j)
@@ -211,12 +257,22 @@ OGridTemplate make_ogrid(int n, int m) {
       g.quads.push_back({ring_node(k, p), ring_node(k + 1, p), ring_node(k + 1, p + 1), ring_node(k, p + 1)});
   for (int p = 0; p < around; ++p) g.boundary_nodes.push_back(ring_node(m, p));
   g.valence3_nodes = {n, n * row + n, n * row, 0};
-  const std::vector<double> areas = ogrid_cell_areas(g);
-  const auto [lo, hi] = std::minmax_element(areas.begin(), areas.end());
-  if (!(*lo > 0) || !(*hi / *lo < kMaxAreaRatio))
-    throw SolverError("ogrid", "make_ogrid: the ring equalisation failed for n = " + std::to_string(n) + ", m = " +
-                                   std::to_string(m) + " (cell area max/min " + std::to_string(*hi / *lo) +
-                                   "); coarse templates (n < ~16) are not supported yet");
+
+  // The boundary polygon fixes the total, so the common area is exactly total / N.
+  double total = 0;
+  for (size_t p = 0; p < g.boundary_nodes.size(); ++p)
+    total += 0.5 * cross2(g.nodes[g.boundary_nodes[p]], g.nodes[g.boundary_nodes[(p + 1) % g.boundary_nodes.size()]]);
+  g.cell_area = total / double(g.quads.size());
+  std::vector<int> var(g.nodes.size(), 0);
+  for (int v : g.boundary_nodes) var[v] = -1;
+  int num_vars = 0;
+  for (int& v : var)
+    if (v == 0) v = num_vars++;
+  const double worst = project_equal_area(g.nodes, g.quads, var, num_vars, g.cell_area);
+  if (!(worst < kMaxAreaRatio - 1) || !all_positive(g.nodes, g.quads))
+    throw SolverError("ogrid", "make_ogrid: the area equalisation failed for n = " + std::to_string(n) + ", m = " +
+                                   std::to_string(m) + " (worst cell area off by " + std::to_string(100 * worst) +
+                                   " %)");
   return g;
 }
 

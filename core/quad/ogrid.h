@@ -1,5 +1,5 @@
 #pragma once
-// An O-grid quad template on the unit disk: a central square block of n x n cells and four
+// An O-grid quad template on the unit disk: a central (bowed) square block of n x n cells and four
 // surrounding blocks of n cells along by m cells radially, nodes shared between blocks. Every
 // boundary node is in two quads (no boundary corner), the four square corners are interior
 // vertices of valence 3, all other interior vertices have valence 4. All cells have (nearly)
@@ -14,7 +14,7 @@ namespace otquad {
 
 struct OGridTemplate {
   int n = 0, m = 0;
-  double half_side = 0;                   // the central block is [-half_side, half_side]^2
+  double half_side = 0;                   // the central block's corners are (+-half_side, +-half_side)
   double cell_area = 0;                   // the common target area of every cell
   std::vector<Eigen::Vector2d> nodes;     // (n + 1)^2 + 4 n m
   std::vector<std::array<int, 4>> quads;  // counter-clockwise; n^2 central ones first
@@ -27,11 +27,20 @@ struct OGridTemplate {
 // template allows (their mean width about their mean radial height). n >= 1, m >= 1.
 std::array<int, 2> ogrid_resolution(int target_count);
 
+struct OGridOptions {
+  // Central block sides bowed outward: each side's midpoint moves out by bulge * half_side. 0 is a
+  // straight square (corner angles 90/135/135); the default tan(15 deg) / 2 turns each side by
+  // 15 degrees at the corners, for about 120/120/120.
+  double bulge = 0.13397459621556135;
+};
+
 // Throws InputError("bad-resolution") unless n >= 1 and m >= 1 with m large enough for the square's
-// corners to lie inside the circle (m >= 0.15 n); SolverError("ogrid") when the ring equalisation
-// does not reach cell areas within 5 % (measured: it reaches 1e-5 for n >= 18, but fails on
-// coarse templates, n <= 8).
-OGridTemplate make_ogrid(int n, int m);
+// corners to lie inside the circle (m >= 0.15 n), InputError("bad-ogrid-options") for a bulge
+// outside [0, 0.3]; SolverError("ogrid") when the area equalisation does not
+// reach cell areas within 1 % or leaves a cell inverted (not seen: areas match to 1e-9 for every
+// n tested, 1..182). Cost: a sparse factorisation per Gauss-Newton step, about 0.4 s for 12k cells
+// and 7 s for 100k on a loaded 2-core machine.
+OGridTemplate make_ogrid(int n, int m, const OGridOptions& options = {});
 
 // Polygon areas of the template's quads (same order as quads).
 std::vector<double> ogrid_cell_areas(const OGridTemplate& grid);

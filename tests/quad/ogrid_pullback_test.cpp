@@ -133,13 +133,7 @@ TEST_CASE("pull_back_ogrid: bundled face through its disk map") {
     const auto [n, m] = ogrid_resolution(target);
     CAPTURE(n);
     CAPTURE(m);
-    OGridTemplate g;
-    try {
-      g = make_ogrid(n, m);
-    } catch (const SolverError& e) {
-      MESSAGE("make_ogrid(" << n << ", " << m << ") refused: " << e.what());
-      continue;
-    }
+    const OGridTemplate g = make_ogrid(n, m);
     PullbackStats stats;
     const QuadMesh q = pull_back_ogrid(map.mesh, map.uv, map.boundary, g, 1.0, &stats);
     const QuadQuality quality = check_pullback(map.mesh, map.uv, map.boundary, g, q);

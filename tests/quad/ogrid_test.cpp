@@ -68,6 +68,35 @@ void check_structure(const OGridTemplate& g) {
   }
 }
 
+// The three quad angles (degrees) at each valence-3 node: min and max over the four nodes.
+std::array<double, 2> corner_angles(const OGridTemplate& g) {
+  double lo = 360, hi = 0;
+  for (int v : g.valence3_nodes)
+    for (const auto& q : g.quads)
+      for (int k = 0; k < 4; ++k) {
+        if (q[k] != v) continue;
+        const Eigen::Vector2d a = g.nodes[q[(k + 1) % 4]] - g.nodes[v], b = g.nodes[q[(k + 3) % 4]] - g.nodes[v];
+        const double angle = std::atan2(a.x() * b.y() - a.y() * b.x(), a.dot(b)) * 180 / M_PI;
+        lo = std::min(lo, angle);
+        hi = std::max(hi, angle);
+      }
+  return {lo, hi};
+}
+
+struct TemplateStats {
+  double area_ratio, sj_min, angle_min, angle_max, edge_ratio_max, corner_min, corner_max;
+};
+
+TemplateStats measure(const OGridTemplate& g) {
+  const std::vector<double> areas = ogrid_cell_areas(g);
+  const auto [lo, hi] = std::minmax_element(areas.begin(), areas.end());
+  const QuadQuality q = measure_quad_quality(as_flat_quad_mesh(g));
+  CHECK(q.non_positive_jacobian == 0);
+  const auto corner = corner_angles(g);
+  return {*hi / *lo, q.scaled_jacobian.min, q.min_angle_deg.min, q.max_angle_deg.max, q.edge_ratio.max, corner[0],
+          corner[1]};
+}
+
 }  // namespace
 
 TEST_CASE("ogrid_resolution: about the target count, outer cells near square") {
@@ -81,50 +110,67 @@ TEST_CASE("ogrid_resolution: about the target count, outer cells near square") {
   }
 }
 
-TEST_CASE("make_ogrid: structure, equal cell areas, quality") {
-  for (int target : {1000, 4000, 12000}) {
+TEST_CASE("make_ogrid: structure, equal cell areas, quality, straight square against bowed") {
+  for (int target : {20, 50, 150, 200, 500, 1000, 4000, 12000}) {
     const auto [n, m] = ogrid_resolution(target);
+    CAPTURE(n);
+    CAPTURE(m);
+    const OGridTemplate g = make_ogrid(n, m), straight = make_ogrid(n, m, OGridOptions{0.0});
+    check_structure(g);
+    check_structure(straight);
+    double total = 0;
+    for (double a : ogrid_cell_areas(g)) total += a;
+    const TemplateStats b = measure(g), s = measure(straight);
+    std::printf("ogrid n=%3d m=%3d cells=%6zu total/pi=%.5f | straight: area max/min=%.9f sj min=%.3f angles "
+                "%.1f..%.1f edge ratio max=%.2f corners %.1f..%.1f | bowed: area max/min=%.9f sj min=%.3f angles "
+                "%.1f..%.1f edge ratio max=%.2f corners %.1f..%.1f\n",
+                n, m, g.quads.size(), total / M_PI, s.area_ratio, s.sj_min, s.angle_min, s.angle_max,
+                s.edge_ratio_max, s.corner_min, s.corner_max, b.area_ratio, b.sj_min, b.angle_min, b.angle_max,
+                b.edge_ratio_max, b.corner_min, b.corner_max);
+    double polygon = 0;  // the cells tile the inscribed 4n-gon of the boundary nodes
+    for (size_t p = 0; p < g.boundary_nodes.size(); ++p) {
+      const Eigen::Vector2d a = g.nodes[g.boundary_nodes[p]], c = g.nodes[g.boundary_nodes[(p + 1) % g.boundary_nodes.size()]];
+      polygon += 0.5 * (a.x() * c.y() - a.y() * c.x());
+    }
+    CHECK(total == doctest::Approx(polygon).epsilon(1e-12));
+    CHECK(total / M_PI < 1.0);
+    CHECK(total / M_PI > (n < 4 ? 0.85 : 0.97));
+    for (const TemplateStats& t : {b, s}) {
+      CHECK(t.area_ratio < 1.000001);
+      CHECK(t.sj_min > 0.68);
+      CHECK(t.angle_min > 49);
+    }
+    for (const double a : ogrid_cell_areas(g)) CHECK(a == doctest::Approx(g.cell_area).epsilon(1e-6));
+    // Straight: the corner quads meet at about 90/135/135 (the projection moves the square's
+    // nodes a little). Bowed: within 5 degrees of 120 (coarse templates: 15), and better shaped.
+    CHECK(s.corner_min < 100);
+    CHECK(s.corner_max > 130);
+    const double off = std::max(120 - b.corner_min, b.corner_max - 120);
+    CHECK(off < (n < 7 ? 15 : 5));
+    CHECK(off < std::max(120 - s.corner_min, s.corner_max - 120) - 10);
+    CHECK(b.sj_min > 0.79);
+    CHECK(b.angle_max < 128);
+    CHECK(b.edge_ratio_max < 4.7);
+    CHECK(b.edge_ratio_max < s.edge_ratio_max);
+  }
+}
+
+TEST_CASE("make_ogrid: coarse and unusual resolutions") {
+  for (auto [n, m] : {std::array<int, 2>{1, 1}, {2, 2}, {3, 1}, {8, 4}, {13, 6}, {24, 6}, {6, 20}}) {
     CAPTURE(n);
     CAPTURE(m);
     const OGridTemplate g = make_ogrid(n, m);
     check_structure(g);
-    const std::vector<double> areas = ogrid_cell_areas(g);
-    const auto [lo, hi] = std::minmax_element(areas.begin(), areas.end());
-    double total = 0;
-    for (double a : areas) total += a;
-    const QuadQuality q = measure_quad_quality(as_flat_quad_mesh(g));
-    // The valence-3 corners: angles of the three quads there.
-    std::printf("ogrid n=%3d m=%3d cells=%6zu area max/min=%.6f total/pi=%.5f sj min=%.3f angles %.1f..%.1f "
-                "edge ratio max=%.2f\n",
-                n, m, areas.size(), *hi / *lo, total / M_PI, q.scaled_jacobian.min, q.min_angle_deg.min,
-                q.max_angle_deg.max, q.edge_ratio.max);
-    CHECK(*lo > 0);
-    CHECK(*hi / *lo < 1.01);
-    CHECK(*hi == doctest::Approx(g.cell_area).epsilon(0.01));
-    CHECK(q.non_positive_jacobian == 0);
-    // Straight square: its corners have 90 + 135 + 135 degrees (the ideal 3 x 120 needs a bulged
-    // central block, not done yet).
-    CHECK(q.scaled_jacobian.min > 0.7);
-    CHECK(q.min_angle_deg.min > 45);
-    CHECK(q.max_angle_deg.max < 135.01);
+    const TemplateStats t = measure(g);
+    CHECK(t.area_ratio < 1.000001);
   }
 }
 
-TEST_CASE("make_ogrid: coarse templates are equal-area or refused") {
-  for (auto [n, m] : {std::array<int, 2>{2, 2}, {8, 4}}) {
-    try {
-      const OGridTemplate g = make_ogrid(n, m);
-      check_structure(g);
-      const auto areas = ogrid_cell_areas(g);
-      CHECK(*std::max_element(areas.begin(), areas.end()) / *std::min_element(areas.begin(), areas.end()) < 1.05);
-    } catch (const SolverError&) {
-      MESSAGE("make_ogrid(" << n << ", " << m << ") refused");
-    }
-  }
-}
-
-TEST_CASE("make_ogrid: bad resolution") {
+TEST_CASE("make_ogrid: bad resolution or options") {
   CHECK_THROWS_AS(make_ogrid(0, 3), InputError);
   CHECK_THROWS_AS(make_ogrid(4, 0), InputError);
   CHECK_THROWS_AS(make_ogrid(40, 2), InputError);
+  CHECK_THROWS_AS(make_ogrid(8, 4, OGridOptions{-0.1}), InputError);
+  CHECK_THROWS_AS(make_ogrid(8, 4, OGridOptions{std::nan("")}), InputError);
+  CHECK_THROWS_AS(make_ogrid(8, 4, OGridOptions{0.5}), InputError);
 }
