@@ -12,6 +12,8 @@
 #include "core/pipeline/brenier_positions.h"
 #include "core/pipeline/fidelity.h"
 #include "core/pipeline/layout_choice.h"
+#include "core/quad/ogrid.h"
+#include "core/quad/ogrid_pullback.h"
 
 namespace otquad {
 namespace {
@@ -33,8 +35,10 @@ std::string describe(const std::vector<FieldError>& errors) {
 // The field in the numbering of the refined mesh: vertex-centred bumps become explicit centres,
 // vertex_scale follows the compaction, and an added vertex (on an edge of the input) takes the
 // factor interpolated along that edge.
+// `Map`: RectangleMap or DiskMap (both refine the input the same way).
+template <class Map>
 DensityField field_on_refined_mesh(const DensityField& field, const PolygonSoup& soup,
-                                   const std::vector<int>& input_vertex, const RectangleMap& map) {
+                                   const std::vector<int>& input_vertex, const Map& map) {
   DensityField out = field;
   for (auto& bump : out.bumps)
     if (bump.vertex) bump.center = soup.positions[*bump.vertex], bump.vertex.reset();
@@ -216,6 +220,53 @@ void transport_and_pull_back(const LayoutStages& stages, const PipelineSpec& spe
   result.rho = stages.rho;
 }
 
+// Sides of the regular polygon standing in for the disk as the OT source: its area exceeds the
+// disk's by 3.1e-6 (relative), far below any tolerance a user asks for (the schema's smallest
+// useful is 1e-6 on the cells, which are each ~1/n of the area).
+constexpr int kDiskPolygonSides = 1024;
+
+// The O-grid layout: conformal map onto the unit disk, OT from the disk of radius domain_scale,
+// the equal-area O-grid template on that disk pulled back.
+void run_ogrid_layout(const PolygonSoup& soup, const TriMesh& mesh, const std::vector<int>& input_vertex,
+                      const PipelineSpec& spec, const ProgressSink& progress, std::stop_token stop,
+                      const SnapshotRequest& snapshots, PipelineResult& result) {
+  PipelineReport& report = result.report;
+  Timer conformal_timer;
+  report_progress(progress, {"conformal", 0, 0});
+  const DiskMap map = map_to_disk(mesh, {}, progress, stop);
+  report.seconds.conformal = conformal_timer.seconds();
+  report.disk_conformal = map.report;
+  result.trace.disk_conformal = map.report;
+
+  Timer density_timer;
+  const double radius = spec.domain_scale;
+  LayoutStages stages;
+  stages.mesh = &map.mesh;
+  stages.rho = evaluate_density(field_on_refined_mesh(spec.density, soup, input_vertex, map), map.mesh.positions);
+  stages.problem.domain = make_disk_domain(Eigen::Vector2d::Zero(), radius, kDiskPolygonSides);
+  stages.problem.points = map.uv;
+  stages.problem.masses = target_masses(stages.rho, vertex_areas(map.mesh), stages.problem.domain.area());
+  stages.on_boundary.assign(map.mesh.num_vertices(), 0);
+  for (int v : map.boundary) stages.on_boundary[v] = 1;
+  report.seconds.density = density_timer.seconds();
+
+  const auto [n, m] = ogrid_resolution(spec.quads.target_count);
+  const OGridTemplate grid = make_ogrid(n, m);
+  report.ogrid_n = n;
+  report.ogrid_m = m;
+  report.domain = stages.problem.domain.bounds();
+  stages.snap_boundary = [&](std::vector<Eigen::Vector2d>& uv) {
+    snap_to_circle(uv, map.boundary, Eigen::Vector2d::Zero(), radius);
+  };
+  stages.pull_back = [&](const std::vector<Eigen::Vector2d>& uv, PullbackStats* stats) {
+    return pull_back_ogrid(map.mesh, uv, map.boundary, grid, radius, stats);
+  };
+  transport_and_pull_back(stages, spec, progress, stop, snapshots, result);
+  result.boundary = map.boundary;
+  result.ogrid = grid;
+  result.disk_radius = radius;
+}
+
 }  // namespace
 
 PipelineResult run_pipeline(const PolygonSoup& soup, const PipelineSpec& spec,
@@ -233,10 +284,14 @@ PipelineResult run_pipeline(const PolygonSoup& soup, const PipelineSpec& spec,
   const TriMesh checked = checked_mesh(soup, spec, input_vertex);
   const LayoutChoice choice = choose_layout(checked, spec);
   const double check_seconds = check_timer.seconds();
-  if (choice.layout != Layout::rectangle)
-    throw InputError("unsupported-layout", "the O-grid layout is not available yet (" + choice.reason + ")");
   report.layout = layout_name(choice.layout);
   report.layout_reason = choice.reason;
+  if (choice.layout == Layout::ogrid) {
+    run_ogrid_layout(soup, checked, input_vertex, spec, progress, stop, snapshots, result);
+    report.seconds.check = check_seconds;
+    report.seconds.total = total.seconds();
+    return result;
+  }
 
   PreparedProblem prepared = prepare_rectangle_problem(soup, checked, input_vertex, spec, progress, stop);
   prepared.seconds.check = check_seconds;

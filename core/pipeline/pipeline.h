@@ -15,6 +15,7 @@
 #include "core/density/density.h"
 #include "core/mesh/tri_mesh.h"
 #include "core/ot/semi_discrete_ot.h"
+#include "core/quad/ogrid.h"
 #include "core/quad/quad_mesh.h"
 
 namespace otquad {
@@ -76,7 +77,9 @@ struct PipelineReport {
   AreaFidelity area_fidelity;
   std::string placement;  // "brenier" or "centroid"
   int inverted_before_repair = 0, inverted_after_repair = 0;
-  int nx = 0, ny = 0, num_quads = 0, num_nodes = 0;
+  int nx = 0, ny = 0;              // layout rectangle: the grid's cells
+  int ogrid_n = 0, ogrid_m = 0;    // layout ogrid: central block n x n, ring blocks n x m
+  int num_quads = 0, num_nodes = 0;
   PullbackStats pullback;
   QuadQuality quality;
   DensityFidelity density_fidelity;
@@ -96,7 +99,10 @@ struct PipelineResult {
   TriMesh mesh;
   std::vector<Eigen::Vector2d> uv;
   std::vector<double> rho;
-  std::array<std::vector<int>, 4> sides;  // boundary vertices per domain side (as RectangleMap)
+  std::array<std::vector<int>, 4> sides;  // layout rectangle: boundary vertices per side (as RectangleMap)
+  std::vector<int> boundary;              // layout ogrid: boundary loop on the circle (as DiskMap)
+  std::optional<OGridTemplate> ogrid;     // layout ogrid: the template, on the unit disk
+  double disk_radius = 0;                 // layout ogrid: the OT disk's radius (uv and params live on it)
 };
 
 // Called every `every` accepted Newton steps with the quad mesh pulled back through the current

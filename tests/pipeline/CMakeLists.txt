@@ -1,4 +1,4 @@
-set(_checks pipeline_checks.cpp ${PROJECT_SOURCE_DIR}/tests/quad/quad_test_helpers.cpp)
+set(_checks pipeline_checks.cpp ${PROJECT_SOURCE_DIR}/tests/quad/quad_test_helpers.cpp ${PROJECT_SOURCE_DIR}/tests/quad/ogrid_checks.cpp)
 
 otquad_test(test_pipeline boundary_conform_test.cpp fidelity_test.cpp layout_choice_test.cpp pipeline_test.cpp ${_checks})
 target_link_libraries(test_pipeline PRIVATE otquad_pipeline)

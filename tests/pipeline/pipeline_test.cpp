@@ -4,6 +4,7 @@
 #include "core/mesh/mesh_io.h"
 #include "core/pipeline/pipeline.h"
 #include "tests/pipeline/pipeline_checks.h"
+#include "tests/quad/ogrid_checks.h"
 #include "tests/support/test_data.h"
 
 using namespace otquad;
@@ -31,6 +32,29 @@ TEST_CASE("pipeline: bundled sample, a 4:1 nose bump: quad area follows 1/rho") 
   CHECK(testing::bad_quads_off_corners(r).empty());
   CHECK(r.report.density_fidelity.slope == doctest::Approx(-1.0).epsilon(0.1));
   CHECK(r.report.density_fidelity.r_squared >= 0.9);
+}
+
+TEST_CASE("pipeline: O-grid layout on the bundled sample, uniform and with a 4:1 bump") {
+  const PolygonSoup soup = bundled_face();
+  for (const double amplitude : {0.0, 3.0}) {
+    CAPTURE(amplitude);
+    PipelineSpec spec = testing::bump_spec(soup, amplitude, 1200);
+    spec.layout = Layout::ogrid;
+    const PipelineResult r = run_pipeline(soup, spec);
+    CHECK(r.report.layout == "ogrid");
+    CHECK(r.report.disk_conformal.has_value());
+    CHECK(r.report.ot_converged);
+    CHECK(r.report.ot_final_max_rel_error <= spec.solver.tolerance);
+    CHECK(r.report.inverted_after_repair == 0);
+    REQUIRE(r.ogrid.has_value());
+    const QuadQuality q = testing::check_ogrid_pullback(r.mesh, r.uv, r.boundary, *r.ogrid, r.quads, r.disk_radius);
+    CHECK(q.non_positive_jacobian == 0);
+    CHECK(q.scaled_jacobian.min >= 0.3);  // no boundary corner: measured 0.67 at 4000 quads, uniform
+    if (amplitude > 0) {
+      CHECK(r.report.density_fidelity.slope == doctest::Approx(-1.0).epsilon(0.1));
+      CHECK(r.report.density_fidelity.r_squared >= 0.9);
+    }
+  }
 }
 
 TEST_CASE("pipeline: centroid placement (the paper's) also gives a valid result") {

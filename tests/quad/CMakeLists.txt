@@ -3,5 +3,5 @@ otquad_test(test_quad quad_test_helpers.cpp quad_grid_test.cpp quad_quality_test
 target_link_libraries(test_quad PRIVATE otquad_quad)
 
 # O-grid pull-back through real disk maps (needs the conformal stage).
-otquad_test(test_ogrid_pullback ogrid_pullback_test.cpp)
+otquad_test(test_ogrid_pullback ogrid_pullback_test.cpp ogrid_checks.cpp)
 target_link_libraries(test_ogrid_pullback PRIVATE otquad_quad otquad_conformal)
