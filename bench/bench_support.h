@@ -1,5 +1,6 @@
 #pragma once
 // Small helpers shared by the benchmark programs: wall time, medians, peak memory, shared data.
+#include <malloc.h>
 #include <sys/resource.h>
 
 #include <algorithm>
@@ -10,6 +11,13 @@
 #include <vector>
 
 namespace otquad::bench {
+
+// The allocator settings of the otquad and otquad-server mains (see cli/main.cpp), so benches
+// time what the programs do.
+inline void use_program_allocator_settings() {
+  mallopt(M_MMAP_THRESHOLD, 1 << 30);
+  mallopt(M_TRIM_THRESHOLD, 1 << 30);
+}
 
 inline double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());

@@ -1,4 +1,6 @@
 // otquad: density-controlled quad meshing from the command line.
+#include <malloc.h>
+
 #include <cstdio>
 #include <exception>
 #include <map>
@@ -32,6 +34,12 @@ exit codes: 0 done, 1 bad input, 2 solver failure
 }  // namespace
 
 int main(int argc, char** argv) {
+  // The sparse Cholesky factorisations of the conformal and OT Newton steps allocate and free
+  // blocks of tens of MB each iteration; above glibc's mmap threshold each comes fresh from the
+  // kernel and is zero-filled page by page (a fifth of the OT time at 100k points, perf). Keep
+  // them in the heap for reuse instead.
+  mallopt(M_MMAP_THRESHOLD, 1 << 30);
+  mallopt(M_TRIM_THRESHOLD, 1 << 30);
   using namespace otquad::cli;
   const std::map<std::string, int (*)(const Args&)> commands = {
       {"check", check_command}, {"conformal", conformal_command}, {"run", run_command},

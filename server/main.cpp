@@ -1,4 +1,5 @@
 // otquad-server: wires configuration, the core pipeline and the service together (nothing else).
+#include <malloc.h>
 #include <fcntl.h>
 #include <signal.h>
 #include <unistd.h>
@@ -30,6 +31,10 @@ extern "C" void on_stop_signal(int sig) {
 
 int main(int argc, char** argv) {
   using namespace otquad::server;
+  // As in the CLI: big solver blocks are reused from the heap rather than re-faulted from the
+  // kernel every Newton step; the worker trims the heap after each job (pipeline_binding.cpp).
+  mallopt(M_MMAP_THRESHOLD, 1 << 30);
+  mallopt(M_TRIM_THRESHOLD, 1 << 30);
   if (::pipe2(g_signal_pipe, O_CLOEXEC) != 0) return 1;
   struct sigaction action {};
   action.sa_handler = on_stop_signal;

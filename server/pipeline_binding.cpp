@@ -1,6 +1,7 @@
 #include "server/pipeline_binding.h"
 
 #include <algorithm>
+#include <malloc.h>
 
 #include "codec/report_json.h"
 #include "codec/spec_json.h"
@@ -139,6 +140,9 @@ RunSummary run_job_with_pipeline(const Job& job, const fs::path& dir, const Prog
   // Quad files are written by core under their final extension, so into a scratch folder first.
   fs::path scratch = dir / ".partial";
   fs::remove_all(scratch);
+  // main() keeps freed solver blocks in the heap; give them back once the job is over so an idle
+  // server does not hold the last job's peak.
+  malloc_trim(0);
   fs::create_directories(scratch);
   for (const char* format : {"obj", "vtk", "msh", "inp"}) {
     std::string name = std::string("result.") + format;
