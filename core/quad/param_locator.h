@@ -41,9 +41,23 @@ inline bool param_barycentric(const Eigen::Vector2d& a, const Eigen::Vector2d& b
 double param_closest_on_triangle(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen::Vector2d& c,
                                  const Eigen::Vector2d& p, std::array<double, 3>& out);
 
-// A uniform bucket grid over the triangles' uv bounding boxes (about one cell per triangle), built
-// once; queries are const and thread-safe. The mesh and uv are referenced, not copied: they must
-// outlive the locator (temporaries are refused at compile time).
+// Items (triangles or segments) listed in every cell of a uniform grid that their bounding boxes
+// meet, in ascending item order per cell.
+struct ParamBuckets {
+  Eigen::Vector2d lo{0, 0};
+  double cell = 1;
+  int n[2] = {1, 1};
+  std::vector<int> start, items;  // items[start[c] .. start[c + 1]) for cell c = j * n[0] + i
+
+  // boxes[k] = (lo, hi) of item k; about `cells_per_item` cells per item.
+  void build(const std::vector<std::array<Eigen::Vector2d, 2>>& boxes, double cells_per_item = 1.0);
+  int index(double offset, int axis) const;  // clamped to the grid
+};
+
+// A uniform bucket grid over the triangles' uv bounding boxes (about one cell per triangle), and a
+// coarser one over the boundary edges for points far outside, built once; queries are const and
+// thread-safe. The mesh and uv are referenced, not copied: they must outlive the locator
+// (temporaries are refused at compile time).
 // Throws InputError: "uv-size", "uv-not-finite", "empty-mesh", "bad-face-index".
 class ParamLocator {
  public:
@@ -55,6 +69,9 @@ class ParamLocator {
   // barycentrics clamped to the triangle; if none holds p (outside the parameter domain, or a
   // gap), the nearest triangle (ties: lowest id) with the barycentrics of the closest point and
   // inside = false. Deterministic; never fails for finite p (non-finite p: triangle = -1).
+  // Nearest is exact (checked against exhaustive search in the tests) within a few cells of the
+  // triangles; farther out it goes through the boundary edges, exact when uv is an embedding (for
+  // a folded uv the closest point of the union of triangles may lie on an interior edge).
   ParamLocation locate(const Eigen::Vector2d& p) const;
 
   // Only the nearest-triangle search (distance 0 inside; no depth ranking), for callers that
@@ -69,14 +86,17 @@ class ParamLocator {
   const std::vector<Eigen::Vector2d>& uv() const { return uv_; }
 
  private:
-  int cell_index(double offset, int axis) const;
+  // Nearest over the faces listed in the boundary edges' grid and the faces around the closest
+  // boundary vertex; folds into `out` / `best` (squared distance).
+  void nearest_by_boundary(const Eigen::Vector2d& p, ParamLocation& out, double& best) const;
+  void consider(int f, const Eigen::Vector2d& p, ParamLocation& out, double& best) const;
 
   const TriMesh& mesh_;
   const std::vector<Eigen::Vector2d>& uv_;
-  Eigen::Vector2d lo_;
-  double cell_ = 1;
-  int n_[2] = {1, 1};
-  std::vector<int> start_, items_;  // items_[start_[c] .. start_[c + 1]): faces whose box meets cell c, ascending
+  ParamBuckets faces_;
+  ParamBuckets boundary_;                   // items index boundary_edges_
+  std::vector<std::array<int, 3>> boundary_edges_;  // (u, v, face)
+  std::vector<int> vertex_face_start_, vertex_faces_;
 };
 
 }  // namespace otquad

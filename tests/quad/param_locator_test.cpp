@@ -59,6 +59,9 @@ TEST_CASE("ParamLocator: agrees with exhaustive search inside, on edges and vert
   std::uniform_real_distribution<double> x(-0.3, 2.3), y(-0.3, 1.8);
   std::vector<Eigen::Vector2d> queries;
   for (int k = 0; k < 400; ++k) queries.emplace_back(x(rng), y(rng));
+  // Far outside: past the fine grid's few rings, through the boundary edges' grid.
+  std::uniform_real_distribution<double> fx(-4.0, 6.0), fy(-4.0, 5.5);
+  for (int k = 0; k < 300; ++k) queries.emplace_back(fx(rng), fy(rng));
   for (int v = 0; v < c.mesh.num_vertices(); v += 7) queries.push_back(c.uv[v]);  // every face at v ties at 0
   for (int f = 0; f < c.mesh.num_faces(); f += 11)
     queries.push_back(0.5 * (c.uv[c.mesh.faces[f][0]] + c.uv[c.mesh.faces[f][1]]));  // on an edge
@@ -86,7 +89,30 @@ TEST_CASE("ParamLocator: agrees with exhaustive search inside, on edges and vert
     CHECK((s - expected).norm() < 1e-15);
   }
   CHECK(inside > 200);
-  CHECK(outside > 50);
+  CHECK(outside > 300);
+}
+
+TEST_CASE("ParamLocator: far queries around a flat disk agree with exhaustive search") {
+  const TriMesh disk = testing::disk_mesh(10);
+  std::vector<Eigen::Vector2d> uv;
+  for (const auto& p : disk.positions) uv.emplace_back(p.x(), p.y());
+  const ParamLocator locator(disk, uv);
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> angle(-M_PI, M_PI), radius(1.0, 4.0);
+  for (int k = 0; k < 300; ++k) {
+    const double t = angle(rng), r = radius(rng);
+    const Eigen::Vector2d p(r * std::cos(t), r * std::sin(t));
+    CAPTURE(p.transpose());
+    const ParamLocation got = locator.locate(p), want = brute_force(disk, uv, p);
+    CHECK(got.triangle == want.triangle);
+    CHECK_FALSE(got.inside);
+  }
+  // Exactly radial from a boundary vertex: every face around it is at the same distance.
+  for (int v = 0; v < disk.num_vertices(); ++v) {
+    if (std::abs(uv[v].norm() - 1.0) > 1e-12) continue;
+    const Eigen::Vector2d p = 3.0 * uv[v];
+    CHECK(locator.locate(p).triangle == brute_force(disk, uv, p).triangle);
+  }
 }
 
 TEST_CASE("ParamLocator: the identity map returns the surface point above the query") {
@@ -186,8 +212,16 @@ TEST_CASE("ParamLocator: 20k queries on a 100k-triangle warped grid") {
               1e3 * build, 1e3 * query, inside);
   CHECK(inside > 19000);
   CHECK(inside < 20000);
+  // Far outside (nearest through the boundary edges): about as fast.
+  const auto t3 = std::chrono::steady_clock::now();
+  for (auto& p : queries) p = (3.0 * p.array() - 1.0).matrix();  // in [-1.03, 2.03]^2, mostly outside
+  int far_inside = 0;
+  for (const auto& p : queries) far_inside += locator.locate(p).inside;
+  const double far = std::chrono::duration<double>(std::chrono::steady_clock::now() - t3).count();
+  std::printf("ParamLocator: 20000 queries in [-1.03, 2.03]^2 (%d inside) %.1f ms\n", far_inside, 1e3 * far);
+  CHECK(far < 2.0);  // exhaustive search would take seconds per thousand queries
   // Spot check against the definition.
   for (int k = 0; k < 20000; k += 2000) CHECK(locator.locate(queries[k]).triangle == brute_force(c.mesh, c.uv, queries[k]).triangle);
-  // Generous bound (a shared 2-core machine): a linear scan would take seconds.
+  // Generous bound (a shared 2-core machine): a linear scan would take minutes.
   CHECK(query < 0.5);
 }
