@@ -18,7 +18,7 @@
 //     Restricting ring nodes to their spokes, as before, made the per-ring system square and
 //     near-singular (the alternating mode t_j = (-1)^j barely changes the areas) and it failed on
 //     coarse templates; sliding nodes along the rings controls exactly that mode, so J J^T is well
-//     conditioned (4 iterations to 1e-9 measured up to n = 182). One cell's equation is dropped:
+//     conditioned (4 Gauss-Newton steps to 1e-9 measured up to n = 182). One cell's equation is dropped:
 //     the sum of all areas is the fixed boundary polygon's, so the equations are dependent.
 #include "core/quad/ogrid.h"
 
@@ -151,26 +151,33 @@ double project_equal_area(std::vector<Eigen::Vector2d>& x, const std::vector<std
   Eigen::VectorXd r, r_trial;
   area_residuals(x, quads, a, r);
   Eigen::SimplicialLDLT<Sparse> ldlt;
+  Sparse jac;
+  // The factorisation dominates (over half the time), so a factor is reused while it still cuts
+  // the residual 20-fold per step (a chord step: the Jacobian barely moves near the solution).
+  bool refactor = true, analysed = false;
   for (int it = 0; it < 40 && rows > 0; ++it) {
-    if (r.lpNorm<Eigen::Infinity>() < kAreaTolerance) break;
-    std::vector<Eigen::Triplet<double>> entries;
-    entries.reserve(8 * rows);
-    for (Eigen::Index c = 0; c < rows; ++c) {
-      const auto& q = quads[c];
-      for (int k = 0; k < 4; ++k) {
-        const int v = var[q[k]];
-        if (v < 0) continue;
-        const Eigen::Vector2d &next = x[q[(k + 1) % 4]], &prev = x[q[(k + 3) % 4]];
-        entries.emplace_back(c, 2 * v, 0.5 * (next.y() - prev.y()) / a);
-        entries.emplace_back(c, 2 * v + 1, 0.5 * (prev.x() - next.x()) / a);
+    const double before = r.lpNorm<Eigen::Infinity>();
+    if (before < kAreaTolerance) break;
+    if (refactor) {
+      std::vector<Eigen::Triplet<double>> entries;
+      entries.reserve(8 * rows);
+      for (Eigen::Index c = 0; c < rows; ++c) {
+        const auto& q = quads[c];
+        for (int k = 0; k < 4; ++k) {
+          const int v = var[q[k]];
+          if (v < 0) continue;
+          const Eigen::Vector2d &next = x[q[(k + 1) % 4]], &prev = x[q[(k + 3) % 4]];
+          entries.emplace_back(c, 2 * v, 0.5 * (next.y() - prev.y()) / a);
+          entries.emplace_back(c, 2 * v + 1, 0.5 * (prev.x() - next.x()) / a);
+        }
       }
+      jac.resize(rows, 2 * num_vars);
+      jac.setFromTriplets(entries.begin(), entries.end());
+      const Sparse normal = jac * jac.transpose();
+      if (!analysed) ldlt.analyzePattern(normal), analysed = true;  // the template's pattern, fixed
+      ldlt.factorize(normal);
+      if (ldlt.info() != Eigen::Success) break;
     }
-    Sparse jac(rows, 2 * num_vars);
-    jac.setFromTriplets(entries.begin(), entries.end());
-    const Sparse normal = jac * jac.transpose();
-    if (it == 0) ldlt.analyzePattern(normal);  // the sparsity pattern is the template's, fixed
-    ldlt.factorize(normal);
-    if (ldlt.info() != Eigen::Success) break;
     const Eigen::VectorXd lambda = ldlt.solve(-r);
     const Eigen::VectorXd step = jac.transpose() * lambda;
     bool accepted = false;
@@ -182,7 +189,8 @@ double project_equal_area(std::vector<Eigen::Vector2d>& x, const std::vector<std
       area_residuals(y, quads, a, r_trial);
       if (r_trial.squaredNorm() < r.squaredNorm()) x = std::move(y), r = r_trial, accepted = true;
     }
-    if (!accepted) break;
+    if (!accepted && refactor) break;  // even a fresh Jacobian's step fails
+    refactor = !accepted || r.lpNorm<Eigen::Infinity>() > 0.05 * before;
   }
   double worst = 0;
   for (const auto& q : quads) worst = std::max(worst, std::abs(quad_area(x[q[0]], x[q[1]], x[q[2]], x[q[3]]) / a - 1.0));
