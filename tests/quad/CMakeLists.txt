@@ -3,5 +3,10 @@ otquad_test(test_quad quad_test_helpers.cpp quad_grid_test.cpp quad_quality_test
 target_link_libraries(test_quad PRIVATE otquad_quad)
 
 # O-grid pull-back through real disk maps (needs the conformal stage).
-otquad_test(test_ogrid_pullback ogrid_pullback_test.cpp)
+otquad_test(test_ogrid_pullback ogrid_pullback_test.cpp ogrid_pullback_checks.cpp)
 target_link_libraries(test_ogrid_pullback PRIVATE otquad_quad otquad_conformal)
+
+# The same over every shared disk mesh: minutes of disk maps, so labelled slow.
+add_executable(test_ogrid_shared ogrid_shared_test.cpp ogrid_pullback_checks.cpp)
+target_link_libraries(test_ogrid_shared PRIVATE otquad_test_support otquad_quad otquad_conformal otquad_flags)
+doctest_discover_tests(test_ogrid_shared PROPERTIES TIMEOUT 1800 LABELS slow)
