@@ -4,7 +4,7 @@
 #include "core/mesh/mesh_io.h"
 #include "core/pipeline/pipeline.h"
 #include "tests/pipeline/pipeline_checks.h"
-#include "tests/quad/ogrid_checks.h"
+#include "tests/quad/ogrid_pullback_checks.h"
 #include "tests/support/test_data.h"
 
 using namespace otquad;

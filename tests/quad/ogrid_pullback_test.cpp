@@ -16,7 +16,7 @@
 #include "core/quad/ogrid.h"
 #include "core/quad/ogrid_pullback.h"
 #include "core/quad/quad_mesh.h"
-#include "tests/quad/ogrid_checks.h"
+#include "tests/quad/ogrid_pullback_checks.h"
 #include "tests/support/procedural_meshes.h"
 #include "tests/support/test_data.h"
 
