@@ -20,3 +20,7 @@ target_link_libraries(bench_pipeline PRIVATE otquad_pipeline otquad_flags)
 
 add_executable(bench_corners bench_corners.cpp)
 target_link_libraries(bench_corners PRIVATE otquad_pipeline otquad_flags)
+
+add_executable(bench_smoothing bench_smoothing.cpp ${PROJECT_SOURCE_DIR}/tests/support/landmarks.cpp)
+target_include_directories(bench_smoothing PRIVATE ${PROJECT_SOURCE_DIR})
+target_link_libraries(bench_smoothing PRIVATE otquad_pipeline otquad_flags)

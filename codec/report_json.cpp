@@ -71,14 +71,39 @@ json to_json(const OtResult& result, const OtProblem& problem, const OtOptions& 
           {"iterations", std::move(iterations)}};
 }
 
+json to_json(const QuadDefect& d) {
+  json out = {{"quad", d.quad},
+              {"scaled_jacobian", d.shape.scaled_jacobian},
+              {"min_angle_deg", d.shape.min_angle_deg},
+              {"max_angle_deg", d.shape.max_angle_deg},
+              {"edge_ratio", d.shape.edge_ratio},
+              {"warp_deg", d.shape.warp_deg},
+              {"centre", {d.centre.x(), d.centre.y(), d.centre.z()}},
+              {"fails", d.fails}};
+  if (d.has_param) out["param_centre"] = {d.param_centre.x(), d.param_centre.y()};
+  return out;
+}
+
 json to_json(const QuadQuality& q) {
+  json worst = json::array();
+  for (const QuadDefect& d : q.worst) worst.push_back(to_json(d));
   return {{"scaled_jacobian", to_json(q.scaled_jacobian)},
           {"non_positive_jacobian", q.non_positive_jacobian},
           {"min_angle_deg", to_json(q.min_angle_deg)},
           {"max_angle_deg", to_json(q.max_angle_deg)},
           {"edge_ratio", to_json(q.edge_ratio)},
           {"warp_deg", to_json(q.warp_deg)},
-          {"worst_quad", q.worst_quad}};
+          {"worst_quad", q.worst_quad},
+          {"gates",
+           {{"scaled_jacobian_min", kGateScaledJacobian},
+            {"angle_min_deg", kGateMinAngleDeg},
+            {"angle_max_deg", kGateMaxAngleDeg},
+            {"below_sj_0_3", q.below_sj_0_3},
+            {"angle_outside_30_150", q.angle_outside_30_150},
+            {"angle_below_30", q.angle_below_30},
+            {"angle_above_150", q.angle_above_150},
+            {"failing_any", q.failing_any_gate}}},
+          {"worst", std::move(worst)}};
 }
 
 json to_json(const PipelineReport& r) {

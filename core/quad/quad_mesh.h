@@ -49,6 +49,28 @@ QuadMesh pull_back_grid(const TriMesh& mesh, const std::vector<Eigen::Vector2d>&
                         const Box2& domain, const std::array<std::vector<int>, 4>& sides, int nx,
                         int ny, PullbackStats* stats = nullptr);
 
+// The element gates users ask of every quad (issue 5): scaled Jacobian >= 0.3 and every corner
+// angle within [30, 150] degrees.
+inline constexpr double kGateScaledJacobian = 0.3;
+inline constexpr double kGateMinAngleDeg = 30.0, kGateMaxAngleDeg = 150.0;
+
+// One quad's shape measures (definitions at measure_quad_quality).
+struct QuadShape {
+  double scaled_jacobian = 0, min_angle_deg = 0, max_angle_deg = 0, edge_ratio = 0, warp_deg = 0;
+};
+QuadShape measure_quad_shape(const std::array<Eigen::Vector3d, 4>& corners);
+
+// A quad among the worst, located so a user can find it.
+struct QuadDefect {
+  int quad = -1;
+  QuadShape shape;
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();        // mean of its nodes, on the surface
+  Eigen::Vector2d param_centre = Eigen::Vector2d::Zero();  // mean of its nodes' parameters
+  bool has_param = false;                                  // the mesh carried parameters
+  // The gates it fails: "scaled-jacobian<=0", "scaled-jacobian<0.3", "angle<30", "angle>150".
+  std::vector<std::string> fails;
+};
+
 struct QuadQuality {
   Summary scaled_jacobian;    // per quad: min over the 4 corners of the normalised Jacobian
   long non_positive_jacobian = 0;
@@ -56,7 +78,17 @@ struct QuadQuality {
   Summary edge_ratio;         // per quad: longest / shortest edge
   Summary warp_deg;           // per quad: angle between the normals of its two triangle splits
   int worst_quad = -1;        // lowest scaled Jacobian
+  // Gate counts: quads below the scaled-Jacobian gate, quads with a corner outside the angle
+  // gate (split by side), and quads failing any gate.
+  long below_sj_0_3 = 0;
+  long angle_outside_30_150 = 0, angle_below_30 = 0, angle_above_150 = 0;
+  long failing_any_gate = 0;
+  // Up to worst_count quads, lowest scaled Jacobian first (ties: lowest id), whether or not they
+  // fail a gate: the worst of a good mesh are still worth knowing.
+  std::vector<QuadDefect> worst;
 };
+
+inline constexpr int kDefaultWorstCount = 20;
 
 // Per quad (corners p0..p3, normal n = Newell normal of the quad itself, no surface normals):
 //  - scaled Jacobian: min over corners of ((p_next - p) x (p_prev - p)) . n / (|..| |..|), in
@@ -65,8 +97,9 @@ struct QuadQuality {
 //  - edge ratio longest / shortest edge (capped at 1e9 for a collapsed edge);
 //  - warp: the larger over the two diagonal splits of the angle between the two triangles'
 //    normals, degrees (0 for a planar quad).
-// Throws InputError("bad-quad-index") for a quad referring to a missing node.
-QuadQuality measure_quad_quality(const QuadMesh& quads);
+// Throws InputError("bad-quad-index") for a quad referring to a missing node, and
+// InputError("bad-worst-count") for a negative worst_count.
+QuadQuality measure_quad_quality(const QuadMesh& quads, int worst_count = kDefaultWorstCount);
 
 // Writes by extension (case-insensitive): .obj, .vtk (legacy ASCII UNSTRUCTURED_GRID, cell type
 // 9), .msh (Gmsh 2.2 ASCII, element type 3, physical and elementary tag 1), .inp (Abaqus: *NODE,

@@ -1,3 +1,6 @@
 # Tests of quad/: grid pull-back, quality measures, CAE exports.
 otquad_test(test_quad quad_test_helpers.cpp quad_grid_test.cpp quad_quality_test.cpp quad_export_test.cpp ogrid_test.cpp)
 target_link_libraries(test_quad PRIVATE otquad_quad)
+# The quality report's gates and worst quads, and the parameter-domain smoothing pass.
+otquad_test(test_quad_smoothing quad_quality_report_test.cpp quad_smoothing_test.cpp)
+target_link_libraries(test_quad_smoothing PRIVATE otquad_quad)

@@ -1,0 +1,492 @@
+// Quad-quality post-pass in the parameter domain.
+//
+// Why the parameter domain: every node must stay on the surface, and a parameter point has
+// exactly one surface point (the PL image), so moving in uv and re-mapping keeps nodes on the
+// surface for free and keeps border nodes on the boundary when they slide along the domain's
+// boundary. Why local and bounded in area: OT made all template cells of equal parameter area,
+// which is what makes surface area follow 1 / rho; a global smoother would undo that, so only the
+// neighbourhoods of failing quads move and every touched quad keeps its parameter area within a
+// bound of its template area.
+//
+// The energy of a node is that of its incident quads: a band penalty on corner angles outside
+// the gates (measured against the surface normal, so an inverted quad reads 270-degree corners
+// and is pushed back rather than being "convex" around its own flipped Newell normal), a weak
+// squareness term so nodes one ring out help relax a sheared patch, and a parameter-area term.
+// Steps are accepted only if they keep the guarantees listed at smooth_quads.
+#include "core/quad/quad_smoothing.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+#include <string>
+
+#include <Eigen/Geometry>
+
+#include "core/common/errors.h"
+#include "core/common/timer.h"
+
+namespace otquad {
+
+namespace {
+
+constexpr double kRadToDeg = 180.0 / M_PI;
+// Energy weights: the band penalty is in (10 degrees)^2 per corner, the squareness term is
+// weaker so it never outweighs a gate, the area term is 1 at the hard bound.
+constexpr double kBandScaleDeg = 10.0;
+constexpr double kSquareWeight = 0.1;
+constexpr double kAreaWeight = 1.0;
+// Finite-difference step and first line-search step, relative to a node's cell size.
+constexpr double kGradientStep = 1e-4;
+constexpr double kFirstStep = 0.25;
+constexpr int kHalvings = 12;
+
+double cross2(const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() * b.y() - a.y() * b.x(); }
+
+double signed_area(const std::array<Eigen::Vector2d, 4>& u) {
+  double a = 0;
+  for (int k = 0; k < 4; ++k) a += cross2(u[k], u[(k + 1) % 4]);
+  return 0.5 * a;
+}
+
+Eigen::Vector3d face_normal(const TriMesh& mesh, int f) {
+  if (f < 0 || f >= mesh.num_faces()) return Eigen::Vector3d::Zero();
+  const auto& t = mesh.faces[f];
+  const Eigen::Vector3d n = (mesh.positions[t[1]] - mesh.positions[t[0]]).cross(mesh.positions[t[2]] - mesh.positions[t[0]]);
+  const double len = n.norm();
+  return len > 0 ? Eigen::Vector3d(n / len) : Eigen::Vector3d::Zero();
+}
+
+void check_quads(const QuadMesh& quads, const char* who) {
+  const int num_nodes = static_cast<int>(quads.nodes.size());
+  if (quads.params.size() != quads.nodes.size())
+    throw InputError("params-size", std::string(who) + ": " + std::to_string(quads.params.size()) +
+                                        " parameters for " + std::to_string(num_nodes) + " nodes");
+  for (size_t q = 0; q < quads.quads.size(); ++q)
+    for (int id : quads.quads[q])
+      if (id < 0 || id >= num_nodes)
+        throw InputError("bad-quad-index", std::string(who) + ": quad " + std::to_string(q) +
+                                               " refers to node " + std::to_string(id) + " of " +
+                                               std::to_string(num_nodes));
+}
+
+// Nodes on an edge that only one quad has.
+std::vector<bool> topological_boundary(const QuadMesh& quads) {
+  std::vector<std::pair<int, int>> edges;
+  edges.reserve(quads.quads.size() * 4);
+  for (const auto& q : quads.quads)
+    for (int k = 0; k < 4; ++k) edges.emplace_back(std::minmax(q[k], q[(k + 1) % 4]));
+  std::sort(edges.begin(), edges.end());
+  std::vector<bool> boundary(quads.nodes.size(), false);
+  for (size_t e = 0; e < edges.size();) {
+    size_t end = e;
+    while (end < edges.size() && edges[end] == edges[e]) ++end;
+    if (end - e == 1) boundary[edges[e].first] = boundary[edges[e].second] = true;
+    e = end;
+  }
+  return boundary;
+}
+
+struct QuadEval {
+  double energy = 0;
+  double score = 0;
+  double area_change = 0;
+  bool param_ok = true;
+};
+
+class Smoother {
+ public:
+  Smoother(QuadMesh& quads, const ParamLocator& locator, const NodeConstraints& constraints,
+           const QuadSmoothingOptions& options)
+      : q_(quads), locator_(locator), constraints_(constraints), options_(options) {
+    const size_t num_nodes = q_.nodes.size();
+    node_quads_.resize(num_nodes);
+    for (int f = 0; f < static_cast<int>(q_.quads.size()); ++f)
+      for (int id : q_.quads[f]) node_quads_[id].push_back(f);
+    area0_.resize(q_.quads.size());
+    for (size_t f = 0; f < q_.quads.size(); ++f) area0_[f] = signed_area(params_of(static_cast<int>(f)));
+    scale_.resize(num_nodes, 0.0);
+    for (size_t n = 0; n < num_nodes; ++n) {
+      double sum = 0;
+      for (int f : node_quads_[n]) sum += std::abs(area0_[f]);
+      scale_[n] = node_quads_[n].empty() ? 0.0 : std::sqrt(sum / node_quads_[n].size());
+    }
+    start_params_ = q_.params;
+    normal_.resize(num_nodes);
+    target_ = 1.0 + options_.score_margin;
+  }
+
+  // Locates every node once: its surface normal, and whether it is where its parameter maps.
+  int check_on_surface() {
+    Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
+    for (const auto& p : locator_.mesh().positions) {
+      lo = lo.cwiseMin(p);
+      hi = hi.cwiseMax(p);
+    }
+    const double tolerance = 1e-9 * (hi - lo).norm();
+    int off = 0;
+    for (size_t n = 0; n < q_.nodes.size(); ++n) {
+      const ParamLocation where = locator_.locate(q_.params[n]);
+      normal_[n] = face_normal(locator_.mesh(), where.triangle);
+      if (where.triangle >= 0 && (locator_.surface_point(where) - q_.nodes[n]).norm() > tolerance) ++off;
+    }
+    return off;
+  }
+
+  double score_of(int f) const { return eval_current(f).score; }
+
+  std::vector<double> all_scores() const {
+    std::vector<double> s(q_.quads.size());
+    for (size_t f = 0; f < s.size(); ++f) s[f] = score_of(static_cast<int>(f));
+    return s;
+  }
+
+  double badness(const std::vector<double>& scores) const {
+    double sum = 0;
+    for (double s : scores) sum += std::max(0.0, target_ - s);
+    return sum;
+  }
+
+  double target() const { return target_; }
+
+  // Movable nodes within `ring` quad rings of the quads below target, worst neighbourhood first.
+  std::vector<int> active_nodes(const std::vector<double>& scores, int ring) const {
+    std::vector<int> depth(q_.nodes.size(), -1), frontier;
+    for (size_t f = 0; f < scores.size(); ++f)
+      if (scores[f] < target_)
+        for (int id : q_.quads[f])
+          if (depth[id] < 0) {
+            depth[id] = 0;
+            frontier.push_back(id);
+          }
+    for (int d = 1; d < ring; ++d) {
+      std::vector<int> next;
+      for (int n : frontier)
+        for (int f : node_quads_[n])
+          for (int id : q_.quads[f])
+            if (depth[id] < 0) {
+              depth[id] = d;
+              next.push_back(id);
+            }
+      frontier = std::move(next);
+    }
+    std::vector<std::pair<double, int>> keyed;
+    for (size_t n = 0; n < depth.size(); ++n) {
+      if (depth[n] < 0 || constraints_.role[n] == NodeRole::fixed) continue;
+      double worst = std::numeric_limits<double>::infinity();
+      for (int f : node_quads_[n]) worst = std::min(worst, scores[f]);
+      keyed.emplace_back(worst, static_cast<int>(n));
+    }
+    std::sort(keyed.begin(), keyed.end());
+    std::vector<int> order;
+    for (const auto& [worst, n] : keyed) order.push_back(n);
+    return order;
+  }
+
+  // Up to steps_per_node accepted descent steps; returns how many were taken.
+  int improve_node(int node) {
+    int taken = 0;
+    for (int s = 0; s < options_.steps_per_node; ++s) {
+      if (!descend(node)) break;
+      ++taken;
+    }
+    return taken;
+  }
+
+  double max_area_change() const {
+    double worst = 0;
+    for (size_t f = 0; f < q_.quads.size(); ++f)
+      if (area0_[f] != 0)
+        worst = std::max(worst, std::abs(signed_area(params_of(static_cast<int>(f))) / area0_[f] - 1.0));
+    return worst;
+  }
+
+  void movement(long& moved, double& max_shift) const {
+    moved = 0;
+    max_shift = 0;
+    for (size_t n = 0; n < q_.params.size(); ++n) {
+      const double shift = (q_.params[n] - start_params_[n]).norm();
+      moved += shift > 0;
+      max_shift = std::max(max_shift, shift);
+    }
+  }
+
+ private:
+  std::array<Eigen::Vector2d, 4> params_of(int f) const {
+    const auto& ids = q_.quads[f];
+    return {q_.params[ids[0]], q_.params[ids[1]], q_.params[ids[2]], q_.params[ids[3]]};
+  }
+
+  // Quad f with node `moved` (if >= 0) at parameter p, surface point x, surface normal n.
+  QuadEval eval_quad(int f, int moved, const Eigen::Vector2d& p, const Eigen::Vector3d& x,
+                     const Eigen::Vector3d& n) const {
+    const auto& ids = q_.quads[f];
+    std::array<Eigen::Vector3d, 4> pts;
+    std::array<Eigen::Vector2d, 4> uv;
+    Eigen::Vector3d ref = Eigen::Vector3d::Zero();
+    for (int k = 0; k < 4; ++k) {
+      const bool is_moved = ids[k] == moved;
+      pts[k] = is_moved ? x : q_.nodes[ids[k]];
+      uv[k] = is_moved ? p : q_.params[ids[k]];
+      ref += is_moved ? n : normal_[ids[k]];
+    }
+    QuadEval e;
+    const QuadShape shape = measure_quad_shape(pts);
+    e.score = gate_score(shape);
+    if (ref.norm() > 0) {
+      ref.normalize();
+    } else {
+      ref = (pts[2] - pts[0]).cross(pts[3] - pts[1]).normalized();
+    }
+
+    // Corner angles against the surface normal.
+    const double lo = kGateMinAngleDeg * target_, hi = 180.0 - kGateMinAngleDeg * target_;
+    double min_sj = std::numeric_limits<double>::infinity(), min_angle = 360, max_angle = 0;
+    for (int k = 0; k < 4; ++k) {
+      const Eigen::Vector3d next = pts[(k + 1) % 4] - pts[k], prev = pts[(k + 3) % 4] - pts[k];
+      const double ln = next.norm(), lp = prev.norm();
+      const Eigen::Vector3d c = next.cross(prev);
+      double angle = (ln > 0 && lp > 0) ? std::atan2(c.dot(ref), next.dot(prev)) * kRadToDeg : 0.0;
+      if (angle < 0) angle += 360;
+      min_sj = std::min(min_sj, (ln > 0 && lp > 0) ? c.dot(ref) / (ln * lp) : 0.0);
+      min_angle = std::min(min_angle, angle);
+      max_angle = std::max(max_angle, angle);
+      const double below = std::max(0.0, lo - angle), above = std::max(0.0, angle - hi);
+      e.energy += (below * below + above * above) / (kBandScaleDeg * kBandScaleDeg);
+      const double off_square = (angle - 90.0) / 90.0;
+      e.energy += kSquareWeight * off_square * off_square;
+    }
+    e.score = std::min(e.score, std::min({min_sj / kGateScaledJacobian, min_angle / kGateMinAngleDeg,
+                                          (180.0 - max_angle) / (180.0 - kGateMaxAngleDeg)}));
+
+    // The parameter quad: convex with its template orientation, area within the bound.
+    const double a0 = area0_[f];
+    if (a0 == 0) {  // a degenerate template cell: nothing may move it
+      e.param_ok = false;
+      return e;
+    }
+    const double ratio = signed_area(uv) / a0;
+    e.area_change = std::abs(ratio - 1.0);
+    const double bound = options_.max_area_change;
+    e.energy += kAreaWeight * (ratio - 1.0) * (ratio - 1.0) / (bound * bound);
+    e.param_ok = e.area_change <= bound;
+    for (int k = 0; k < 4 && e.param_ok; ++k)
+      e.param_ok = cross2(uv[(k + 1) % 4] - uv[k], uv[(k + 3) % 4] - uv[k]) * a0 > 0;
+    return e;
+  }
+
+  QuadEval eval_current(int f) const {
+    return eval_quad(f, -1, Eigen::Vector2d::Zero(), Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero());
+  }
+
+  struct NodeEval {
+    double energy = 0, min_score = 0;
+    bool ok = true;
+    ParamLocation where;
+    Eigen::Vector3d x = Eigen::Vector3d::Zero(), n = Eigen::Vector3d::Zero();
+  };
+
+  NodeEval eval_node(int node, const Eigen::Vector2d& p) const {
+    NodeEval out;
+    out.where = locator_.locate(p);
+    if (out.where.triangle < 0) {
+      out.ok = false;
+      out.energy = std::numeric_limits<double>::infinity();
+      return out;
+    }
+    // A free node outside the parameterisation would have no surface point of its own.
+    out.ok = out.where.inside || constraints_.role[node] != NodeRole::free;
+    out.x = locator_.surface_point(out.where);
+    out.n = face_normal(locator_.mesh(), out.where.triangle);
+    out.min_score = std::numeric_limits<double>::infinity();
+    for (int f : node_quads_[node]) {
+      const QuadEval e = eval_quad(f, node, p, out.x, out.n);
+      out.energy += e.energy;
+      out.min_score = std::min(out.min_score, e.score);
+      out.ok = out.ok && e.param_ok;
+    }
+    return out;
+  }
+
+  Eigen::Vector2d constrain(int node, const Eigen::Vector2d& p) const {
+    return constraints_.role[node] == NodeRole::boundary ? constraints_.project(node, p) : p;
+  }
+
+  bool descend(int node) {
+    const Eigen::Vector2d p = q_.params[node];
+    double energy = 0, min_score = std::numeric_limits<double>::infinity();
+    for (int f : node_quads_[node]) {
+      const QuadEval e = eval_current(f);
+      energy += e.energy;
+      min_score = std::min(min_score, e.score);
+    }
+    const double h = kGradientStep * scale_[node];
+    if (!(h > 0)) return false;
+    Eigen::Vector2d gradient;
+    for (int axis = 0; axis < 2; ++axis) {
+      Eigen::Vector2d step = Eigen::Vector2d::Zero();
+      step[axis] = h;
+      const Eigen::Vector2d plus = constrain(node, p + step), minus = constrain(node, p - step);
+      const double span = (plus - minus).norm();
+      gradient[axis] = span > 0 ? (eval_node(node, plus).energy - eval_node(node, minus).energy) / (2 * h) : 0.0;
+    }
+    if (!gradient.allFinite() || gradient.norm() == 0) return false;
+    const Eigen::Vector2d direction = -gradient.normalized();
+    const double floor_score = std::min(min_score, target_);
+    double t = kFirstStep * scale_[node];
+    for (int k = 0; k < kHalvings; ++k, t *= 0.5) {
+      const Eigen::Vector2d trial = constrain(node, p + t * direction);
+      if (trial == p) continue;
+      const NodeEval e = eval_node(node, trial);
+      if (!e.ok || !(e.energy < energy) || e.min_score < floor_score) continue;
+      q_.params[node] = trial;
+      q_.nodes[node] = e.x;
+      q_.node_triangle[node] = e.where.triangle;
+      normal_[node] = e.n;
+      return true;
+    }
+    return false;
+  }
+
+  QuadMesh& q_;
+  const ParamLocator& locator_;
+  const NodeConstraints& constraints_;
+  const QuadSmoothingOptions& options_;
+  std::vector<std::vector<int>> node_quads_;
+  std::vector<double> area0_, scale_;
+  std::vector<Eigen::Vector2d> start_params_;
+  std::vector<Eigen::Vector3d> normal_;
+  double target_ = 1.1;
+};
+
+void check_inputs(const QuadMesh& quads, const NodeConstraints& constraints,
+                  const QuadSmoothingOptions& options) {
+  check_quads(quads, "smooth_quads");
+  if (quads.node_triangle.size() != quads.nodes.size())
+    throw InputError("params-size", "smooth_quads: " + std::to_string(quads.node_triangle.size()) +
+                                        " node triangles for " + std::to_string(quads.nodes.size()) + " nodes");
+  for (size_t n = 0; n < quads.params.size(); ++n)
+    if (!quads.params[n].allFinite())
+      throw InputError("params-not-finite", "smooth_quads: node " + std::to_string(n) + " has a non-finite parameter");
+  if (constraints.role.size() != quads.nodes.size())
+    throw InputError("constraints-size", "smooth_quads: " + std::to_string(constraints.role.size()) +
+                                             " node roles for " + std::to_string(quads.nodes.size()) + " nodes");
+  if (!constraints.project && std::find(constraints.role.begin(), constraints.role.end(), NodeRole::boundary) !=
+                                  constraints.role.end())
+    throw InputError("no-projection", "smooth_quads: boundary nodes need a boundary projection");
+  if (!(options.max_area_change > 0 && options.max_area_change < 1) || !(options.score_margin >= 0) ||
+      options.max_rounds < 0 || options.max_ring < 1 || options.steps_per_node < 1 ||
+      !(options.time_limit_seconds > 0))
+    throw InputError("bad-options", "smooth_quads: need 0 < max_area_change < 1, score_margin >= 0, "
+                                    "max_rounds >= 0, max_ring >= 1, steps_per_node >= 1, time_limit_seconds > 0");
+}
+
+}  // namespace
+
+double gate_score(const QuadShape& s) {
+  return std::min({s.scaled_jacobian / kGateScaledJacobian, s.min_angle_deg / kGateMinAngleDeg,
+                   (180.0 - s.max_angle_deg) / (180.0 - kGateMaxAngleDeg)});
+}
+
+QuadGateSummary summarize_gates(const QuadMesh& quads) {
+  const QuadQuality q = measure_quad_quality(quads, 0);
+  QuadGateSummary s;
+  s.min_scaled_jacobian = q.scaled_jacobian.min;
+  s.min_angle_deg = q.min_angle_deg.min;
+  s.max_angle_deg = q.max_angle_deg.max;
+  s.non_positive_jacobian = q.non_positive_jacobian;
+  s.below_sj_0_3 = q.below_sj_0_3;
+  s.angle_outside_30_150 = q.angle_outside_30_150;
+  s.failing_any = q.failing_any_gate;
+  return s;
+}
+
+NodeConstraints rectangle_constraints(const QuadMesh& quads, const Box2& domain) {
+  check_quads(quads, "rectangle_constraints");
+  const std::vector<bool> boundary = topological_boundary(quads);
+  const double tolerance = 1e-9 * std::max(domain.width(), domain.height());
+  // Per boundary node, which coordinate its side pins (0: x, 1: y) and to what value.
+  std::vector<std::pair<int, double>> pin(quads.nodes.size(), {-1, 0.0});
+  NodeConstraints c;
+  c.role.assign(quads.nodes.size(), NodeRole::free);
+  for (size_t n = 0; n < quads.nodes.size(); ++n) {
+    if (!boundary[n]) continue;
+    const Eigen::Vector2d& p = quads.params[n];
+    const double dx = std::min(std::abs(p.x() - domain.lo.x()), std::abs(p.x() - domain.hi.x()));
+    const double dy = std::min(std::abs(p.y() - domain.lo.y()), std::abs(p.y() - domain.hi.y()));
+    if (dx <= tolerance && dy <= tolerance) {
+      c.role[n] = NodeRole::fixed;
+      continue;
+    }
+    c.role[n] = NodeRole::boundary;
+    if (dx <= dy)
+      pin[n] = {0, std::abs(p.x() - domain.lo.x()) <= std::abs(p.x() - domain.hi.x()) ? domain.lo.x() : domain.hi.x()};
+    else
+      pin[n] = {1, std::abs(p.y() - domain.lo.y()) <= std::abs(p.y() - domain.hi.y()) ? domain.lo.y() : domain.hi.y()};
+  }
+  c.project = [pin = std::move(pin), domain](int node, const Eigen::Vector2d& p) {
+    Eigen::Vector2d out = p.cwiseMax(domain.lo).cwiseMin(domain.hi);
+    const auto& [axis, value] = pin[node];
+    if (axis >= 0) out[axis] = value;
+    return out;
+  };
+  return c;
+}
+
+NodeConstraints disk_constraints(const QuadMesh& quads, const Eigen::Vector2d& centre, double radius,
+                                 const std::vector<int>& fixed_nodes) {
+  check_quads(quads, "disk_constraints");
+  if (!(radius > 0) || !std::isfinite(radius) || !centre.allFinite())
+    throw InputError("bad-domain", "disk_constraints: the disk needs a finite centre and a positive radius");
+  const std::vector<bool> boundary = topological_boundary(quads);
+  NodeConstraints c;
+  c.role.assign(quads.nodes.size(), NodeRole::free);
+  for (size_t n = 0; n < quads.nodes.size(); ++n)
+    if (boundary[n]) c.role[n] = NodeRole::boundary;
+  for (int n : fixed_nodes) {
+    if (n < 0 || n >= static_cast<int>(quads.nodes.size()))
+      throw InputError("bad-quad-index", "disk_constraints: fixed node " + std::to_string(n) + " does not exist");
+    c.role[n] = NodeRole::fixed;
+  }
+  c.project = [centre, radius](int, const Eigen::Vector2d& p) {
+    const Eigen::Vector2d d = p - centre;
+    const double len = d.norm();
+    return len > 0 ? Eigen::Vector2d(centre + d * (radius / len)) : Eigen::Vector2d(centre + Eigen::Vector2d(radius, 0));
+  };
+  return c;
+}
+
+QuadSmoothingReport smooth_quads(QuadMesh& quads, const ParamLocator& locator,
+                                 const NodeConstraints& constraints, const QuadSmoothingOptions& options) {
+  const Timer timer;
+  check_inputs(quads, constraints, options);
+  QuadSmoothingReport report;
+  report.before = summarize_gates(quads);
+  Smoother smoother(quads, locator, constraints, options);
+  report.nodes_off_surface = smoother.check_on_surface();
+
+  std::vector<double> scores = smoother.all_scores();
+  double badness = smoother.badness(scores);
+  int ring = 1;
+  for (int round = 0; round < options.max_rounds && badness > 0; ++round) {
+    if (timer.seconds() > options.time_limit_seconds) break;
+    ++report.rounds;
+    for (int node : smoother.active_nodes(scores, ring)) report.node_moves += smoother.improve_node(node);
+    scores = smoother.all_scores();
+    const double now = smoother.badness(scores);
+    // Little progress: widen the neighbourhood so the shear can spread over more cells.
+    if (now > badness * 0.99) {
+      if (ring >= options.max_ring) break;
+      ++ring;
+    }
+    badness = now;
+  }
+
+  report.after = summarize_gates(quads);
+  smoother.movement(report.nodes_moved, report.max_param_shift);
+  report.max_area_change = smoother.max_area_change();
+  report.seconds = timer.seconds();
+  return report;
+}
+
+}  // namespace otquad
