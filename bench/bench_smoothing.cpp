@@ -1,12 +1,16 @@
 // The quad-quality post-pass on one pipeline run, as one markdown table row: gate counts, min
 // scaled Jacobian, angle range and density fidelity before and after smooth_quads.
 // Usage: bench_smoothing MESH [--bump AMPLITUDE] [--quads N] [--header] [--obj OUT_PREFIX]
+//        [--rounds R] [--ring K] [--steps S] [--area MAX_DA_OVER_A]   (QuadSmoothingOptions)
 // --bump puts a Gaussian bump (sigma 10% of the bounding diagonal) on the most protruding vertex,
 // so rho goes from 1 to 1 + AMPLITUDE. --obj writes OUT_PREFIX_before.obj and _after.obj.
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <string>
+
+#include <Eigen/LU>
+#include <Eigen/SVD>
 
 #include "core/common/errors.h"
 #include "core/mesh/mesh_io.h"
@@ -31,13 +35,19 @@ int main(int argc, char** argv) {
   std::string mesh_path, obj_prefix;
   double bump = 0;
   int quads = 2000;
-  bool header = false;
+  bool header = false, diagnose = false;
+  QuadSmoothingOptions options;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--bump" && i + 1 < argc) bump = std::atof(argv[++i]);
     else if (a == "--quads" && i + 1 < argc) quads = std::atoi(argv[++i]);
     else if (a == "--obj" && i + 1 < argc) obj_prefix = argv[++i];
     else if (a == "--header") header = true;
+    else if (a == "--diagnose") diagnose = true;
+    else if (a == "--rounds" && i + 1 < argc) options.max_rounds = std::atoi(argv[++i]);
+    else if (a == "--ring" && i + 1 < argc) options.max_ring = std::atoi(argv[++i]);
+    else if (a == "--steps" && i + 1 < argc) options.steps_per_node = std::atoi(argv[++i]);
+    else if (a == "--area" && i + 1 < argc) options.max_area_change = std::atof(argv[++i]);
     else mesh_path = a;
   }
   if (header) {
@@ -65,10 +75,66 @@ int main(int argc, char** argv) {
         density_fidelity(result.quads, rho_at_nodes(result.quads, result.mesh, result.uv, result.rho));
     if (!obj_prefix.empty()) write_quad_mesh(obj_prefix + "_before.obj", result.quads);
     const NodeConstraints constraints = rectangle_constraints(result.quads, result.report.domain);
-    const QuadSmoothingReport r = smooth_quads(result.quads, locator, constraints);
+    const QuadSmoothingReport r = smooth_quads(result.quads, locator, constraints, options);
     const DensityFidelity after =
         density_fidelity(result.quads, rho_at_nodes(result.quads, result.mesh, result.uv, result.rho));
     if (!obj_prefix.empty()) write_quad_mesh(obj_prefix + "_after.obj", result.quads);
+    const QuadQuality quality = measure_quad_quality(result.quads, 5);
+    std::fprintf(stderr, "%s: inverted uv triangles before/after repair %d/%d, domain %.3f x %.3f\n", name.c_str(),
+                 result.report.inverted_before_repair, result.report.inverted_after_repair,
+                 result.report.domain.width(), result.report.domain.height());
+    for (const QuadDefect& d : quality.worst)
+      std::fprintf(stderr, "  worst quad %d: SJ %.3f angles %.1f-%.1f at param (%.3f, %.3f)\n", d.quad,
+                   d.shape.scaled_jacobian, d.shape.min_angle_deg, d.shape.max_angle_deg, d.param_centre.x(),
+                   d.param_centre.y());
+    if (diagnose) {
+      const QuadQuality all = measure_quad_quality(result.quads, static_cast<int>(result.quads.quads.size()));
+      int failing = 0, at_border = 0, at_corner = 0;
+      for (const QuadDefect& d : all.worst) {
+        if (d.fails.empty()) continue;
+        ++failing;
+        bool border = false, corner = false;
+        for (int id : result.quads.quads[d.quad]) {
+          border |= constraints.role[id] != NodeRole::free;
+          corner |= constraints.role[id] == NodeRole::fixed;
+        }
+        at_border += border;
+        at_corner += corner;
+      }
+      std::fprintf(stderr, "  failing after: %d, touching the border %d, a corner %d\n", failing, at_border, at_corner);
+    }
+    if (diagnose && !quality.worst.empty()) {
+      const int f = quality.worst[0].quad;
+      Eigen::Vector2d lo = Eigen::Vector2d::Constant(1e300), hi = -lo;
+      for (int id : result.quads.quads[f]) {
+        const auto& p = result.quads.params[id];
+        lo = lo.cwiseMin(p);
+        hi = hi.cwiseMax(p);
+        const ParamLocation w = locator.locate(p);
+        std::fprintf(stderr, "   node %d role %d param (%.4f %.4f) tri %d inside %d pos (%.4f %.4f %.4f)\n", id,
+                     int(constraints.role[id]), p.x(), p.y(), w.triangle, int(w.inside), result.quads.nodes[id].x(),
+                     result.quads.nodes[id].y(), result.quads.nodes[id].z());
+      }
+      int count = 0;
+      for (int t = 0; t < result.mesh.num_faces(); ++t) {
+        const auto& tri = result.mesh.faces[t];
+        Eigen::Vector2d c = (result.uv[tri[0]] + result.uv[tri[1]] + result.uv[tri[2]]) / 3;
+        if ((c.array() < lo.array()).any() || (c.array() > hi.array()).any()) continue;
+        ++count;
+        Eigen::Matrix<double, 3, 2> X;
+        Eigen::Matrix2d U;
+        X.col(0) = result.mesh.positions[tri[1]] - result.mesh.positions[tri[0]];
+        X.col(1) = result.mesh.positions[tri[2]] - result.mesh.positions[tri[0]];
+        U.col(0) = result.uv[tri[1]] - result.uv[tri[0]];
+        U.col(1) = result.uv[tri[2]] - result.uv[tri[0]];
+        const Eigen::Matrix<double, 3, 2> J = X * U.inverse();
+        Eigen::JacobiSVD<Eigen::Matrix<double, 3, 2>> svd(J);
+        if (count <= 40)
+          std::fprintf(stderr, "   tri %d uv-area %.2e sigma %.3f %.3f\n", t, 0.5 * U.determinant(),
+                       svd.singularValues()[0], svd.singularValues()[1]);
+      }
+      std::fprintf(stderr, "   %d triangles centred in the quad's box\n", count);
+    }
     std::printf("| %s | %.3g | %zu |", name.c_str(), result.report.rho_max, result.quads.quads.size());
     print_side(r.before, before);
     print_side(r.after, after);

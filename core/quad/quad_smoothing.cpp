@@ -19,6 +19,7 @@
 #include <cmath>
 #include <limits>
 #include <numeric>
+#include <optional>
 #include <string>
 
 #include <Eigen/Geometry>
@@ -31,15 +32,19 @@ namespace otquad {
 namespace {
 
 constexpr double kRadToDeg = 180.0 / M_PI;
-// Energy weights: the band penalty is in (10 degrees)^2 per corner, the squareness term is
-// weaker so it never outweighs a gate, the area term is 1 at the hard bound.
+// Energy weights: the band penalty is in (10 degrees)^2 per corner; the squareness term is much
+// weaker so it never outweighs a gate; the area term is 0.1 at the hard bound. Measured on
+// lion_8k (2000 quads, uniform and 9:1 bump): area weight 1 leaves about twice as many quads
+// outside the angle gate as 0.1 (the area term then holds nodes in local minima), 0.03 is no
+// better than 0.1; squareness 0.1 against 0.01 changes little.
 constexpr double kBandScaleDeg = 10.0;
-constexpr double kSquareWeight = 0.1;
-constexpr double kAreaWeight = 1.0;
+constexpr double kSquareWeight = 0.01;
+constexpr double kAreaWeight = 0.1;
 // Finite-difference step and first line-search step, relative to a node's cell size.
 constexpr double kGradientStep = 1e-4;
 constexpr double kFirstStep = 0.25;
-constexpr int kHalvings = 12;
+// Bound on the faces a pull-back walk visits (it stays within two cells of the node anyway).
+constexpr size_t kMaxWalkFaces = 4000;
 
 double cross2(const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() * b.y() - a.y() * b.x(); }
 
@@ -47,6 +52,44 @@ double signed_area(const std::array<Eigen::Vector2d, 4>& u) {
   double a = 0;
   for (int k = 0; k < 4; ++k) a += cross2(u[k], u[(k + 1) % 4]);
   return 0.5 * a;
+}
+
+// Closest point of triangle (a, b, c) to p (Ericson, Real-Time Collision Detection 5.1.5), as
+// barycentrics; returns the squared distance.
+double closest_on_triangle_3d(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& c,
+                              const Eigen::Vector3d& p, std::array<double, 3>& l) {
+  const Eigen::Vector3d ab = b - a, ac = c - a, ap = p - a;
+  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
+  auto done = [&](double u, double v, double w) {
+    l = {u, v, w};
+    return (u * a + v * b + w * c - p).squaredNorm();
+  };
+  if (d1 <= 0 && d2 <= 0) return done(1, 0, 0);
+  const Eigen::Vector3d bp = p - b;
+  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
+  if (d3 >= 0 && d4 <= d3) return done(0, 1, 0);
+  const double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0 && d1 >= 0 && d3 <= 0) {
+    const double v = d1 / (d1 - d3);
+    return done(1 - v, v, 0);
+  }
+  const Eigen::Vector3d cp = p - c;
+  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
+  if (d6 >= 0 && d5 <= d6) return done(0, 0, 1);
+  const double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0 && d2 >= 0 && d6 <= 0) {
+    const double w = d2 / (d2 - d6);
+    return done(1 - w, 0, w);
+  }
+  const double va = d3 * d6 - d5 * d4;
+  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) {
+    const double w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+    return done(0, 1 - w, w);
+  }
+  const double sum = va + vb + vc;
+  if (!(std::abs(sum) > 0)) return done(1, 0, 0);  // degenerate triangle: its first corner
+  const double v = vb / sum, w = vc / sum;
+  return done(1 - v - w, v, w);
 }
 
 Eigen::Vector3d face_normal(const TriMesh& mesh, int f) {
@@ -89,7 +132,10 @@ std::vector<bool> topological_boundary(const QuadMesh& quads) {
 
 struct QuadEval {
   double energy = 0;
-  double score = 0;
+  double score = 0;          // min of the two below
+  double newell_score = 0;   // gate score as reported (the quad's own Newell normal)
+  double surface_score = 0;  // gate score with angles signed by the surface normal
+  double sj = 0;             // scaled Jacobian as reported
   double area_change = 0;
   bool param_ok = true;
 };
@@ -112,6 +158,18 @@ class Smoother {
       scale_[n] = node_quads_[n].empty() ? 0.0 : std::sqrt(sum / node_quads_[n].size());
     }
     start_params_ = q_.params;
+    neighbours_.resize(num_nodes);
+    for (const auto& quad : q_.quads)
+      for (int k = 0; k < 4; ++k) {
+        const int a = quad[k], b = quad[(k + 1) % 4];
+        if (std::find(neighbours_[a].begin(), neighbours_[a].end(), b) == neighbours_[a].end()) {
+          neighbours_[a].push_back(b);
+          neighbours_[b].push_back(a);
+        }
+      }
+    vertex_faces_.resize(locator_.mesh().positions.size());
+    for (int f = 0; f < locator_.mesh().num_faces(); ++f)
+      for (int v : locator_.mesh().faces[f]) vertex_faces_[v].push_back(f);
     normal_.resize(num_nodes);
     target_ = 1.0 + options_.score_margin;
   }
@@ -233,11 +291,11 @@ class Smoother {
     QuadEval e;
     const QuadShape shape = measure_quad_shape(pts);
     e.score = gate_score(shape);
-    if (ref.norm() > 0) {
-      ref.normalize();
-    } else {
-      ref = (pts[2] - pts[0]).cross(pts[3] - pts[1]).normalized();
-    }
+    // The quad's own (Newell) normal, as the gates measure it, unless it points against the
+    // surface: then the quad is inverted and the surface normal tells.
+    const Eigen::Vector3d newell = (pts[2] - pts[0]).cross(pts[3] - pts[1]);
+    if (newell.dot(ref) > 0 || ref.norm() == 0) ref = newell;
+    if (ref.norm() > 0) ref.normalize();
 
     // Corner angles against the surface normal.
     const double lo = kGateMinAngleDeg * target_, hi = 180.0 - kGateMinAngleDeg * target_;
@@ -256,8 +314,11 @@ class Smoother {
       const double off_square = (angle - 90.0) / 90.0;
       e.energy += kSquareWeight * off_square * off_square;
     }
-    e.score = std::min(e.score, std::min({min_sj / kGateScaledJacobian, min_angle / kGateMinAngleDeg,
-                                          (180.0 - max_angle) / (180.0 - kGateMaxAngleDeg)}));
+    e.newell_score = e.score;
+    e.sj = shape.scaled_jacobian;
+    e.surface_score = std::min({min_sj / kGateScaledJacobian, min_angle / kGateMinAngleDeg,
+                                (180.0 - max_angle) / (180.0 - kGateMaxAngleDeg)});
+    e.score = std::min(e.newell_score, e.surface_score);
 
     // The parameter quad: convex with its template orientation, area within the bound.
     const double a0 = area0_[f];
@@ -280,7 +341,7 @@ class Smoother {
   }
 
   struct NodeEval {
-    double energy = 0, min_score = 0;
+    double energy = 0, min_newell = 0, min_surface = 0, min_sj = 0;
     bool ok = true;
     ParamLocation where;
     Eigen::Vector3d x = Eigen::Vector3d::Zero(), n = Eigen::Vector3d::Zero();
@@ -298,11 +359,13 @@ class Smoother {
     out.ok = out.where.inside || constraints_.role[node] != NodeRole::free;
     out.x = locator_.surface_point(out.where);
     out.n = face_normal(locator_.mesh(), out.where.triangle);
-    out.min_score = std::numeric_limits<double>::infinity();
+    out.min_newell = out.min_surface = out.min_sj = std::numeric_limits<double>::infinity();
     for (int f : node_quads_[node]) {
       const QuadEval e = eval_quad(f, node, p, out.x, out.n);
       out.energy += e.energy;
-      out.min_score = std::min(out.min_score, e.score);
+      out.min_newell = std::min(out.min_newell, e.newell_score);
+      out.min_surface = std::min(out.min_surface, e.surface_score);
+      out.min_sj = std::min(out.min_sj, e.sj);
       out.ok = out.ok && e.param_ok;
     }
     return out;
@@ -312,40 +375,114 @@ class Smoother {
     return constraints_.role[node] == NodeRole::boundary ? constraints_.project(node, p) : p;
   }
 
+  // Where the node would sit if the surface quads around it were ideal: the mean of its
+  // edge neighbours on the surface (boundary nodes: of their boundary neighbours), pulled back to
+  // the parameter point of the nearby surface closest to it.
+  std::optional<Eigen::Vector2d> relaxed_param(int node) const {
+    Eigen::Vector3d target = Eigen::Vector3d::Zero();
+    int count = 0;
+    const bool on_boundary = constraints_.role[node] != NodeRole::free;
+    for (int m : neighbours_[node]) {
+      if (on_boundary && constraints_.role[m] == NodeRole::free) continue;
+      target += q_.nodes[m];
+      ++count;
+    }
+    if (count == 0) return std::nullopt;
+    target /= count;
+    return param_closest_to(target, node);
+  }
+
+  // The parameter point, within two cells of the node, whose surface point is closest to target:
+  // a walk over the faces around the node's triangle.
+  std::optional<Eigen::Vector2d> param_closest_to(const Eigen::Vector3d& target, int node) const {
+    const int start = q_.node_triangle[node];
+    const TriMesh& mesh = locator_.mesh();
+    if (start < 0 || start >= mesh.num_faces()) return std::nullopt;
+    const auto& uv = locator_.uv();
+    const Eigen::Vector2d p = q_.params[node];
+    const double radius2 = 4.0 * scale_[node] * scale_[node];
+    std::vector<int> queue{start};
+    std::vector<int>& seen = seen_scratch_;
+    seen.clear();
+    seen.push_back(start);
+    double best = std::numeric_limits<double>::infinity();
+    Eigen::Vector2d best_param = p;
+    for (size_t k = 0; k < queue.size() && queue.size() < kMaxWalkFaces; ++k) {
+      const auto& face = mesh.faces[queue[k]];
+      std::array<double, 3> l;
+      const double d = closest_on_triangle_3d(mesh.positions[face[0]], mesh.positions[face[1]],
+                                              mesh.positions[face[2]], target, l);
+      if (d < best) {
+        best = d;
+        best_param = l[0] * uv[face[0]] + l[1] * uv[face[1]] + l[2] * uv[face[2]];
+      }
+      for (int v : face)
+        for (int g : vertex_faces_[v]) {
+          if (std::find(seen.begin(), seen.end(), g) != seen.end()) continue;
+          seen.push_back(g);
+          const auto& gf = mesh.faces[g];
+          if (((uv[gf[0]] + uv[gf[1]] + uv[gf[2]]) / 3.0 - p).squaredNorm() <= radius2) queue.push_back(g);
+        }
+    }
+    return best_param;
+  }
+
+  // One accepted move, the lowest-energy among: steps towards the relaxed position, a
+  // descent line search, and a pattern of fixed steps (the map is piecewise linear on a fine
+  // triangulation, so the energy is rough at the cell scale and a gradient alone stalls on kinks).
   bool descend(int node) {
     const Eigen::Vector2d p = q_.params[node];
-    double energy = 0, min_score = std::numeric_limits<double>::infinity();
+    double energy = 0, min_newell = std::numeric_limits<double>::infinity(), min_surface = min_newell,
+           min_sj = min_newell;
     for (int f : node_quads_[node]) {
       const QuadEval e = eval_current(f);
       energy += e.energy;
-      min_score = std::min(min_score, e.score);
+      min_newell = std::min(min_newell, e.newell_score);
+      min_surface = std::min(min_surface, e.surface_score);
+      min_sj = std::min(min_sj, e.sj);
     }
-    const double h = kGradientStep * scale_[node];
-    if (!(h > 0)) return false;
+    const double cell = scale_[node];
+    if (!(cell > 0)) return false;
+    std::vector<Eigen::Vector2d> trials;
+    if (const auto relaxed = relaxed_param(node))
+      for (double t = 1.0; t > 0.1; t *= 0.5) trials.push_back(p + t * (*relaxed - p));
+    const double h = kGradientStep * cell;
     Eigen::Vector2d gradient;
     for (int axis = 0; axis < 2; ++axis) {
       Eigen::Vector2d step = Eigen::Vector2d::Zero();
       step[axis] = h;
       const Eigen::Vector2d plus = constrain(node, p + step), minus = constrain(node, p - step);
-      const double span = (plus - minus).norm();
-      gradient[axis] = span > 0 ? (eval_node(node, plus).energy - eval_node(node, minus).energy) / (2 * h) : 0.0;
+      gradient[axis] = plus != minus ? (eval_node(node, plus).energy - eval_node(node, minus).energy) / (2 * h) : 0.0;
     }
-    if (!gradient.allFinite() || gradient.norm() == 0) return false;
-    const Eigen::Vector2d direction = -gradient.normalized();
-    const double floor_score = std::min(min_score, target_);
-    double t = kFirstStep * scale_[node];
-    for (int k = 0; k < kHalvings; ++k, t *= 0.5) {
-      const Eigen::Vector2d trial = constrain(node, p + t * direction);
+    if (gradient.allFinite() && gradient.norm() > 0)
+      for (double t = kFirstStep * cell; t > kFirstStep * cell / 64; t *= 0.5) trials.push_back(p - t * gradient.normalized());
+    for (double r = kFirstStep * cell; r > kFirstStep * cell / 16; r *= 0.5)
+      for (int k = 0; k < 8; ++k)
+        trials.push_back(p + r * Eigen::Vector2d(std::cos(k * M_PI / 4), std::sin(k * M_PI / 4)));
+
+    // Neither measure of the worst incident quad may get worse (unless it stays above target).
+    const double floor_newell = std::min(min_newell, target_), floor_surface = std::min(min_surface, target_);
+    const double floor_sj = std::min(min_sj, kGateScaledJacobian * target_);
+    std::optional<NodeEval> best;
+    Eigen::Vector2d best_param = p;
+    for (const Eigen::Vector2d& raw : trials) {
+      const Eigen::Vector2d trial = constrain(node, raw);
       if (trial == p) continue;
-      const NodeEval e = eval_node(node, trial);
-      if (!e.ok || !(e.energy < energy) || e.min_score < floor_score) continue;
-      q_.params[node] = trial;
-      q_.nodes[node] = e.x;
-      q_.node_triangle[node] = e.where.triangle;
-      normal_[node] = e.n;
-      return true;
+      NodeEval e = eval_node(node, trial);
+      if (!e.ok || !(e.energy < energy) || e.min_newell < floor_newell || e.min_surface < floor_surface ||
+          e.min_sj < floor_sj)
+        continue;
+      if (!best || e.energy < best->energy) {
+        best = std::move(e);
+        best_param = trial;
+      }
     }
-    return false;
+    if (!best) return false;
+    q_.params[node] = best_param;
+    q_.nodes[node] = best->x;
+    q_.node_triangle[node] = best->where.triangle;
+    normal_[node] = best->n;
+    return true;
   }
 
   QuadMesh& q_;
@@ -356,6 +493,9 @@ class Smoother {
   std::vector<double> area0_, scale_;
   std::vector<Eigen::Vector2d> start_params_;
   std::vector<Eigen::Vector3d> normal_;
+  std::vector<std::vector<int>> neighbours_;    // edge neighbours per node
+  std::vector<std::vector<int>> vertex_faces_;  // of the input mesh
+  mutable std::vector<int> seen_scratch_;
   double target_ = 1.1;
 };
 

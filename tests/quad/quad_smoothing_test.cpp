@@ -81,7 +81,7 @@ void check_on_surface(const QuadMesh& q, const ParamLocator& locator, const Node
 }  // namespace
 
 TEST_CASE("smooth_quads: repairs the quads a swirl folds, keeping parameter areas within the bound") {
-  const SwirlCase s = make_swirl({0.5, 0.5}, 2.0, 0.12);
+  const SwirlCase s = make_swirl({0.5, 0.5}, 2.5, 0.12);
   const ParamLocator locator(s.mesh, s.uv);
   QuadMesh q = grid_quads(locator, 16);
   const QuadMesh start = q;
