@@ -106,6 +106,28 @@ json to_json(const QuadQuality& q) {
           {"worst", std::move(worst)}};
 }
 
+json to_json(const QuadGateSummary& g) {
+  return {{"min_scaled_jacobian", g.min_scaled_jacobian},
+          {"min_angle_deg", g.min_angle_deg},
+          {"max_angle_deg", g.max_angle_deg},
+          {"non_positive_jacobian", g.non_positive_jacobian},
+          {"below_sj_0_3", g.below_sj_0_3},
+          {"angle_outside_30_150", g.angle_outside_30_150},
+          {"failing_any", g.failing_any}};
+}
+
+json to_json(const QuadSmoothingReport& r) {
+  return {{"before", to_json(r.before)},
+          {"after", to_json(r.after)},
+          {"rounds", r.rounds},
+          {"nodes_moved", r.nodes_moved},
+          {"node_moves", r.node_moves},
+          {"max_area_change", r.max_area_change},
+          {"max_param_shift", r.max_param_shift},
+          {"nodes_off_surface", r.nodes_off_surface},
+          {"seconds", r.seconds}};
+}
+
 json to_json(const PipelineReport& r) {
   const auto& t = r.seconds;
   return {

@@ -167,6 +167,7 @@ class Smoother {
           neighbours_[b].push_back(a);
         }
       }
+    face_stamp_.assign(locator_.mesh().faces.size(), 0);
     vertex_faces_.resize(locator_.mesh().positions.size());
     for (int f = 0; f < locator_.mesh().num_faces(); ++f)
       for (int v : locator_.mesh().faces[f]) vertex_faces_[v].push_back(f);
@@ -402,9 +403,12 @@ class Smoother {
     const Eigen::Vector2d p = q_.params[node];
     const double radius2 = 4.0 * scale_[node] * scale_[node];
     std::vector<int> queue{start};
-    std::vector<int>& seen = seen_scratch_;
-    seen.clear();
-    seen.push_back(start);
+    // A visit stamp per face instead of a set: one walk per node visit, thousands per pass.
+    if (++stamp_ == 0) {
+      std::fill(face_stamp_.begin(), face_stamp_.end(), 0u);
+      stamp_ = 1;
+    }
+    face_stamp_[start] = stamp_;
     double best = std::numeric_limits<double>::infinity();
     Eigen::Vector2d best_param = p;
     for (size_t k = 0; k < queue.size() && queue.size() < kMaxWalkFaces; ++k) {
@@ -418,8 +422,8 @@ class Smoother {
       }
       for (int v : face)
         for (int g : vertex_faces_[v]) {
-          if (std::find(seen.begin(), seen.end(), g) != seen.end()) continue;
-          seen.push_back(g);
+          if (face_stamp_[g] == stamp_) continue;
+          face_stamp_[g] = stamp_;
           const auto& gf = mesh.faces[g];
           if (((uv[gf[0]] + uv[gf[1]] + uv[gf[2]]) / 3.0 - p).squaredNorm() <= radius2) queue.push_back(g);
         }
@@ -495,7 +499,8 @@ class Smoother {
   std::vector<Eigen::Vector3d> normal_;
   std::vector<std::vector<int>> neighbours_;    // edge neighbours per node
   std::vector<std::vector<int>> vertex_faces_;  // of the input mesh
-  mutable std::vector<int> seen_scratch_;
+  mutable std::vector<unsigned> face_stamp_;
+  mutable unsigned stamp_ = 0;
   double target_ = 1.1;
 };
 

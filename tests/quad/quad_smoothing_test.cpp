@@ -1,8 +1,11 @@
+#include <algorithm>
 #include <cmath>
 
 #include <doctest/doctest.h>
 
 #include "core/common/errors.h"
+#include "core/quad/ogrid.h"
+#include "core/quad/ogrid_pullback.h"
 #include "core/quad/param_locator.h"
 #include "core/quad/quad_smoothing.h"
 #include "tests/support/procedural_meshes.h"
@@ -208,4 +211,47 @@ TEST_CASE("smooth_quads: bad input is refused with a specific error") {
   nan.params[5].x() = std::nan("");
   CHECK(code_of(nan, c) == "params-not-finite");
   CHECK(code_of(q, c) == "none");
+}
+
+TEST_CASE("smooth_quads: the O-grid layout on a disk, boundary nodes sliding on the circle") {
+  TriMesh mesh = testing::disk_mesh(40);
+  std::vector<Eigen::Vector2d> uv;
+  std::vector<std::pair<double, int>> rim;
+  const Eigen::Vector2d centre(0.3, 0.2);
+  for (int v = 0; v < mesh.num_vertices(); ++v) {
+    Eigen::Vector3d& p = mesh.positions[v];
+    const Eigen::Vector2d u(p.x(), p.y());
+    uv.push_back(u);
+    if (std::abs(u.norm() - 1) < 1e-9) rim.emplace_back(std::atan2(u.y(), u.x()), v);
+    const Eigen::Vector2d d = u - centre;
+    const double t = 2.5 * std::exp(-d.squaredNorm() / (0.15 * 0.15));
+    p = Eigen::Vector3d(centre.x() + std::cos(t) * d.x() - std::sin(t) * d.y(),
+                        centre.y() + std::sin(t) * d.x() + std::cos(t) * d.y(), 0);
+  }
+  std::sort(rim.begin(), rim.end());
+  std::vector<int> boundary;
+  for (const auto& [angle, v] : rim) boundary.push_back(v);
+  const auto [n, m] = ogrid_resolution(600);
+  QuadMesh q = pull_back_ogrid(mesh, uv, boundary, make_ogrid(n, m));
+  const QuadMesh start = q;
+  const ParamLocator locator(mesh, uv);
+  const NodeConstraints c = disk_constraints(q);
+  const QuadGateSummary before = summarize_gates(q);
+  REQUIRE(before.non_positive_jacobian > 0);
+  QuadSmoothingOptions options;
+  const QuadSmoothingReport r = smooth_quads(q, locator, c, options);
+  MESSAGE("O-grid " << n << " x " << m << ": folded " << before.non_positive_jacobian << " -> "
+                    << r.after.non_positive_jacobian << ", failing " << before.failing_any << " -> " << r.after.failing_any
+                    << ", min SJ " << before.min_scaled_jacobian << " -> " << r.after.min_scaled_jacobian);
+  CHECK(r.after.non_positive_jacobian == 0);
+  CHECK(r.after.failing_any < before.failing_any);
+  CHECK(r.max_area_change <= options.max_area_change + 1e-12);
+  int moved = 0;
+  for (size_t k = 0; k < q.nodes.size(); ++k) {
+    if (c.role[k] == NodeRole::boundary) CHECK(q.params[k].norm() == doctest::Approx(1.0).epsilon(1e-12));
+    if (q.params[k] == start.params[k]) continue;
+    ++moved;
+    CHECK((locator.surface_point(locator.locate(q.params[k])) - q.nodes[k]).norm() < 1e-12);
+  }
+  CHECK(moved == r.nodes_moved);
 }
