@@ -290,35 +290,22 @@ class Smoother {
       ref += is_moved ? n : normal_[ids[k]];
     }
     QuadEval e;
-    const QuadShape shape = measure_quad_shape(pts);
-    e.score = gate_score(shape);
-    // The quad's own (Newell) normal, as the gates measure it, unless it points against the
-    // surface: then the quad is inverted and the surface normal tells.
-    const Eigen::Vector3d newell = (pts[2] - pts[0]).cross(pts[3] - pts[1]);
-    if (newell.dot(ref) > 0 || ref.norm() == 0) ref = newell;
-    if (ref.norm() > 0) ref.normalize();
-
-    // Corner angles against the surface normal.
-    const double lo = kGateMinAngleDeg * target_, hi = 180.0 - kGateMinAngleDeg * target_;
-    double min_sj = std::numeric_limits<double>::infinity(), min_angle = 360, max_angle = 0;
-    for (int k = 0; k < 4; ++k) {
-      const Eigen::Vector3d next = pts[(k + 1) % 4] - pts[k], prev = pts[(k + 3) % 4] - pts[k];
-      const double ln = next.norm(), lp = prev.norm();
-      const Eigen::Vector3d c = next.cross(prev);
-      double angle = (ln > 0 && lp > 0) ? std::atan2(c.dot(ref), next.dot(prev)) * kRadToDeg : 0.0;
-      if (angle < 0) angle += 360;
-      min_sj = std::min(min_sj, (ln > 0 && lp > 0) ? c.dot(ref) / (ln * lp) : 0.0);
-      min_angle = std::min(min_angle, angle);
-      max_angle = std::max(max_angle, angle);
-      const double below = std::max(0.0, lo - angle), above = std::max(0.0, angle - hi);
-      e.energy += (below * below + above * above) / (kBandScaleDeg * kBandScaleDeg);
-      const double off_square = (angle - 90.0) / 90.0;
-      e.energy += kSquareWeight * off_square * off_square;
+    // Angles against the quad's own (Newell) normal, as the gates measure them, unless that
+    // points against the surface: then the quad is inverted and the surface normal tells.
+    Eigen::Vector3d newell = (pts[2] - pts[0]).cross(pts[3] - pts[1]);
+    const bool inverted = ref.norm() > 0 && newell.dot(ref) <= 0;
+    if (newell.norm() > 0) newell.normalize();
+    const CornerMeasures own = corner_measures(pts, newell);
+    e.sj = own.min_sj;
+    e.newell_score = own.score();
+    if (inverted) {
+      const CornerMeasures surface = corner_measures(pts, ref.normalized());
+      e.surface_score = surface.score();
+      e.energy = surface.energy;
+    } else {
+      e.surface_score = e.newell_score;
+      e.energy = own.energy;
     }
-    e.newell_score = e.score;
-    e.sj = shape.scaled_jacobian;
-    e.surface_score = std::min({min_sj / kGateScaledJacobian, min_angle / kGateMinAngleDeg,
-                                (180.0 - max_angle) / (180.0 - kGateMaxAngleDeg)});
     e.score = std::min(e.newell_score, e.surface_score);
 
     // The parameter quad: convex with its template orientation, area within the bound.
@@ -335,6 +322,36 @@ class Smoother {
     for (int k = 0; k < 4 && e.param_ok; ++k)
       e.param_ok = cross2(uv[(k + 1) % 4] - uv[k], uv[(k + 3) % 4] - uv[k]) * a0 > 0;
     return e;
+  }
+
+  struct CornerMeasures {
+    double min_sj = std::numeric_limits<double>::infinity(), min_angle = 360, max_angle = 0, energy = 0;
+    double score() const {
+      return std::min({min_sj / kGateScaledJacobian, min_angle / kGateMinAngleDeg,
+                       (180.0 - max_angle) / (180.0 - kGateMaxAngleDeg)});
+    }
+  };
+
+  // measure_quad_shape's scaled Jacobian and signed angles against `normal`, and the band and
+  // squareness energy of the angles (one atan2 per corner: it dominates the pass's time).
+  CornerMeasures corner_measures(const std::array<Eigen::Vector3d, 4>& pts, const Eigen::Vector3d& normal) const {
+    const double lo = kGateMinAngleDeg * target_, hi = 180.0 - kGateMinAngleDeg * target_;
+    CornerMeasures m;
+    for (int k = 0; k < 4; ++k) {
+      const Eigen::Vector3d next = pts[(k + 1) % 4] - pts[k], prev = pts[(k + 3) % 4] - pts[k];
+      const double ln = next.norm(), lp = prev.norm();
+      const Eigen::Vector3d c = next.cross(prev);
+      double angle = (ln > 0 && lp > 0) ? std::atan2(c.dot(normal), next.dot(prev)) * kRadToDeg : 0.0;
+      if (angle < 0) angle += 360;
+      m.min_sj = std::min(m.min_sj, (ln > 0 && lp > 0) ? c.dot(normal) / (ln * lp) : 0.0);
+      m.min_angle = std::min(m.min_angle, angle);
+      m.max_angle = std::max(m.max_angle, angle);
+      const double below = std::max(0.0, lo - angle), above = std::max(0.0, angle - hi);
+      m.energy += (below * below + above * above) / (kBandScaleDeg * kBandScaleDeg);
+      const double off_square = (angle - 90.0) / 90.0;
+      m.energy += kSquareWeight * off_square * off_square;
+    }
+    return m;
   }
 
   QuadEval eval_current(int f) const {
@@ -460,6 +477,7 @@ class Smoother {
     }
     if (gradient.allFinite() && gradient.norm() > 0)
       for (double t = kFirstStep * cell; t > kFirstStep * cell / 64; t *= 0.5) trials.push_back(p - t * gradient.normalized());
+    // Four radii: two (a factor 4 apart) leave about 20 % more quads failing on lion_8k.
     for (double r = kFirstStep * cell; r > kFirstStep * cell / 16; r *= 0.5)
       for (int k = 0; k < 8; ++k)
         trials.push_back(p + r * Eigen::Vector2d(std::cos(k * M_PI / 4), std::sin(k * M_PI / 4)));

@@ -69,7 +69,8 @@ struct QuadSmoothingReport {
   double max_area_change = 0;    // max over quads of |parameter area / template area - 1|
   double max_param_shift = 0;    // largest node displacement in the parameter domain
   int nodes_off_surface = 0;     // nodes not on the PL image of their parameter at the start
-                                 // (beyond 1e-9 x the mesh's bounding-box diagonal); re-mapped
+                                 // (beyond 1e-9 x the mesh's bounding-box diagonal), e.g. the
+                                 // O-grid's rim nodes interpolated along the boundary by angle
   double seconds = 0;
 };
 
@@ -81,14 +82,18 @@ double gate_score(const QuadShape& shape);
 QuadGateSummary summarize_gates(const QuadMesh& quads);
 
 // Improves the worst quads of `quads` in place, worst first: each round takes the quads below
-// the target score, and moves the movable nodes near them, one at a time, by a few steps of
-// descent on an energy of their incident quads (corner angles outside the gates, squareness,
-// parameter-area change), accepting a step only when (a) the parameter quads stay convex with
+// the target score, and moves the movable nodes near them, one at a time, a few steps each on an
+// energy of their incident quads (corner angles outside the gates, a weak squareness term,
+// parameter-area change). A step is the best of a few candidates (towards the parameter point
+// whose surface point is the mean of the node's neighbours, along the energy's descent
+// direction, a fixed pattern of short steps), accepted only when (a) the parameter quads stay convex with
 // the same orientation and within max_area_change of their template area, (b) free nodes stay
 // inside the parameterisation, (c) no incident quad ends worse than the worst incident quad was
 // before, unless it stays safely inside the gates. Moved nodes get nodes[n] = the surface point
-// of params[n] and node_triangle[n] its triangle; unmoved nodes keep theirs (except nodes found
-// off the surface at the start, which are re-mapped). Deterministic.
+// of params[n] and node_triangle[n] its triangle; unmoved nodes keep theirs. Deterministic (but
+// the time limit can end it early). Quads at fixed nodes whose surface corner is outside the
+// angle gate cannot be repaired; nor can wide sheared regions in general: moves are local and
+// area bounded, so a wide shear the OT map leaves can only be reduced (bench/bench_smoothing.cpp).
 // Throws InputError: "params-size" (params or node_triangle not one per node), "params-not-finite",
 // "constraints-size" (role not one per node), "no-projection" (boundary nodes but no projection),
 // "bad-quad-index", "bad-options".

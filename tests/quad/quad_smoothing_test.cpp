@@ -115,11 +115,27 @@ TEST_CASE("smooth_quads: repairs the quads a swirl folds, keeping parameter area
   check_on_surface(q, locator, c);
   for (size_t n = 0; n < q.nodes.size(); ++n)
     if (c.role[n] == NodeRole::fixed) CHECK(q.params[n] == start.params[n]);
-  // Local: nodes far from the swirl do not move.
+  // Local: only nodes a few rings from a quad below target move (the set of such quads may grow
+  // while the pass runs, hence twice max_ring).
+  std::vector<std::array<int, 2>> below;
+  for (size_t f = 0; f < start.quads.size(); ++f) {
+    const auto& ids = start.quads[f];
+    if (gate_score(measure_quad_shape({start.nodes[ids[0]], start.nodes[ids[1]], start.nodes[ids[2]],
+                                       start.nodes[ids[3]]})) < 1 + options.score_margin)
+      below.push_back({static_cast<int>(f) % 16, static_cast<int>(f) / 16});
+  }
+  REQUIRE(!below.empty());
   int far_moved = 0;
-  for (size_t n = 0; n < q.nodes.size(); ++n)
-    if ((start.params[n] - Eigen::Vector2d(0.5, 0.5)).norm() > 0.45 && q.params[n] != start.params[n]) ++far_moved;
+  for (int n = 0; n < static_cast<int>(q.nodes.size()); ++n) {
+    if (q.params[n] == start.params[n]) continue;
+    const int i = n % 17, j = n / 17;
+    int nearest = 1 << 20;
+    for (const auto& [bi, bj] : below)
+      nearest = std::min(nearest, std::max(std::max(bi - i, i - bi - 1), std::max(bj - j, j - bj - 1)));
+    far_moved += nearest > 2 * options.max_ring;
+  }
   CHECK(far_moved == 0);
+  CHECK(r.nodes_moved < static_cast<long>(q.nodes.size()) / 2);
 }
 
 TEST_CASE("smooth_quads: boundary nodes slide along their side and corners stay fixed") {
