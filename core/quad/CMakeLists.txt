@@ -5,5 +5,6 @@ otquad_stage(otquad_quad
   ogrid.cpp
   ogrid_pullback.cpp
   param_locator.cpp
+  quad_smoothing.cpp
 )
 target_link_libraries(otquad_quad PUBLIC otquad_mesh PRIVATE TBB::tbb)

@@ -10,3 +10,7 @@ target_link_libraries(test_ogrid_pullback PRIVATE otquad_quad otquad_conformal)
 add_executable(test_ogrid_shared ogrid_shared_test.cpp ogrid_pullback_checks.cpp)
 target_link_libraries(test_ogrid_shared PRIVATE otquad_test_support otquad_quad otquad_conformal otquad_flags)
 doctest_discover_tests(test_ogrid_shared PROPERTIES TIMEOUT 1800 LABELS slow)
+
+# The quality report's gates and worst quads, and the parameter-domain smoothing pass.
+otquad_test(test_quad_smoothing quad_quality_report_test.cpp quad_smoothing_test.cpp)
+target_link_libraries(test_quad_smoothing PRIVATE otquad_quad)
