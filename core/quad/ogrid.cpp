@@ -18,8 +18,9 @@
 //     Restricting ring nodes to their spokes, as before, made the per-ring system square and
 //     near-singular (the alternating mode t_j = (-1)^j barely changes the areas) and it failed on
 //     coarse templates; sliding nodes along the rings controls exactly that mode, so J J^T is well
-//     conditioned (4 Gauss-Newton steps to 1e-9 measured up to n = 182). One cell's equation is dropped:
-//     the sum of all areas is the fixed boundary polygon's, so the equations are dependent.
+//     conditioned (4 Gauss-Newton steps to 1e-9 measured up to n = 182). One cell's equation is
+//     dropped: the sum of all areas is the fixed boundary polygon's, so the equations are
+//     dependent. Only a quarter of the nodes and cells enter, by the rotation symmetry.
 #include "core/quad/ogrid.h"
 
 #include <algorithm>
@@ -126,12 +127,41 @@ std::vector<std::vector<double>> initial_rings(int n, int m, const Spokes& sp) {
   return t;
 }
 
-// Residuals area_c / a - 1 of every cell but the last (see 4. above).
-void area_residuals(const std::vector<Eigen::Vector2d>& x, const std::vector<std::array<int, 4>>& quads, double a,
-                    Eigen::VectorXd& r) {
-  r.resize(static_cast<Eigen::Index>(quads.size()) - 1);
+// The template's 90-degree rotation symmetry: node v is R^turns[v] (R the rotation by +90
+// degrees) of its orbit's representative rep[v]; only representative nodes are unknowns and only
+// representative cells (one per orbit) are equations, a quarter of the full system (the
+// factorisation dominates the cost and grows faster than linearly).
+struct Symmetry {
+  std::vector<int> rep, turns;  // per node
+  std::vector<int> cells;       // one cell per orbit, ascending
+};
+
+Eigen::Vector2d rotate(Eigen::Vector2d p, int turns) {
+  for (int t = 0; t < (turns % 4 + 4) % 4; ++t) p = Eigen::Vector2d(-p.y(), p.x());
+  return p;
+}
+
+template <class Rotate>
+void orbits(int count, Rotate&& rot, std::vector<int>& rep, std::vector<int>* turns) {
+  rep.resize(count);
+  if (turns) turns->resize(count);
+  for (int v = 0; v < count; ++v) {
+    int best = v;
+    for (int u = rot(v); u != v; u = rot(u)) best = std::min(best, u);
+    rep[v] = best;
+    if (!turns) continue;
+    int t = 0;
+    for (int u = best; u != v; u = rot(u)) ++t;
+    (*turns)[v] = t;
+  }
+}
+
+// Residuals area_c / a - 1 of the representative cells but the last (see 4. above).
+void area_residuals(const std::vector<Eigen::Vector2d>& x, const std::vector<std::array<int, 4>>& quads,
+                    const Symmetry& sym, double a, Eigen::VectorXd& r) {
+  r.resize(static_cast<Eigen::Index>(sym.cells.size()) - 1);
   for (Eigen::Index c = 0; c < r.size(); ++c) {
-    const auto& q = quads[c];
+    const auto& q = quads[sym.cells[c]];
     r[c] = quad_area(x[q[0]], x[q[1]], x[q[2]], x[q[3]]) / a - 1.0;
   }
 }
@@ -142,14 +172,16 @@ bool all_positive(const std::vector<Eigen::Vector2d>& x, const std::vector<std::
   return true;
 }
 
-// Minimum-norm Gauss-Newton onto equal areas; nodes with var[v] < 0 stay put. Returns the final
-// max |area / a - 1| over all cells.
+// Minimum-norm Gauss-Newton onto equal areas over the representative nodes (var[rep] >= 0; the
+// others stay put), every node kept the rotation of its representative. Returns the final max
+// |area / a - 1| over all cells.
 double project_equal_area(std::vector<Eigen::Vector2d>& x, const std::vector<std::array<int, 4>>& quads,
-                          const std::vector<int>& var, int num_vars, double a) {
+                          const Symmetry& sym, const std::vector<int>& var, int num_vars, double a) {
   using Sparse = Eigen::SparseMatrix<double>;
-  const Eigen::Index rows = static_cast<Eigen::Index>(quads.size()) - 1;
+  const Eigen::Index rows = static_cast<Eigen::Index>(sym.cells.size()) - 1;
+  for (size_t v = 0; v < x.size(); ++v) x[v] = rotate(x[sym.rep[v]], sym.turns[v]);  // exactly symmetric
   Eigen::VectorXd r, r_trial;
-  area_residuals(x, quads, a, r);
+  area_residuals(x, quads, sym, a, r);
   Eigen::SimplicialLDLT<Sparse> ldlt;
   Sparse jac;
   // The factorisation dominates (over half the time), so a factor is reused while it still cuts
@@ -162,13 +194,16 @@ double project_equal_area(std::vector<Eigen::Vector2d>& x, const std::vector<std
       std::vector<Eigen::Triplet<double>> entries;
       entries.reserve(8 * rows);
       for (Eigen::Index c = 0; c < rows; ++c) {
-        const auto& q = quads[c];
+        const auto& q = quads[sym.cells[c]];
         for (int k = 0; k < 4; ++k) {
-          const int v = var[q[k]];
+          const int v = var[sym.rep[q[k]]];
           if (v < 0) continue;
           const Eigen::Vector2d &next = x[q[(k + 1) % 4]], &prev = x[q[(k + 3) % 4]];
-          entries.emplace_back(c, 2 * v, 0.5 * (next.y() - prev.y()) / a);
-          entries.emplace_back(c, 2 * v + 1, 0.5 * (prev.x() - next.x()) / a);
+          // d area / d x_v, pulled back to the representative: x_v = R^t x_rep.
+          const Eigen::Vector2d grad = rotate({0.5 * (next.y() - prev.y()) / a, 0.5 * (prev.x() - next.x()) / a},
+                                              -sym.turns[q[k]]);
+          entries.emplace_back(c, 2 * v, grad.x());
+          entries.emplace_back(c, 2 * v + 1, grad.y());
         }
       }
       jac.resize(rows, 2 * num_vars);
@@ -183,10 +218,12 @@ double project_equal_area(std::vector<Eigen::Vector2d>& x, const std::vector<std
     bool accepted = false;
     for (double alpha = 1.0; alpha > 1e-4 && !accepted; alpha *= 0.5) {
       std::vector<Eigen::Vector2d> y = x;
-      for (size_t v = 0; v < x.size(); ++v)
-        if (var[v] >= 0) y[v] += alpha * step.segment<2>(2 * var[v]);
+      for (size_t v = 0; v < x.size(); ++v) {
+        const int u = var[sym.rep[v]];
+        if (u >= 0) y[v] = rotate(x[sym.rep[v]] + alpha * step.segment<2>(2 * u), sym.turns[v]);
+      }
       if (!all_positive(y, quads)) continue;
-      area_residuals(y, quads, a, r_trial);
+      area_residuals(y, quads, sym, a, r_trial);
       if (r_trial.squaredNorm() < r.squaredNorm()) x = std::move(y), r = r_trial, accepted = true;
     }
     if (!accepted && refactor) break;  // even a fresh Jacobian's step fails
@@ -271,12 +308,32 @@ OGridTemplate make_ogrid(int n, int m, const OGridOptions& options) {
   for (size_t p = 0; p < g.boundary_nodes.size(); ++p)
     total += 0.5 * cross2(g.nodes[g.boundary_nodes[p]], g.nodes[g.boundary_nodes[(p + 1) % g.boundary_nodes.size()]]);
   g.cell_area = total / double(g.quads.size());
-  std::vector<int> var(g.nodes.size(), 0);
-  for (int v : g.boundary_nodes) var[v] = -1;
+  // Rotation by +90 degrees: central node (i, j) -> (n - j, i), ring node (k, p) -> (k, p + n);
+  // central cell (i, j) -> (n - 1 - j, i), ring cell (k, p) -> (k, p + n).
+  auto rot_node = [&](int v) {
+    if (v < ring_base) return (v % row) * row + (n - v / row);
+    const int k = (v - ring_base) / around, p = (v - ring_base) % around;
+    return ring_base + k * around + (p + n) % around;
+  };
+  auto rot_cell = [&](int c) {
+    if (c < n * n) return (c % n) * n + (n - 1 - c / n);
+    const int k = (c - n * n) / around, p = (c - n * n) % around;
+    return n * n + k * around + (p + n) % around;
+  };
+  Symmetry sym;
+  orbits(static_cast<int>(g.nodes.size()), rot_node, sym.rep, &sym.turns);
+  std::vector<int> cell_rep;
+  orbits(static_cast<int>(g.quads.size()), rot_cell, cell_rep, nullptr);
+  for (int c = 0; c < static_cast<int>(g.quads.size()); ++c)
+    if (cell_rep[c] == c) sym.cells.push_back(c);
+  // Unknowns: representatives off the circle and not the centre node (its own rotation).
+  std::vector<int> var(g.nodes.size(), -1);
+  std::vector<char> fixed(g.nodes.size(), 0);
+  for (int v : g.boundary_nodes) fixed[v] = 1;
   int num_vars = 0;
-  for (int& v : var)
-    if (v == 0) v = num_vars++;
-  const double worst = project_equal_area(g.nodes, g.quads, var, num_vars, g.cell_area);
+  for (int v = 0; v < static_cast<int>(g.nodes.size()); ++v)
+    if (sym.rep[v] == v && !fixed[v] && rot_node(v) != v) var[v] = num_vars++;
+  const double worst = project_equal_area(g.nodes, g.quads, sym, var, num_vars, g.cell_area);
   if (!(worst < kMaxAreaRatio - 1) || !all_positive(g.nodes, g.quads))
     throw SolverError("ogrid", "make_ogrid: the area equalisation failed for n = " + std::to_string(n) + ", m = " +
                                    std::to_string(m) + " (worst cell area off by " + std::to_string(100 * worst) +

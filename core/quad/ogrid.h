@@ -38,8 +38,9 @@ struct OGridOptions {
 // corners to lie inside the circle (m >= 0.15 n), InputError("bad-ogrid-options") for a bulge
 // outside [0, 0.3]; SolverError("ogrid") when the area equalisation does not
 // reach cell areas within 1 % or leaves a cell inverted (not seen: areas match to 1e-9 for every
-// n tested, 1..182). Cost: a few sparse factorisations, measured on a loaded 2-core machine at
-// 0.08 s for 4k cells, 0.25 s for 12k, 1.1 s for 40k and 3.8 s for 100k.
+// n tested, 1..182). Cost: a few sparse factorisations of a quarter-size system (the rotation
+// symmetry), measured on the shared 2-core machine under load average 12-14: 0.3 s for 12k cells,
+// 0.6-1.9 s for 40k, 2.0-3.3 s for 100k (the full system took 20-25 s for 100k there).
 OGridTemplate make_ogrid(int n, int m, const OGridOptions& options = {});
 
 // Polygon areas of the template's quads (same order as quads).

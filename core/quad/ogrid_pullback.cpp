@@ -25,9 +25,7 @@ constexpr double kTwoPi = 2.0 * std::numbers::pi;
 
 double angle_of(const Eigen::Vector2d& p) { return std::atan2(p.y(), p.x()); }
 
-void check_template(const OGridTemplate& grid, double radius) {
-  if (!(radius > 0) || !std::isfinite(radius))
-    throw InputError("bad-radius", "pull_back_ogrid: radius must be positive and finite, got " + std::to_string(radius));
+void check_template(const OGridTemplate& grid) {
   const int nn = static_cast<int>(grid.nodes.size());
   if (grid.quads.empty() || grid.boundary_nodes.size() < 3)
     throw InputError("bad-template", "pull_back_ogrid: the template has no quads or fewer than 3 boundary nodes");
@@ -98,7 +96,9 @@ BoundaryAngles check_boundary(const std::vector<Eigen::Vector2d>& uv, const std:
 QuadMesh pull_back_ogrid(const TriMesh& mesh, const std::vector<Eigen::Vector2d>& uv, const std::vector<int>& boundary,
                          const OGridTemplate& grid, double radius, PullbackStats* stats) {
   const Timer timer;
-  check_template(grid, radius);
+  if (!(radius > 0) || !std::isfinite(radius))
+    throw InputError("bad-radius", "pull_back_ogrid: radius must be positive and finite, got " + std::to_string(radius));
+  check_template(grid);
   const ParamLocator locator(mesh, uv);
   const BoundaryAngles ring = check_boundary(uv, boundary, radius);
   const int nb = static_cast<int>(boundary.size());

@@ -156,13 +156,22 @@ TEST_CASE("make_ogrid: structure, equal cell areas, quality, straight square aga
 }
 
 TEST_CASE("make_ogrid: coarse and unusual resolutions") {
-  for (auto [n, m] : {std::array<int, 2>{1, 1}, {2, 2}, {3, 1}, {8, 4}, {13, 6}, {24, 6}, {6, 20}}) {
+  for (auto [n, m] : {std::array<int, 2>{1, 1}, {1, 40}, {2, 2}, {3, 1}, {8, 4}, {13, 6}, {24, 6}, {6, 20}, {40, 6}}) {
     CAPTURE(n);
     CAPTURE(m);
     const OGridTemplate g = make_ogrid(n, m);
     check_structure(g);
     const TemplateStats t = measure(g);
     CHECK(t.area_ratio < 1.000001);
+    // The square's rotation symmetry: every node rotated by 90 degrees is a node.
+    double worst = 0;
+    for (const auto& p : g.nodes) {
+      const Eigen::Vector2d r(-p.y(), p.x());
+      double nearest = 1e300;
+      for (const auto& q : g.nodes) nearest = std::min(nearest, (q - r).norm());
+      worst = std::max(worst, nearest);
+    }
+    CHECK(worst < 1e-14);
   }
 }
 
