@@ -39,8 +39,8 @@ struct OGridOptions {
 // outside [0, 0.3]; SolverError("ogrid") when the area equalisation does not
 // reach cell areas within 1 % or leaves a cell inverted (not seen: areas match to 1e-9 for every
 // n tested, 1..182). Cost: a few sparse factorisations of a quarter-size system (the rotation
-// symmetry), measured on the shared 2-core machine under load average 12-14: 0.3 s for 12k cells,
-// 0.6-1.9 s for 40k, 2.0-3.3 s for 100k (the full system took 20-25 s for 100k there).
+// symmetry); bench_quad measured 15 ms for 20k cells and 0.18 s for 100k (load average 5-9 on
+// the shared 2-core machine; 2-3 s for 100k under load 14, where the full system took 20-25 s).
 OGridTemplate make_ogrid(int n, int m, const OGridOptions& options = {});
 
 // Polygon areas of the template's quads (same order as quads).
