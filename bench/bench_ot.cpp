@@ -3,8 +3,8 @@
 // density (uniform masses, and a Gaussian mass bump) and for problem files given on the command
 // line. Each case runs in a forked child so its peak RSS is its own.
 //
-//   bench_ot [--sizes 5000,20000,...] [--tolerances 1e-3,1e-6] [--bump-ratio R] [--multilevel]
-//            [PROBLEM.txt...]
+//   bench_ot [--sizes 5000,20000,...] [--tolerances 1e-3,1e-6] [--bump-ratio R]
+//            [--single-level|--multilevel] [--no-frozen-factor] [PROBLEM.txt...]
 //   bench_ot --write N RATIO OUT.txt     (write a random problem file and exit)
 // Without problem files it runs the pipeline's problems in ../problems next to the source tree
 // (e.g. /work/problems for /work/wt-ot) when that folder exists. The machine may be shared:
@@ -62,7 +62,12 @@ std::vector<double> parse_list(const std::string& text) {
   return values;
 }
 
-void run_case(const std::string& name, const std::function<OtProblem()>& make, double tolerance, bool multilevel) {
+struct Variant {
+  bool multilevel = OtOptions{}.multilevel;
+  bool frozen_factor = OtOptions{}.frozen_factor;
+};
+
+void run_case(const std::string& name, const std::function<OtProblem()>& make, double tolerance, Variant variant) {
   std::fflush(stdout);
   const pid_t child = fork();
   if (child < 0) {
@@ -74,7 +79,8 @@ void run_case(const std::string& name, const std::function<OtProblem()>& make, d
     OtOptions options;
     options.tolerance = tolerance;
     options.max_iterations = 200;
-    options.multilevel = multilevel;
+    options.multilevel = variant.multilevel;
+    options.frozen_factor = variant.frozen_factor;
     std::string status = "ok";
     OtResult r;
     try {
@@ -90,23 +96,29 @@ void run_case(const std::string& name, const std::function<OtProblem()>& make, d
       for (double m : problem.masses) lo = std::min(lo, m), hi = std::max(hi, m);
       return hi / lo;
     }();
-    const int evals = std::max(r.evaluations, 1);
-    const int factorisations = std::max(static_cast<int>(r.trace.size()), 1);
     const double cpu = usage.ru_utime.tv_sec + usage.ru_stime.tv_sec + 1e-6 * (usage.ru_utime.tv_usec + usage.ru_stime.tv_usec);
     double load[1] = {0};
     if (getloadavg(load, 1) != 1) load[0] = -1;
-    std::printf("| %s | %zu | %.1e | %.0e | %s | %zu | %d | %d | %d | %.3f | %.3f | %.1f | %.1f | %.1f | %.1f | %.0f |\n",
-                name.c_str(), problem.points.size(), masses_ratio, tolerance, status.c_str(), r.trace.size(),
-                r.evaluations, r.triangulation_rebuilds, r.analyses, r.seconds, cpu, load[0],
-                1e3 * r.triangulation_seconds / evals, 1e3 * r.integration_seconds / evals,
-                1e3 * r.factorization_seconds / factorisations, usage.ru_maxrss / 1024.0);
+    // Newton iterations of the finest level; "levels" the points per level, coarsest first.
+    std::string levels;
+    int coarse_iterations = 0;
+    for (std::size_t l = 0; l < r.levels.size(); ++l) {
+      levels += (l ? "/" : "") + std::to_string(r.levels[l].points);
+      if (l + 1 < r.levels.size()) coarse_iterations += r.levels[l].iterations;
+    }
+    const double factor_only = r.factorization_seconds - r.analysis_seconds - r.solve_seconds;
+    std::printf("| %s | %zu | %.1e | %.0e | %s | %s | %zu (+%d) | %d | %d | %d | %d (%d its) | %.3f | %.3f | %.1f | %.3f | %.3f | %.3f | %.3f | %.3f | %.0f |\n",
+                name.c_str(), problem.points.size(), masses_ratio, tolerance, status.c_str(), levels.c_str(),
+                r.trace.size(), coarse_iterations, r.evaluations, r.analyses, r.factorizations, r.pcg_solves,
+                r.pcg_iterations, r.seconds, cpu, load[0], r.triangulation_seconds, r.integration_seconds,
+                r.analysis_seconds, factor_only, r.solve_seconds, usage.ru_maxrss / 1024.0);
     std::fflush(stdout);
     std::_Exit(0);
   }
   int wstatus = 0;
   waitpid(child, &wstatus, 0);
   if (!WIFEXITED(wstatus) || WEXITSTATUS(wstatus) != 0)
-    std::printf("| %s | | | %.0e | crashed | | | | | | | | | | | |\n", name.c_str(), tolerance);
+    std::printf("| %s | | | %.0e | crashed | | | | | | | | | | | | | | | |\n", name.c_str(), tolerance);
 }
 
 }  // namespace
@@ -116,7 +128,7 @@ int main(int argc, char** argv) {
   std::vector<double> tolerances = {1e-3, 1e-6};
   double bump_ratio = 1e4;
   std::vector<std::string> files;
-  bool multilevel = false;
+  Variant variant;
   for (int k = 1; k < argc; ++k) {
     const std::string a = argv[k];
     if (a == "--sizes" && k + 1 < argc) {
@@ -125,13 +137,17 @@ int main(int argc, char** argv) {
       tolerances = parse_list(argv[++k]);
     } else if (a == "--bump-ratio" && k + 1 < argc) {
       bump_ratio = std::stod(argv[++k]);
+    } else if (a == "--single-level") {
+      variant.multilevel = false;
     } else if (a == "--multilevel") {
-      multilevel = true;
+      variant.multilevel = true;
+    } else if (a == "--no-frozen-factor") {
+      variant.frozen_factor = false;
     } else if (a == "--write" && k + 3 < argc) {
       write_ot_problem(random_problem(std::atoi(argv[k + 1]), std::stod(argv[k + 2]), 1), argv[k + 3]);
       return 0;
     } else if (!a.empty() && a[0] == '-') {
-      std::fprintf(stderr, "usage: bench_ot [--sizes N,N,..] [--tolerances T,T] [--bump-ratio R] [--multilevel] [PROBLEM.txt...]\n");
+      std::fprintf(stderr, "usage: bench_ot [--sizes N,N,..] [--tolerances T,T] [--bump-ratio R] [--single-level|--multilevel] [--no-frozen-factor] [PROBLEM.txt...]\n");
       return 1;
     } else {
       files.push_back(a);
@@ -145,15 +161,16 @@ int main(int argc, char** argv) {
         if (entry.path().extension() == ".txt") files.push_back(entry.path().lexically_normal().string());
     std::sort(files.begin(), files.end());
   }
-  std::printf("| case | n | mass ratio | tolerance | status | Newton its | evaluations | RT rebuilds | analyses | wall s | "
-              "process CPU s | load avg | RT ms/eval | clip ms/eval | Cholesky ms/it | peak RSS MB |\n");
-  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  std::printf("| case | n | mass ratio | tolerance | status | levels | Newton its (+coarse) | evaluations | analyses | "
+              "factorisations | PCG solves | wall s | process CPU s | load avg | triangulation s | integration s | "
+              "analysis s | factorisation s | solves+PCG s | peak RSS MB |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   for (const std::string& file : files)
-    for (double tol : tolerances) run_case(file, [&] { return read_ot_problem(file); }, tol, multilevel);
+    for (double tol : tolerances) run_case(file, [&] { return read_ot_problem(file); }, tol, variant);
   for (double ratio : {1.0, bump_ratio})
     for (double n : sizes)
       for (double tol : tolerances)
         run_case(ratio == 1.0 ? "random, uniform masses" : "random, mass bump",
-                 [&] { return random_problem(static_cast<int>(n), ratio, 1); }, tol, multilevel);
+                 [&] { return random_problem(static_cast<int>(n), ratio, 1); }, tol, variant);
   return 0;
 }

@@ -3,5 +3,6 @@ otquad_stage(otquad_ot
   semi_discrete_ot.cpp
   ot_problem_io.cpp
   ot_multilevel.cpp
+  newton_system.cpp
 )
 target_link_libraries(otquad_ot PUBLIC otquad_common PRIVATE CGAL::CGAL otquad_cholmod TBB::tbb)

@@ -5,11 +5,9 @@
 #include <numeric>
 #include <string>
 
-#include <Eigen/CholmodSupport>
-#include <Eigen/SparseCore>
-
 #include "core/common/errors.h"
 #include "core/common/timer.h"
+#include "core/ot/newton_system.h"
 #include "core/ot/ot_multilevel.h"
 #include "core/ot/power_diagram_engine.h"
 
@@ -80,190 +78,6 @@ Errors measure(const std::vector<double>& areas, const std::vector<double>& nu) 
   return e;
 }
 
-// The Jacobian with the last point's row and column deleted (its weight stays fixed: the
-// energy is invariant under adding a constant to all weights), upper triangle only, in CSC.
-// CHOLMOD's symbolic analysis is kept while the graph's pattern stays inside the analysed one
-// (missing entries become explicit zeros); a new pattern is analysed as the union with the old
-// one unless that has grown too much, so re-analyses become rare once the diagram settles.
-// Ordering: AMD only. CHOLMOD's default also tries METIS on these matrices: 30% fewer flops but
-// a 3-5x slower analysis (measured at 100k). Computing one order up front and analysing the
-// permuted matrix in natural order was tried (Eigen's AMDOrdering, a geometric nested
-// dissection): both gave 6x the fill of CHOLMOD's AMD at 20k points, so it was dropped.
-// Eigen's CHOLMOD wrapper, fed straight from our CSC arrays (Eigen's analyzePattern/factorize take
-// a SparseMatrix and copied our Map into one each call), and able to re-analyse a changed pattern
-// with the fill-reducing order of the previous analysis: the Jacobian's graph changes by a few
-// flipped edges between Newton iterations, so the old AMD order stays good and the analysis skips
-// AMD (about half of its cost; callgrind, 21k points). A fresh AMD runs when the predicted fill
-// has grown by more than 20% over the last AMD analysis.
-class NewtonCholmod : public Eigen::CholmodDecomposition<Eigen::SparseMatrix<double>, Eigen::Upper> {
- public:
-  NewtonCholmod() {
-    setMode(Eigen::CholmodSupernodalLLt);
-    cholmod().nmethods = 1;
-    cholmod().method[0].ordering = CHOLMOD_AMD;
-    cholmod().postorder = 1;
-  }
-  // Upper triangle of a symmetric m x m matrix in CSC (rows sorted); the arrays must outlive use.
-  static cholmod_sparse view(int m, std::vector<int>& outer, std::vector<int>& inner, std::vector<double>& values) {
-    cholmod_sparse a{};
-    a.nrow = a.ncol = static_cast<std::size_t>(m);
-    a.nzmax = inner.size();
-    a.p = outer.data();
-    a.i = inner.data();
-    a.x = values.data();
-    a.stype = 1;
-    a.itype = CHOLMOD_INT;
-    a.xtype = CHOLMOD_REAL;
-    a.dtype = CHOLMOD_DOUBLE;
-    a.sorted = 1;
-    a.packed = 1;
-    return a;
-  }
-  void analyze(cholmod_sparse& a, bool keep_order) {
-    std::vector<int> order;
-    if (keep_order && m_cholmodFactor && m_cholmodFactor->n == a.nrow && amd_lnz_ > 0)
-      order.assign(static_cast<const int*>(m_cholmodFactor->Perm), static_cast<const int*>(m_cholmodFactor->Perm) + a.nrow);
-    if (m_cholmodFactor) cholmod_free_factor(&m_cholmodFactor, &cholmod());
-    bool fresh = order.empty();
-    if (!fresh) {
-      cholmod().method[0].ordering = CHOLMOD_GIVEN;
-      m_cholmodFactor = cholmod_analyze_p(&a, order.data(), nullptr, 0, &cholmod());
-      cholmod().method[0].ordering = CHOLMOD_AMD;
-      if (!m_cholmodFactor || cholmod().lnz > 1.2 * amd_lnz_ * static_cast<double>(a.nzmax) / amd_nnz_) {
-        if (m_cholmodFactor) cholmod_free_factor(&m_cholmodFactor, &cholmod());
-        fresh = true;
-      }
-    }
-    if (fresh) {
-      m_cholmodFactor = cholmod_analyze(&a, &cholmod());
-      amd_lnz_ = cholmod().lnz;
-      amd_nnz_ = static_cast<double>(a.nzmax);
-      ++amd_analyses_;
-    }
-    m_isInitialized = true;
-    m_info = m_cholmodFactor ? Eigen::Success : Eigen::NumericalIssue;
-    m_analysisIsOk = m_cholmodFactor != nullptr;
-    m_factorizationIsOk = false;
-  }
-  bool factorize(cholmod_sparse& a) {
-    if (!m_analysisIsOk) return false;
-    cholmod_factorize_p(&a, m_shiftOffset, nullptr, 0, m_cholmodFactor, &cholmod());
-    m_info = m_cholmodFactor->minor == m_cholmodFactor->n ? Eigen::Success : Eigen::NumericalIssue;
-    m_factorizationIsOk = true;
-    return m_info == Eigen::Success;
-  }
-  int amd_analyses() const { return amd_analyses_; }
-
- private:
-  double amd_lnz_ = 0, amd_nnz_ = 1;
-  int amd_analyses_ = 0;
-};
-
-class NewtonSystem {
- public:
-  // Solves J d = rhs with d[n-1] = 0. Returns false when the factorisation fails.
-  bool solve(const PowerEvaluation& evaluation, const std::vector<double>& rhs, std::vector<double>& d) {
-    const int n = static_cast<int>(evaluation.areas.size());
-    const int m = n - 1;
-    // This evaluation's upper-triangular pattern and values (CHOLMOD's supernodal factorisation
-    // transposes a lower-stored matrix once more than an upper-stored one).
-    outer_.assign(m + 1, 0);
-    inner_.clear();
-    values_.clear();
-    for (int i = 0; i < m; ++i) {
-      double diagonal = 0;
-      for (int k = evaluation.offsets[i]; k < evaluation.offsets[i + 1]; ++k) {
-        diagonal += evaluation.coefficients[k];
-        const int j = evaluation.neighbours[k];  // sorted ascending
-        if (j < i) {
-          inner_.push_back(j);
-          values_.push_back(-evaluation.coefficients[k]);
-        }
-      }
-      inner_.push_back(i);
-      values_.push_back(diagonal);
-      outer_[i + 1] = static_cast<int>(inner_.size());
-    }
-    if (!analysed_ || !scatter_into_analysed(m)) {
-      // Union, or restart when it has grown too much. The old order is kept only for a pattern
-      // that changed little: early (damped) iterations move the cells so far that the old AMD order
-      // gave 2-4x the fill (Alex), near the solution it stays within 10%.
-      new_entries_ = inner_.size();
-      if (analysed_) merge_with_analysed(m);
-      const bool keep_order = new_entries_ * 50 < inner_.size();
-      analysed_outer_ = outer_;
-      analysed_inner_ = inner_;
-      analysed_values_ = values_;
-      cholmod_sparse pattern = NewtonCholmod::view(m, analysed_outer_, analysed_inner_, analysed_values_);
-      solver_.analyze(pattern, keep_order);
-      analysed_ = true;
-      ++analyses_;
-    }
-    cholmod_sparse matrix = NewtonCholmod::view(m, analysed_outer_, analysed_inner_, analysed_values_);
-    if (!solver_.factorize(matrix)) return false;
-    const Eigen::VectorXd x = solver_.solve(Eigen::Map<const Eigen::VectorXd>(rhs.data(), m));
-    if (solver_.info() != Eigen::Success || !x.allFinite()) return false;
-    d.assign(n, 0.0);
-    for (int i = 0; i < m; ++i) d[i] = x[i];
-    return true;
-  }
-  int analyses() const { return analyses_; }
-
- private:
-  // Writes values_ onto the analysed pattern; false when the new pattern is not a subset.
-  bool scatter_into_analysed(int m) {
-    std::fill(analysed_values_.begin(), analysed_values_.end(), 0.0);
-    for (int p = 0; p < m; ++p) {
-      int a = analysed_outer_[p];
-      const int a_end = analysed_outer_[p + 1];
-      for (int k = outer_[p]; k < outer_[p + 1]; ++k) {
-        while (a < a_end && analysed_inner_[a] < inner_[k]) ++a;
-        if (a == a_end || analysed_inner_[a] != inner_[k]) return false;
-        analysed_values_[a] = values_[k];
-      }
-    }
-    return true;
-  }
-
-  // outer_/inner_/values_ become the union of the new and the analysed pattern (old-only
-  // entries as zeros), unless that is more than 25% larger than the new pattern.
-  void merge_with_analysed(int m) {
-    new_entries_ = 0;
-    std::vector<int> outer(m + 1, 0), inner;
-    std::vector<double> values;
-    inner.reserve(inner_.size() + inner_.size() / 4);
-    for (int p = 0; p < m; ++p) {
-      int a = analysed_outer_[p], k = outer_[p];
-      const int a_end = analysed_outer_[p + 1], k_end = outer_[p + 1];
-      while (a < a_end || k < k_end) {
-        if (k < k_end && (a == a_end || inner_[k] <= analysed_inner_[a])) {
-          if (a < a_end && analysed_inner_[a] == inner_[k])
-            ++a;
-          else
-            ++new_entries_;
-          inner.push_back(inner_[k]);
-          values.push_back(values_[k++]);
-        } else {
-          inner.push_back(analysed_inner_[a++]);
-          values.push_back(0.0);
-        }
-      }
-      outer[p + 1] = static_cast<int>(inner.size());
-    }
-    if (inner.size() * 4 > inner_.size() * 5) return;
-    outer_.swap(outer);
-    inner_.swap(inner);
-    values_.swap(values);
-  }
-
-  NewtonCholmod solver_;
-  std::vector<int> outer_, inner_, analysed_outer_, analysed_inner_;
-  std::vector<double> values_, analysed_values_;
-  std::size_t new_entries_ = 0;  // of the last merge: entries not in the analysed pattern
-  bool analysed_ = false;
-  int analyses_ = 0;
-};
-
 // Masses scaled to sum to `area`; the rounding residue goes to the largest one.
 std::vector<double> normalised(std::vector<double> nu, double area) {
   const double total = std::accumulate(nu.begin(), nu.end(), 0.0);
@@ -276,8 +90,9 @@ std::vector<double> normalised(std::vector<double> nu, double area) {
 // Damped Newton on one level's points. `start` evaluates the starting weights; `run` iterates.
 class NewtonLevel {
  public:
-  NewtonLevel(const std::vector<Eigen::Vector2d>& points, const Box2& domain, std::vector<double> nu)
-      : engine_(points, domain), nu_(std::move(nu)), n_(static_cast<int>(nu_.size())) {}
+  NewtonLevel(const std::vector<Eigen::Vector2d>& points, const Box2& domain, std::vector<double> nu,
+              bool frozen_factor)
+      : engine_(points, domain), nu_(std::move(nu)), n_(static_cast<int>(nu_.size())), system_(frozen_factor) {}
 
   // Evaluates `weights` as the start; false (and nothing kept) when a cell is empty.
   bool start(std::vector<double> weights) {
@@ -308,7 +123,17 @@ class NewtonLevel {
 
       for (int i = 0; i < n_; ++i) rhs[i] = nu_[i] - current_.areas[i];
       Timer solve_timer;
-      const bool solved = system_.solve(current_, rhs, direction);
+      // Inexact Newton (PCG with a frozen factor). Full steps: the linear model's next error need
+      // not beat error^2 (quadratic convergence) nor a quarter of the tolerance. Damped steps:
+      // |r| <= |g| / 10 keeps the direction a descent direction of the gradient norm with room for
+      // the line search's sufficient decrease. A max-norm target on damped steps (relative to the
+      // error) let PCG stop after one iteration with a poor direction: no convergence (Alex).
+      detail::NewtonSystem::Accuracy accuracy;
+      if (alpha_prev == 1.0)
+        accuracy.max_relative = std::max(0.25 * tolerance, std::min(0.1, errors_.max_rel) * errors_.max_rel);
+      else
+        accuracy.l2_relative = 0.1;
+      const bool solved = system_.solve(current_, rhs, nu_, accuracy, direction, stop);
       factor_seconds_ += solve_timer.seconds();
       if (!solved)
         throw SolverError("ot", "the Newton system could not be factorised at iteration " +
@@ -321,6 +146,7 @@ class NewtonLevel {
       int halvings = 0, empty_met = 0;
       constexpr int kMaxHalvings = 30;
       while (true) {
+        throw_if_stopped(stop);  // a trial costs an evaluation: 50 ms at 100k points
         for (int i = 0; i < n_; ++i) trial_weights[i] = weights_[i] + alpha * direction[i];
         engine_.evaluate(trial_weights, trial_, /*reject_hidden=*/true);
         ++evaluations_;
@@ -346,6 +172,10 @@ class NewtonLevel {
         }
         alpha *= 0.5;
       }
+      // An inexact (PCG) direction that did not let the damped step grow, or cost a full step,
+      // is not trusted twice: without this, damped PCG steps on a mass ratio of 2e4 stalled at
+      // tiny steps for 200 iterations.
+      if (system_.last_was_pcg() && alpha < 1.0 && alpha <= alpha_prev) system_.refactorize_next();
       alpha_prev = alpha;
       weights_.swap(trial_weights);
       std::swap(current_, trial_);
@@ -376,7 +206,13 @@ class NewtonLevel {
     result.triangulation_seconds += engine_.triangulation_seconds();
     result.integration_seconds += engine_.integration_seconds();
     result.factorization_seconds += factor_seconds_;
-    result.analyses += system_.analyses();
+    const detail::NewtonSolveStats& linear = system_.stats();
+    result.analyses += linear.analyses;
+    result.factorizations += linear.factorizations;
+    result.pcg_solves += linear.pcg_solves;
+    result.pcg_iterations += linear.pcg_iterations;
+    result.analysis_seconds += linear.analysis_seconds;
+    result.solve_seconds += linear.solve_seconds;
     result.triangulation_rebuilds += engine_.rebuilds();
     result.evaluations += evaluations_;
   }
@@ -385,7 +221,7 @@ class NewtonLevel {
   PowerDiagramEngine engine_;
   std::vector<double> nu_;
   int n_;
-  NewtonSystem system_;
+  detail::NewtonSystem system_;
   PowerEvaluation current_, trial_;
   std::vector<double> weights_;
   Errors errors_;
@@ -399,6 +235,11 @@ class NewtonLevel {
 // even the exact fine solution, restricted to the coarse points and prolonged back, leaves 6% of
 // the fine cells empty and an L1 error of 0.57, because the fine weights carry a discrete part of
 // the order of a fine cell's area that no smooth fit reproduces; t = 0.25 still leaves 5% empty.
+// Lifting each empty point's weight just above the envelope of the others at its site (rounds
+// until none is empty) was tried and made it worse: on Alex the prolonged weights are off by up
+// to 200 x h^2 near the point cloud's boundary (the transport into the domain's margin is a
+// boundary layer no fit follows), so a lifted cell is bounded by only one or two neighbours and
+// grows into a wedge that hid 85 cells per lifted point (10% empty -> 98% empty after one round).
 // Returns the blend used.
 double start_from_prolongation(NewtonLevel& level, const std::vector<double>& prolonged) {
   for (double t : {0.0, 0.25, 0.5, 1.0}) {
@@ -440,7 +281,7 @@ OtResult solve_semi_discrete_ot(const OtProblem& problem, const OtOptions& optio
     throw_if_stopped(stop);
     Timer level_timer;
     const detail::CoarseLevel& level = coarse[l - 1];
-    NewtonLevel newton(level.points, problem.domain, normalised(level.masses, domain_area));
+    NewtonLevel newton(level.points, problem.domain, normalised(level.masses, domain_area), options.frozen_factor);
     OtLevel record;
     record.points = static_cast<int>(level.points.size());
     if (prolonged.empty()) {
@@ -471,7 +312,7 @@ OtResult solve_semi_discrete_ot(const OtProblem& problem, const OtOptions& optio
   }
 
   Timer level_timer;
-  NewtonLevel newton(problem.points, problem.domain, normalised(problem.masses, domain_area));
+  NewtonLevel newton(problem.points, problem.domain, normalised(problem.masses, domain_area), options.frozen_factor);
   OtLevel record;
   record.points = n;
   if (prolonged.empty()) {

@@ -31,6 +31,9 @@ struct OtOptions {
   // start_from_prolongation in semi_discrete_ot.cpp). false: one level, Voronoi start.
   bool multilevel = false;
   int coarsest_points = 1000;
+  // Undamped Newton steps first try conjugate gradients preconditioned by the last Cholesky
+  // factor (of an earlier Jacobian) and factorise only when that converges slowly.
+  bool frozen_factor = true;
   // Coarse levels stop at max(tolerance, coarse_tolerance): more accuracy than the prolongation
   // keeps is wasted.
   double coarse_tolerance = 1e-2;
@@ -75,11 +78,16 @@ struct OtResult {
   int evaluations = 0;                        // power diagrams computed, all levels
   double seconds = 0;
   // Wall-time split of `seconds` (cumulative): regular triangulation, cell clipping and
-  // integration, Cholesky analysis + factorisation + solves.
+  // integration, Cholesky analysis + factorisation + solves (including PCG).
   double triangulation_seconds = 0;
   double integration_seconds = 0;
   double factorization_seconds = 0;
   int analyses = 0;                           // symbolic Cholesky analyses (pattern changes), all levels
+  int factorizations = 0;                     // numeric Cholesky factorisations, all levels
+  int pcg_solves = 0;                         // Newton steps solved by PCG with a frozen factor
+  int pcg_iterations = 0;                     // including those of PCG attempts that gave up
+  double analysis_seconds = 0;                // part of factorization_seconds
+  double solve_seconds = 0;                   // triangular solves and PCG: part of factorization_seconds
   int triangulation_rebuilds = 0;             // evaluations that rebuilt the triangulation (others flipped)
   // converged == false because the error stopped decreasing at the floating-point floor of the
   // cell areas (L1 error <= 1e-9 but max error still above the tolerance).

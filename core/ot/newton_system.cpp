@@ -1,0 +1,368 @@
+#include "core/ot/newton_system.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <cholmod.h>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include "core/common/progress.h"
+#include "core/common/timer.h"
+
+// OpenBLAS's thread-count controls, when CHOLMOD's BLAS is OpenBLAS (weak: absent otherwise).
+extern "C" {
+void openblas_set_num_threads(int) __attribute__((weak));
+int openblas_get_num_threads() __attribute__((weak));
+}
+
+namespace otquad::detail {
+namespace {
+
+// One BLAS thread while it lives, the previous count restored after. The supernodes of these 2D
+// Laplacians are small, so BLAS threads mostly spin and yield: on the shared 2-core machine
+// (load 9) Alex's factorisations took 8.0 s with OpenBLAS's 2 threads and 2.4 s with one; at load
+// ~1 the count made no measurable difference. OpenBLAS's count is process-wide, hence the restore.
+class SingleBlasThread {
+ public:
+  SingleBlasThread() {
+    if (openblas_set_num_threads && openblas_get_num_threads) {
+      previous_ = openblas_get_num_threads();
+      if (previous_ != 1) openblas_set_num_threads(1);
+    }
+  }
+  ~SingleBlasThread() {
+    if (previous_ > 1) openblas_set_num_threads(previous_);
+  }
+  SingleBlasThread(const SingleBlasThread&) = delete;
+  SingleBlasThread& operator=(const SingleBlasThread&) = delete;
+
+ private:
+  int previous_ = 0;
+};
+
+// Upper triangle of a symmetric m x m matrix in CSC (rows sorted); the arrays must outlive use.
+cholmod_sparse sparse_view(int m, std::vector<int>& outer, std::vector<int>& inner, std::vector<double>& values) {
+  cholmod_sparse a{};
+  a.nrow = a.ncol = static_cast<std::size_t>(m);
+  a.nzmax = inner.size();
+  a.p = outer.data();
+  a.i = inner.data();
+  a.x = values.data();
+  a.stype = 1;
+  a.itype = CHOLMOD_INT;
+  a.xtype = CHOLMOD_REAL;
+  a.dtype = CHOLMOD_DOUBLE;
+  a.sorted = 1;
+  a.packed = 1;
+  return a;
+}
+
+cholmod_dense dense_view(std::vector<double>& x, int m) {
+  cholmod_dense b{};
+  b.nrow = static_cast<std::size_t>(m);
+  b.ncol = 1;
+  b.nzmax = b.d = static_cast<std::size_t>(m);
+  b.x = x.data();
+  b.xtype = CHOLMOD_REAL;
+  b.dtype = CHOLMOD_DOUBLE;
+  return b;
+}
+
+// y = J x on the first n-1 rows, with x[n-1] taken as 0; y[n-1] = 0.
+void multiply(const PowerEvaluation& e, const std::vector<double>& x, std::vector<double>& y) {
+  const int n = static_cast<int>(e.areas.size());
+  y.resize(n);
+  tbb::parallel_for(tbb::blocked_range<int>(0, n - 1, 4096), [&](const tbb::blocked_range<int>& range) {
+    for (int i = range.begin(); i != range.end(); ++i) {
+      double sum = 0;
+      const double xi = x[i];
+      for (int k = e.offsets[i]; k < e.offsets[i + 1]; ++k) {
+        const int j = e.neighbours[k];
+        sum += e.coefficients[k] * (xi - (j == n - 1 ? 0.0 : x[j]));
+      }
+      y[i] = sum;
+    }
+  });
+  y[n - 1] = 0;
+}
+
+double dot(const std::vector<double>& a, const std::vector<double>& b) {
+  double s = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) s += a[i] * b[i];
+  return s;
+}
+
+double max_relative(const std::vector<double>& r, const std::vector<double>& nu) {
+  double worst = 0;
+  for (std::size_t i = 0; i + 1 < r.size(); ++i) worst = std::max(worst, std::abs(r[i]) / nu[i]);
+  return worst;
+}
+
+}  // namespace
+
+struct NewtonSystem::Impl {
+  explicit Impl(bool frozen) : frozen_factor(frozen) {
+    cholmod_start(&common);
+    common.supernodal = CHOLMOD_SUPERNODAL;
+    // AMD only. CHOLMOD's default also tries METIS on these matrices: 30% fewer flops but a 3-5x
+    // slower analysis (measured at 100k). Computing one order up front and analysing the
+    // permuted matrix in natural order was tried (Eigen's AMDOrdering, a geometric nested
+    // dissection): both gave 6x the fill of CHOLMOD's AMD at 20k points.
+    common.nmethods = 1;
+    common.method[0].ordering = CHOLMOD_AMD;
+    common.postorder = 1;
+  }
+  ~Impl() {
+    if (factor) cholmod_free_factor(&factor, &common);
+    if (x_dense) cholmod_free_dense(&x_dense, &common);
+    if (y_work) cholmod_free_dense(&y_work, &common);
+    if (e_work) cholmod_free_dense(&e_work, &common);
+    cholmod_finish(&common);
+  }
+
+  void assemble_upper(const PowerEvaluation& evaluation);
+  bool scatter_into_analysed(int m);
+  void merge_with_analysed(int m);
+  void analyze(bool keep_order);
+  bool factorize_current(const PowerEvaluation& evaluation);
+  // z = L^-T L^-1 r (first m entries; z[n-1] = 0).
+  void apply_factor(const std::vector<double>& r, std::vector<double>& z);
+  // PCG from d = 0; true when the residual target was met within `max_iterations`.
+  bool pcg(const PowerEvaluation& evaluation, const std::vector<double>& rhs, const std::vector<double>& nu,
+           Accuracy accuracy, int max_iterations, std::vector<double>& d, std::stop_token stop);
+
+  bool frozen_factor;
+  cholmod_common common{};
+  cholmod_factor* factor = nullptr;
+  bool factor_valid = false;   // holds a numeric factorisation of some earlier Jacobian
+  bool factor_stale = false;   // PCG with it needed many iterations: refactorise next time
+  bool last_was_pcg = false;
+  cholmod_dense *x_dense = nullptr, *y_work = nullptr, *e_work = nullptr;
+  int m = 0;
+  std::vector<int> outer, inner, analysed_outer, analysed_inner;
+  std::vector<double> values, analysed_values;
+  std::size_t new_entries = 0;  // of the last merge: entries not in the analysed pattern
+  bool analysed = false;
+  double amd_lnz = 0, amd_nnz = 1;
+  std::vector<double> r, z, p, q, b;
+  NewtonSolveStats stats;
+};
+
+// This evaluation's upper-triangular pattern and values (CHOLMOD's supernodal factorisation
+// transposes a lower-stored matrix once more than an upper-stored one).
+void NewtonSystem::Impl::assemble_upper(const PowerEvaluation& evaluation) {
+  const int n = static_cast<int>(evaluation.areas.size());
+  m = n - 1;
+  outer.assign(m + 1, 0);
+  inner.clear();
+  values.clear();
+  for (int i = 0; i < m; ++i) {
+    double diagonal = 0;
+    for (int k = evaluation.offsets[i]; k < evaluation.offsets[i + 1]; ++k) {
+      diagonal += evaluation.coefficients[k];
+      const int j = evaluation.neighbours[k];  // sorted ascending
+      if (j < i) {
+        inner.push_back(j);
+        values.push_back(-evaluation.coefficients[k]);
+      }
+    }
+    inner.push_back(i);
+    values.push_back(diagonal);
+    outer[i + 1] = static_cast<int>(inner.size());
+  }
+}
+
+// Writes `values` onto the analysed pattern; false when the new pattern is not a subset.
+bool NewtonSystem::Impl::scatter_into_analysed(int size) {
+  std::fill(analysed_values.begin(), analysed_values.end(), 0.0);
+  for (int col = 0; col < size; ++col) {
+    int a = analysed_outer[col];
+    const int a_end = analysed_outer[col + 1];
+    for (int k = outer[col]; k < outer[col + 1]; ++k) {
+      while (a < a_end && analysed_inner[a] < inner[k]) ++a;
+      if (a == a_end || analysed_inner[a] != inner[k]) return false;
+      analysed_values[a] = values[k];
+    }
+  }
+  return true;
+}
+
+// outer/inner/values become the union of the new and the analysed pattern (old-only entries as
+// zeros), unless that is more than 25% larger than the new pattern: CHOLMOD's analysis is kept
+// while the graph's pattern stays inside the analysed one, so re-analyses become rare once the
+// diagram settles.
+void NewtonSystem::Impl::merge_with_analysed(int size) {
+  new_entries = 0;
+  std::vector<int> u_outer(size + 1, 0), u_inner;
+  std::vector<double> u_values;
+  u_inner.reserve(inner.size() + inner.size() / 4);
+  u_values.reserve(inner.size() + inner.size() / 4);
+  for (int col = 0; col < size; ++col) {
+    int a = analysed_outer[col], k = outer[col];
+    const int a_end = analysed_outer[col + 1], k_end = outer[col + 1];
+    while (a < a_end || k < k_end) {
+      if (k < k_end && (a == a_end || inner[k] <= analysed_inner[a])) {
+        if (a < a_end && analysed_inner[a] == inner[k])
+          ++a;
+        else
+          ++new_entries;
+        u_inner.push_back(inner[k]);
+        u_values.push_back(values[k++]);
+      } else {
+        u_inner.push_back(analysed_inner[a++]);
+        u_values.push_back(0.0);
+      }
+    }
+    u_outer[col + 1] = static_cast<int>(u_inner.size());
+  }
+  if (u_inner.size() * 4 > inner.size() * 5) return;
+  outer.swap(u_outer);
+  inner.swap(u_inner);
+  values.swap(u_values);
+}
+
+// A changed pattern is analysed with the fill-reducing order of the previous analysis when the
+// pattern changed little (the graph changes by a few flipped edges between Newton iterations, so
+// the old AMD order stays good and the analysis skips AMD, about half of its cost); a fresh AMD
+// runs when the predicted fill has grown by more than 20% over the last AMD analysis.
+void NewtonSystem::Impl::analyze(bool keep_order) {
+  std::vector<int> order;
+  if (keep_order && factor && static_cast<int>(factor->n) == m && amd_lnz > 0)
+    order.assign(static_cast<const int*>(factor->Perm), static_cast<const int*>(factor->Perm) + m);
+  if (factor) cholmod_free_factor(&factor, &common);
+  factor_valid = false;
+  cholmod_sparse a = sparse_view(m, analysed_outer, analysed_inner, analysed_values);
+  bool fresh = order.empty();
+  if (!fresh) {
+    common.method[0].ordering = CHOLMOD_GIVEN;
+    factor = cholmod_analyze_p(&a, order.data(), nullptr, 0, &common);
+    common.method[0].ordering = CHOLMOD_AMD;
+    if (!factor || common.lnz > 1.2 * amd_lnz * static_cast<double>(a.nzmax) / amd_nnz) {
+      if (factor) cholmod_free_factor(&factor, &common);
+      fresh = true;
+    }
+  }
+  if (fresh) {
+    factor = cholmod_analyze(&a, &common);
+    amd_lnz = common.lnz;
+    amd_nnz = static_cast<double>(a.nzmax);
+    ++stats.orderings;
+  }
+  analysed = factor != nullptr;
+  ++stats.analyses;
+}
+
+bool NewtonSystem::Impl::factorize_current(const PowerEvaluation& evaluation) {
+  assemble_upper(evaluation);
+  if (!analysed || !scatter_into_analysed(m)) {
+    Timer timer;
+    // Union, or restart when it has grown too much. The old order is kept only for a pattern
+    // that changed little: early (damped) iterations move the cells so far that the old AMD order
+    // gave 2-4x the fill (Alex), near the solution it stays within 10%.
+    new_entries = inner.size();
+    if (analysed) merge_with_analysed(m);
+    const bool keep_order = new_entries * 50 < inner.size();
+    analysed_outer = outer;
+    analysed_inner = inner;
+    analysed_values = values;
+    analyze(keep_order);
+    stats.analysis_seconds += timer.seconds();
+    if (!analysed) return false;
+  }
+  Timer timer;
+  cholmod_sparse a = sparse_view(m, analysed_outer, analysed_inner, analysed_values);
+  const int ok = cholmod_factorize(&a, factor, &common);
+  stats.factorization_seconds += timer.seconds();
+  ++stats.factorizations;
+  factor_valid = ok && factor->minor == factor->n;
+  factor_stale = false;
+  return factor_valid;
+}
+
+void NewtonSystem::Impl::apply_factor(const std::vector<double>& rhs, std::vector<double>& out) {
+  b.assign(rhs.begin(), rhs.begin() + m);
+  cholmod_dense bd = dense_view(b, m);
+  cholmod_solve2(CHOLMOD_A, factor, &bd, nullptr, &x_dense, nullptr, &y_work, &e_work, &common);
+  const double* x = static_cast<const double*>(x_dense->x);
+  out.resize(m + 1);
+  std::copy(x, x + m, out.begin());
+  out[m] = 0;
+}
+
+// Preconditioned conjugate gradients on the Laplacian restricted to the first m unknowns (SPD:
+// the graph is connected), preconditioned by the frozen factor of an earlier Jacobian.
+bool NewtonSystem::Impl::pcg(const PowerEvaluation& evaluation, const std::vector<double>& rhs,
+                             const std::vector<double>& nu, Accuracy accuracy, int max_iterations,
+                             std::vector<double>& d, std::stop_token stop) {
+  const int n = m + 1;
+  d.assign(n, 0.0);
+  r = rhs;
+  r[n - 1] = 0;
+  const double l2_target = accuracy.l2_relative * std::sqrt(dot(r, r));
+  const double max_target = accuracy.max_relative > 0 ? accuracy.max_relative : HUGE_VAL;
+  apply_factor(r, z);
+  p = z;
+  double rz = dot(r, z);
+  for (int k = 1; k <= max_iterations; ++k) {
+    throw_if_stopped(stop);
+    ++stats.pcg_iterations;
+    multiply(evaluation, p, q);
+    const double pq = dot(p, q);
+    if (!(pq > 0)) return false;
+    const double alpha = rz / pq;
+    for (int i = 0; i < n; ++i) {
+      d[i] += alpha * p[i];
+      r[i] -= alpha * q[i];
+    }
+    if ((accuracy.l2_relative <= 0 || dot(r, r) <= l2_target * l2_target) && max_relative(r, nu) <= max_target) {
+      // Slow convergence means the factor no longer resembles the Jacobian: the next step
+      // factorises instead of paying for many more iterations.
+      factor_stale = k > max_iterations / 2;
+      return true;
+    }
+    apply_factor(r, z);
+    const double rz_next = dot(r, z);
+    const double beta = rz_next / rz;
+    rz = rz_next;
+    for (int i = 0; i < n; ++i) p[i] = z[i] + beta * p[i];
+  }
+  return false;
+}
+
+NewtonSystem::NewtonSystem(bool frozen_factor) : impl_(std::make_unique<Impl>(frozen_factor)) {}
+NewtonSystem::~NewtonSystem() = default;
+
+const NewtonSolveStats& NewtonSystem::stats() const { return impl_->stats; }
+bool NewtonSystem::last_was_pcg() const { return impl_->last_was_pcg; }
+void NewtonSystem::refactorize_next() { impl_->factor_stale = true; }
+
+bool NewtonSystem::solve(const PowerEvaluation& evaluation, const std::vector<double>& rhs,
+                         const std::vector<double>& nu, Accuracy accuracy, std::vector<double>& d,
+                         std::stop_token stop) {
+  Impl& s = *impl_;
+  const int n = static_cast<int>(evaluation.areas.size());
+  const SingleBlasThread single_blas_thread;
+  // A PCG iteration costs two triangular solves and a product; a factorisation at 100k points
+  // costs as much as about 25 of them, so PCG gives up well before that.
+  constexpr int kMaxPcgIterations = 16;
+  const bool wanted = accuracy.max_relative > 0 || accuracy.l2_relative > 0;
+  if (wanted && s.frozen_factor && s.factor_valid && !s.factor_stale && s.m == n - 1) {
+    Timer timer;
+    const bool ok = s.pcg(evaluation, rhs, nu, accuracy, kMaxPcgIterations, d, stop);
+    s.stats.solve_seconds += timer.seconds();
+    if (ok) {
+      ++s.stats.pcg_solves;
+      s.last_was_pcg = true;
+      return true;
+    }
+  }
+  s.last_was_pcg = false;
+  if (!s.factorize_current(evaluation)) return false;
+  Timer timer;
+  s.apply_factor(rhs, d);
+  s.stats.solve_seconds += timer.seconds();
+  return std::all_of(d.begin(), d.end(), [](double v) { return std::isfinite(v); });
+}
+
+}  // namespace otquad::detail
