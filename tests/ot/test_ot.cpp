@@ -8,6 +8,7 @@
 #include <string>
 
 #include "core/common/errors.h"
+#include "core/ot/newton_system.h"
 #include "core/ot/ot_multilevel.h"
 #include "core/ot/ot_problem_io.h"
 #include "core/ot/power_diagram.h"
@@ -383,6 +384,87 @@ TEST_CASE("solve_semi_discrete_ot: max_iterations returns unconverged") {
   const OtResult result = solve_semi_discrete_ot(problem, options);
   CHECK_FALSE(result.converged);
   CHECK(result.trace.size() == 1);
+}
+
+// max_i |(J d - rhs)_i| / nu_i over the first n-1 rows, J from the engine's full Jacobian.
+double max_relative_residual(const detail::PowerEvaluation& e, const std::vector<double>& d,
+                             const std::vector<double>& rhs, const std::vector<double>& nu) {
+  const Eigen::SparseMatrix<double> jacobian = detail::assemble_area_jacobian(e);
+  const Eigen::VectorXd jd = jacobian * Eigen::Map<const Eigen::VectorXd>(d.data(), static_cast<Eigen::Index>(d.size()));
+  double worst = 0;
+  for (std::size_t i = 0; i + 1 < d.size(); ++i) worst = std::max(worst, std::abs(jd[static_cast<Eigen::Index>(i)] - rhs[i]) / nu[i]);
+  return worst;
+}
+
+TEST_CASE("newton system: PCG with a frozen factor meets the requested accuracy, else it factorises") {
+  const auto points = random_points(2000, kDomain, 21);
+  const std::vector<double> nu(points.size(), kDomain.area() / static_cast<double>(points.size()));
+  detail::PowerDiagramEngine engine(points, kDomain);
+  detail::PowerEvaluation first, second;
+  std::vector<double> w(points.size(), 0.0);
+  engine.evaluate(w, first);
+  REQUIRE(first.empty_cells == 0);
+  // A nearby Jacobian: a mildly anisotropic weight field (|y|^2 - w stays convex, so no cell
+  // empties) flips edges and changes the coefficients.
+  for (std::size_t i = 0; i < w.size(); ++i) w[i] = 0.02 * points[i].x() * points[i].x();
+  engine.evaluate(w, second);
+  REQUIRE(second.empty_cells == 0);
+  std::vector<double> rhs(points.size());
+  for (std::size_t i = 0; i < rhs.size(); ++i) rhs[i] = nu[i] - second.areas[i];
+
+  detail::NewtonSystem system(/*frozen_factor=*/true);
+  std::vector<double> d;
+  REQUIRE(system.solve(first, rhs, nu, {}, d));  // no accuracy given: factorises
+  CHECK_FALSE(system.last_was_pcg());
+  CHECK(system.stats().factorizations == 1);
+  CHECK(max_relative_residual(first, d, rhs, nu) <= 1e-9);
+
+  detail::NewtonSystem::Accuracy accuracy;
+  accuracy.max_relative = 1e-6;
+  REQUIRE(system.solve(second, rhs, nu, accuracy, d));
+  CHECK(system.last_was_pcg());
+  CHECK(system.stats().factorizations == 1);
+  CHECK(system.stats().pcg_iterations >= 1);
+  CHECK(d.back() == 0.0);
+  CHECK(max_relative_residual(second, d, rhs, nu) <= 1e-6);
+
+  system.refactorize_next();
+  REQUIRE(system.solve(second, rhs, nu, accuracy, d));
+  CHECK_FALSE(system.last_was_pcg());
+  CHECK(system.stats().factorizations == 2);
+  CHECK(max_relative_residual(second, d, rhs, nu) <= 1e-9);
+
+  detail::NewtonSystem direct(/*frozen_factor=*/false);
+  REQUIRE(direct.solve(first, rhs, nu, {}, d));
+  REQUIRE(direct.solve(second, rhs, nu, accuracy, d));
+  CHECK_FALSE(direct.last_was_pcg());
+  CHECK(direct.stats().pcg_solves == 0);
+}
+
+TEST_CASE("solve_semi_discrete_ot: the frozen-factor PCG path gives the direct path's solution") {
+  OtProblem problem{kDomain, random_points(3000, kDomain, 22), {}};
+  problem.masses = bump_masses(problem.points, kDomain, 300.0);
+  OtOptions options;
+  options.tolerance = 1e-7;
+  options.frozen_factor = false;
+  const OtResult direct = solve_semi_discrete_ot(problem, options);
+  options.frozen_factor = true;
+  const OtResult pcg = solve_semi_discrete_ot(problem, options);
+  check_solution(problem, direct, options.tolerance);
+  check_solution(problem, pcg, options.tolerance);
+  CHECK(direct.pcg_solves == 0);
+  CHECK(direct.factorizations == static_cast<int>(direct.trace.size()));
+  CHECK(pcg.pcg_solves > 0);
+  CHECK(pcg.factorizations + pcg.pcg_solves == static_cast<int>(pcg.trace.size()));
+  CHECK(pcg.factorizations < direct.factorizations);
+  // Both fix the last weight at its start value 0, so the weights agree without a shift: the
+  // areas match to 1e-7 relative, and dA/dw ~ (cell perimeter / spacing), so the weights to about
+  // 1e-7 x (mean cell area).
+  REQUIRE(pcg.weights.size() == direct.weights.size());
+  const double mean_area = kDomain.area() / static_cast<double>(problem.points.size());
+  double worst = 0;
+  for (std::size_t i = 0; i < pcg.weights.size(); ++i) worst = std::max(worst, std::abs(pcg.weights[i] - direct.weights[i]));
+  CHECK(worst <= 1e-5 * mean_area);
 }
 
 TEST_CASE("ot problem file: round trip and parse errors") {
