@@ -125,14 +125,17 @@ class NewtonLevel {
       Timer solve_timer;
       // Inexact Newton (PCG with a frozen factor). Full steps: the linear model's next error need
       // not beat error^2 (quadratic convergence) nor a quarter of the tolerance. Damped steps:
-      // |r| <= |g| / 10 keeps the direction a descent direction of the gradient norm with room for
-      // the line search's sufficient decrease. A max-norm target on damped steps (relative to the
-      // error) let PCG stop after one iteration with a poor direction: no convergence (Alex).
+      // |r|_2 <= |g|_2 / 100 keeps the direction close to Newton's. Measured (load ~12, process
+      // CPU s, random 20k points with a 1e4 mass bump / Alex / face103k): no PCG on damped steps
+      // 4.3 / 1.0 / -, |r| <= |g| / 10 5.5 / 0.65 / 7.5 (twice the iterations on the bump: the
+      // direction's error sits in the small cells), |r| <= |g| / 100 3.4 / 0.61 / 6.8. A max-norm
+      // target relative to the error let PCG stop after one iteration with a poor direction on
+      // damped steps: no convergence on Alex.
       detail::NewtonSystem::Accuracy accuracy;
       if (alpha_prev == 1.0)
         accuracy.max_relative = std::max(0.25 * tolerance, std::min(0.1, errors_.max_rel) * errors_.max_rel);
       else
-        accuracy.l2_relative = 0.1;
+        accuracy.l2_relative = 0.01;
       const bool solved = system_.solve(current_, rhs, nu_, accuracy, direction, stop);
       factor_seconds_ += solve_timer.seconds();
       if (!solved)
