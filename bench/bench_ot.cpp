@@ -103,7 +103,8 @@ void run_case(const std::string& name, const std::function<OtProblem()>& make, d
     std::string levels;
     int coarse_iterations = 0;
     for (std::size_t l = 0; l < r.levels.size(); ++l) {
-      levels += (l ? "/" : "") + std::to_string(r.levels[l].points);
+      if (l > 0) levels += '/';
+      levels += std::to_string(r.levels[l].points);
       if (l + 1 < r.levels.size()) coarse_iterations += r.levels[l].iterations;
     }
     const double factor_only = r.factorization_seconds - r.analysis_seconds - r.solve_seconds;
