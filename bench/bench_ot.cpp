@@ -4,7 +4,7 @@
 // line. Each case runs in a forked child so its peak RSS is its own.
 //
 //   bench_ot [--sizes 5000,20000,...] [--tolerances 1e-3,1e-6] [--bump-ratio R]
-//            [--single-level|--multilevel] [--no-frozen-factor] [PROBLEM.txt...]
+//            [--series uniform|bump|both] [--single-level|--multilevel] [--no-frozen-factor] [PROBLEM.txt...]
 //   bench_ot --write N RATIO OUT.txt     (write a random problem file and exit)
 // Without problem files it runs the pipeline's problems in ../problems next to the source tree
 // (e.g. /work/problems for /work/wt-ot) when that folder exists. The machine may be shared:
@@ -130,6 +130,7 @@ int main(int argc, char** argv) {
   double bump_ratio = 1e4;
   std::vector<std::string> files;
   Variant variant;
+  std::string series = "both";  // of random problems: uniform, bump or both
   for (int k = 1; k < argc; ++k) {
     const std::string a = argv[k];
     if (a == "--sizes" && k + 1 < argc) {
@@ -138,6 +139,8 @@ int main(int argc, char** argv) {
       tolerances = parse_list(argv[++k]);
     } else if (a == "--bump-ratio" && k + 1 < argc) {
       bump_ratio = std::stod(argv[++k]);
+    } else if (a == "--series" && k + 1 < argc) {
+      series = argv[++k];
     } else if (a == "--single-level") {
       variant.multilevel = false;
     } else if (a == "--multilevel") {
@@ -148,7 +151,7 @@ int main(int argc, char** argv) {
       write_ot_problem(random_problem(std::atoi(argv[k + 1]), std::stod(argv[k + 2]), 1), argv[k + 3]);
       return 0;
     } else if (!a.empty() && a[0] == '-') {
-      std::fprintf(stderr, "usage: bench_ot [--sizes N,N,..] [--tolerances T,T] [--bump-ratio R] [--single-level|--multilevel] [--no-frozen-factor] [PROBLEM.txt...]\n");
+      std::fprintf(stderr, "usage: bench_ot [--sizes N,N,..] [--tolerances T,T] [--bump-ratio R] [--series uniform|bump|both] [--single-level|--multilevel] [--no-frozen-factor] [PROBLEM.txt...]\n");
       return 1;
     } else {
       files.push_back(a);
@@ -168,7 +171,10 @@ int main(int argc, char** argv) {
   std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   for (const std::string& file : files)
     for (double tol : tolerances) run_case(file, [&] { return read_ot_problem(file); }, tol, variant);
-  for (double ratio : {1.0, bump_ratio})
+  std::vector<double> ratios = {1.0, bump_ratio};
+  if (series == "uniform") ratios = {1.0};
+  if (series == "bump") ratios = {bump_ratio};
+  for (double ratio : ratios)
     for (double n : sizes)
       for (double tol : tolerances)
         run_case(ratio == 1.0 ? "random, uniform masses" : "random, mass bump",
