@@ -144,7 +144,10 @@ class NewtonLevel {
                                     std::to_string(errors_.max_rel) + ")");
 
       // Damped Newton (KMT 2019, Algorithm 1): start from twice the last accepted step, halve
-      // until every cell stays above eps0 and the gradient norm decreases enough.
+      // until every cell stays above eps0 and the gradient norm decreases enough. Starting every
+      // line search from 1 was tried: on face103k 14 instead of 16 iterations but 3-6 rejected
+      // trials per damped iteration (the admissible step really only doubles per iteration), on
+      // Alex and random 5k no fewer iterations; a net loss.
       double alpha = std::min(1.0, 2.0 * alpha_prev);
       int halvings = 0, empty_met = 0;
       constexpr int kMaxHalvings = 30;
