@@ -148,7 +148,7 @@ json to_json(const QuadSmoothingReport& r) {
 
 json to_json(const PipelineReport& r) {
   const auto& t = r.seconds;
-  return {
+  json out = {
       {"input", {{"vertices", r.input_vertices}, {"faces", r.input_faces}}},
       {"seconds",
        {{"load", t.load}, {"check", t.check}, {"conformal", t.conformal}, {"density", t.density},
@@ -171,6 +171,8 @@ json to_json(const PipelineReport& r) {
        {{"slope", r.density_fidelity.slope}, {"intercept", r.density_fidelity.intercept},
         {"r_squared", r.density_fidelity.r_squared}, {"quads", r.density_fidelity.quads}}},
   };
+  if (r.smoothing) out["quads"]["smoothing"] = to_json(*r.smoothing);
+  return out;
 }
 
 json to_json(const PipelineTrace& trace) {

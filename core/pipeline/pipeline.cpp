@@ -14,6 +14,8 @@
 #include "core/pipeline/layout_choice.h"
 #include "core/quad/ogrid.h"
 #include "core/quad/ogrid_pullback.h"
+#include "core/quad/param_locator.h"
+#include "core/quad/quad_smoothing.h"
 
 namespace otquad {
 namespace {
@@ -146,6 +148,7 @@ struct LayoutStages {
   std::vector<char> on_boundary;
   std::function<void(std::vector<Eigen::Vector2d>&)> snap_boundary;
   std::function<QuadMesh(const std::vector<Eigen::Vector2d>&, PullbackStats*)> pull_back;
+  std::function<NodeConstraints(const QuadMesh&)> smoothing_constraints;
 };
 
 void throw_unless_converged(const OtResult& ot, const PipelineSpec& spec, double final_error) {
@@ -156,6 +159,10 @@ void throw_unless_converged(const OtResult& ot, const PipelineSpec& spec, double
       << "); raise solver.max_iterations or smooth the density";
   throw SolverError("ot", msg.str());
 }
+
+// Wall-time budget of the quality post-pass; measured 0.04-15 s on the shared scans at 2000-4000
+// quads under load (bench_smoothing), so a bad scan cannot hold a worker for long.
+constexpr double kSmoothingSeconds = 20;
 
 // OT, vertex placement, boundary snapping, untangling, pull-back and the report's measures.
 void transport_and_pull_back(const LayoutStages& stages, const PipelineSpec& spec, const ProgressSink& progress,
@@ -207,6 +214,14 @@ void transport_and_pull_back(const LayoutStages& stages, const PipelineSpec& spe
                                    " triangles stay inverted after moving vertices to their cell centroids "
                                    "and untangling; the grid cannot be pulled back");
   result.quads = stages.pull_back(uv, &report.pullback);
+  if (spec.quads.smoothing) {
+    throw_if_stopped(stop);
+    report_progress(progress, {"smoothing", 0, 0});
+    const ParamLocator locator(mesh, uv);
+    QuadSmoothingOptions options;
+    options.time_limit_seconds = kSmoothingSeconds;
+    report.smoothing = smooth_quads(result.quads, locator, stages.smoothing_constraints(result.quads), options);
+  }
   report.seconds.quads = quad_timer.seconds();
 
   report.area_fidelity.after_ot = area_log_ratio(mesh, uv, stages.rho);
@@ -260,6 +275,9 @@ void run_ogrid_layout(const PolygonSoup& soup, const TriMesh& mesh, const std::v
   };
   stages.pull_back = [&](const std::vector<Eigen::Vector2d>& uv, PullbackStats* stats) {
     return pull_back_ogrid(map.mesh, uv, map.boundary, grid, radius, stats);
+  };
+  stages.smoothing_constraints = [&](const QuadMesh& quads) {
+    return disk_constraints(quads, Eigen::Vector2d::Zero(), radius);
   };
   transport_and_pull_back(stages, spec, progress, stop, snapshots, result);
   result.boundary = map.boundary;
@@ -315,6 +333,7 @@ PipelineResult run_pipeline(const PolygonSoup& soup, const PipelineSpec& spec,
   stages.pull_back = [&, nx = nx, ny = ny](const std::vector<Eigen::Vector2d>& uv, PullbackStats* stats) {
     return pull_back_grid(map.mesh, uv, domain, map.sides, nx, ny, stats);
   };
+  stages.smoothing_constraints = [&](const QuadMesh& quads) { return rectangle_constraints(quads, domain); };
   transport_and_pull_back(stages, spec, progress, stop, snapshots, result);
   report.seconds.total = total.seconds();
   return result;

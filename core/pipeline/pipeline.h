@@ -17,12 +17,16 @@
 #include "core/ot/semi_discrete_ot.h"
 #include "core/quad/ogrid.h"
 #include "core/quad/quad_mesh.h"
+#include "core/quad/quad_smoothing.h"
 
 namespace otquad {
 
 struct QuadTarget {
   int target_count = 4000;                      // used when resolution is empty
   std::optional<std::array<int, 2>> resolution; // [nx, ny]
+  // The quality post-pass (core/quad/quad_smoothing.h): nodes moved in the parameter domain to
+  // repair folded and badly shaped quads, each quad's parameter area kept within 25%.
+  bool smoothing = true;
 };
 
 // Where each vertex goes in the parameter domain once OT has converged. The paper moves vertices
@@ -81,6 +85,7 @@ struct PipelineReport {
   int ogrid_n = 0, ogrid_m = 0;    // layout ogrid: central block n x n, ring blocks n x m
   int num_quads = 0, num_nodes = 0;
   PullbackStats pullback;
+  std::optional<QuadSmoothingReport> smoothing;  // when the post-pass ran
   QuadQuality quality;
   DensityFidelity density_fidelity;
 };

@@ -32,6 +32,9 @@ TEST_CASE("parse_spec: layout names map to the pipeline's layouts; the O-grid re
   CHECK(has_error_at(codec::parse_spec(std::string(R"({"layout": "ogrid", "corners": [1, 2, 3, 4]})")), "/corners"));
   CHECK(has_error_at(codec::parse_spec(std::string(R"({"layout": "ogrid", "quads": {"resolution": [4, 4]}})")),
                      "/quads/resolution"));
+  CHECK(codec::parse_spec(std::string(R"({})")).spec->quads.smoothing);
+  CHECK_FALSE(codec::parse_spec(std::string(R"({"quads": {"smoothing": false}})")).spec->quads.smoothing);
+  CHECK(has_error_at(codec::parse_spec(std::string(R"({"quads": {"smoothing": 1}})")), "/quads/smoothing"));
   // With auto, corners simply pin the rectangle.
   CHECK(codec::parse_spec(std::string(R"({"layout": "auto", "corners": [1, 2, 3, 4]})")).spec.has_value());
 }

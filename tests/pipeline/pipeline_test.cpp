@@ -47,7 +47,8 @@ TEST_CASE("pipeline: O-grid layout on the bundled sample, uniform and with a 4:1
     CHECK(r.report.ot_final_max_rel_error <= spec.solver.tolerance);
     CHECK(r.report.inverted_after_repair == 0);
     REQUIRE(r.ogrid.has_value());
-    const QuadQuality q = testing::check_ogrid_pullback(r.mesh, r.uv, r.boundary, *r.ogrid, r.quads, r.disk_radius);
+    const QuadQuality q =
+        testing::check_ogrid_pullback(r.mesh, r.uv, r.boundary, *r.ogrid, r.quads, r.disk_radius, 1.0, true);
     CHECK(q.non_positive_jacobian == 0);
     CHECK(q.scaled_jacobian.min >= 0.3);  // no boundary corner: measured 0.67 at 4000 quads, uniform
     if (amplitude > 0) {
@@ -55,6 +56,20 @@ TEST_CASE("pipeline: O-grid layout on the bundled sample, uniform and with a 4:1
       CHECK(r.report.density_fidelity.r_squared >= 0.9);
     }
   }
+}
+
+TEST_CASE("pipeline: the quality post-pass is reported, and off leaves the template's parameters") {
+  const PolygonSoup soup = bundled_face();
+  PipelineSpec spec = testing::bump_spec(soup, 3.0, 600);
+  spec.layout = Layout::ogrid;
+  const PipelineResult on = run_pipeline(soup, spec);
+  REQUIRE(on.report.smoothing.has_value());
+  CHECK(on.report.smoothing->after.failing_any <= on.report.smoothing->before.failing_any);
+  CHECK(on.report.smoothing->max_area_change <= 0.25 + 1e-12);
+  spec.quads.smoothing = false;
+  const PipelineResult off = run_pipeline(soup, spec);
+  CHECK_FALSE(off.report.smoothing.has_value());
+  testing::check_ogrid_pullback(off.mesh, off.uv, off.boundary, *off.ogrid, off.quads, off.disk_radius);
 }
 
 TEST_CASE("pipeline: centroid placement (the paper's) also gives a valid result") {

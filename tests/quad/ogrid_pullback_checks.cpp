@@ -33,7 +33,7 @@ Eigen::Vector3d face_normal(const TriMesh& mesh, int f) {
 
 QuadQuality check_ogrid_pullback(const TriMesh& mesh, const std::vector<Eigen::Vector2d>& uv,
                                  const std::vector<int>& boundary, const OGridTemplate& g, const QuadMesh& q,
-                                 double radius, double min_agreeing) {
+                                 double radius, double min_agreeing, bool params_moved) {
   REQUIRE(q.nodes.size() == g.nodes.size());
   REQUIRE(q.params.size() == g.nodes.size());
   REQUIRE(q.node_triangle.size() == g.nodes.size());
@@ -47,7 +47,10 @@ QuadQuality check_ogrid_pullback(const TriMesh& mesh, const std::vector<Eigen::V
   for (int v : g.boundary_nodes) on_boundary[v] = 1;
   double worst_boundary = 0, worst_interior = 0, worst_bary = 0;
   for (size_t v = 0; v < g.nodes.size(); ++v) {
-    CHECK((q.params[v] - radius * g.nodes[v]).norm() < 1e-15 * radius);
+    if (params_moved)
+      CHECK(q.params[v].norm() <= radius * (1 + 1e-12));
+    else
+      CHECK((q.params[v] - radius * g.nodes[v]).norm() < 1e-15 * radius);
     const int f = q.node_triangle[v];
     REQUIRE(f >= 0);
     REQUIRE(f < mesh.num_faces());
