@@ -6,6 +6,7 @@
 #include "core/mesh/mesh_io.h"
 #include "core/pipeline/pipeline.h"
 #include "tests/pipeline/pipeline_checks.h"
+#include "tests/quad/ogrid_pullback_checks.h"
 #include "tests/support/test_data.h"
 
 using namespace otquad;
@@ -64,6 +65,45 @@ TEST_CASE("pipeline: every shared disk mesh, uniform and 9:1 bump: structured, c
       WARN(r.report.quality.non_positive_jacobian == 0);
       if (amplitude == 0) continue;
       if (known_density_gap(path)) {
+        WARN(r.report.density_fidelity.slope == doctest::Approx(-1.0).epsilon(0.1));
+        WARN(r.report.density_fidelity.r_squared >= 0.9);
+      } else {
+        CHECK(r.report.density_fidelity.slope == doctest::Approx(-1.0).epsilon(0.1));
+        CHECK(r.report.density_fidelity.r_squared >= 0.9);
+      }
+    }
+  }
+}
+
+// The O-grid layout's known density gaps (same cause; lion_8k adds R^2 0.85 with the bump).
+bool known_ogrid_density_gap(const std::string& path) {
+  return known_density_gap(path) || path.find("lion_8k") != std::string::npos;
+}
+
+TEST_CASE("pipeline: every shared disk mesh, O-grid layout, uniform and 9:1 bump: valid O-grid, following rho") {
+  const auto data = testing::shared_data_or_skip("pipeline shared meshes, O-grid");
+  if (!data) return;
+  for (const auto& path : testing::shared_disk_meshes(*data, false)) {
+    const PolygonSoup soup = read_polygon_soup(path);
+    for (double amplitude : {0.0, 8.0}) {
+      INFO(path << " amplitude " << amplitude);
+      PipelineSpec spec = testing::bump_spec(soup, amplitude, 2000);
+      spec.layout = Layout::ogrid;
+      const PipelineResult r = run_pipeline(soup, spec);
+      CHECK(r.report.ot_converged);
+      CHECK(r.report.ot_final_max_rel_error <= spec.solver.tolerance);
+      CHECK(r.report.inverted_after_repair == 0);
+      REQUIRE(r.ogrid.has_value());
+      // Orientation per quad is a quality outcome here (folded quads: WARN below).
+      const QuadQuality q =
+          testing::check_ogrid_pullback(r.mesh, r.uv, r.boundary, *r.ogrid, r.quads, r.disk_radius, 0.95, true);
+      MESSAGE(path << " O-grid amplitude " << amplitude << ": min scaled Jacobian " << q.scaled_jacobian.min
+                   << ", non-positive " << q.non_positive_jacobian << ", failing a gate " << q.failing_any_gate
+                   << ", slope " << r.report.density_fidelity.slope << ", R^2 " << r.report.density_fidelity.r_squared);
+      WARN(q.non_positive_jacobian == 0);
+      WARN(q.failing_any_gate == 0);
+      if (amplitude == 0) continue;
+      if (known_ogrid_density_gap(path)) {
         WARN(r.report.density_fidelity.slope == doctest::Approx(-1.0).epsilon(0.1));
         WARN(r.report.density_fidelity.r_squared >= 0.9);
       } else {
