@@ -24,6 +24,8 @@
 #include <string>
 #include <vector>
 
+#include "bench/bench_support.h"
+
 #include "core/common/timer.h"
 #include "core/ot/ot_problem_io.h"
 #include "core/ot/semi_discrete_ot.h"
@@ -125,6 +127,7 @@ void run_case(const std::string& name, const std::function<OtProblem()>& make, d
 }  // namespace
 
 int main(int argc, char** argv) {
+  otquad::bench::use_program_allocator_settings();
   std::vector<double> sizes = {5000, 20000, 50000, 134000, 500000};
   std::vector<double> tolerances = {1e-3, 1e-6};
   double bump_ratio = 1e4;
