@@ -20,10 +20,11 @@ int ot_command(const Args& args) {
   const PreparedProblem prepared = prepare_ot_problem(soup, spec);
   write_ot_problem(prepared.problem, dump);
   const auto [lo, hi] = std::minmax_element(prepared.problem.masses.begin(), prepared.problem.masses.end());
-  std::printf("%s: %zu points, domain [%g, %g] x [%g, %g], mass ratio %.3g (conformal path %s)\n", dump.c_str(),
-              prepared.problem.points.size(), prepared.problem.domain.bounds().lo.x(), prepared.problem.domain.bounds().hi.x(),
-              prepared.problem.domain.bounds().lo.y(), prepared.problem.domain.bounds().hi.y(), *hi / *lo,
-              prepared.map.report.path.c_str());
+  const Box2& bounds = prepared.problem.domain.bounds();
+  std::printf("%s: %zu points, %s domain [%g, %g] x [%g, %g], mass ratio %.3g (%s layout, conformal path %s)\n",
+              dump.c_str(), prepared.problem.points.size(), prepared.problem.domain.is_box() ? "box" : "polygon",
+              bounds.lo.x(), bounds.hi.x(), bounds.lo.y(), bounds.hi.y(), *hi / *lo, prepared.layout.c_str(),
+              prepared.conformal_path.c_str());
   return 0;
 }
 

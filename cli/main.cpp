@@ -21,9 +21,11 @@ commands:
       conformal map onto a rectangle, written as per-vertex texture coordinates
   run MESH --spec SPEC.json -o OUT.{obj,vtk,msh,inp} [--report R.json] [--trace T.json]
           [--svg DIR] [--snapshots K]
-      the whole pipeline: conformal map, optimal transport, quad mesh
+      the whole pipeline: conformal map, optimal transport, quad mesh (the spec's "layout"
+      picks the rectangle grid or the disk O-grid)
   ot --dump PROBLEM.txt MESH --spec SPEC.json
-      write the bare OT problem (domain line, then "x y mass" per point)
+      write the bare OT problem (the domain: "x0 y0 x1 y1" for the rectangle layout, or
+      "polygon N" and N vertex lines for the O-grid's disk; then "x y mass" per point)
   ot-solve PROBLEM.txt [--trace T.json]
       solve an OT problem written by "ot --dump"
 

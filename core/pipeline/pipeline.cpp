@@ -82,10 +82,17 @@ TriMesh checked_mesh(const PolygonSoup& soup, const PipelineSpec& spec, std::vec
   return to_tri_mesh(soup, &input_vertex);
 }
 
-PreparedProblem prepare_rectangle_problem(const PolygonSoup& soup, const TriMesh& mesh,
-                                          const std::vector<int>& input_vertex, const PipelineSpec& spec,
-                                          const ProgressSink& progress, std::stop_token stop) {
-  PreparedProblem out;
+struct RectanglePrepared {
+  RectangleMap map;          // the refined mesh and its conformal rectangle
+  std::vector<double> rho;   // per vertex of map.mesh
+  OtProblem problem;         // domain = the rectangle scaled by domain_scale
+  StageSeconds seconds;      // conformal, density
+};
+
+RectanglePrepared prepare_rectangle_problem(const PolygonSoup& soup, const TriMesh& mesh,
+                                            const std::vector<int>& input_vertex, const PipelineSpec& spec,
+                                            const ProgressSink& progress, std::stop_token stop) {
+  RectanglePrepared out;
   Timer conformal_timer;
   ConformalOptions conformal;
   // Judge candidate corners at the size of the quads asked for (about one grid edge).
@@ -122,21 +129,7 @@ PreparedProblem prepare_rectangle_problem(const PolygonSoup& soup, const TriMesh
   return out;
 }
 
-}  // namespace
 
-PreparedProblem prepare_ot_problem(const PolygonSoup& soup, const PipelineSpec& spec,
-                                   const ProgressSink& progress, std::stop_token stop) {
-  Timer check_timer;
-  report_progress(progress, {"check", 0, 0});
-  std::vector<int> input_vertex;
-  const TriMesh mesh = checked_mesh(soup, spec, input_vertex);
-  const double check_seconds = check_timer.seconds();
-  PreparedProblem out = prepare_rectangle_problem(soup, mesh, input_vertex, spec, progress, stop);
-  out.seconds.check = check_seconds;
-  return out;
-}
-
-namespace {
 
 // What differs between the layouts, behind one shape: the refined mesh with its conformal map and
 // OT problem, how a moved parameterisation is made boundary-conforming again, and how the quad
@@ -240,30 +233,51 @@ void transport_and_pull_back(const LayoutStages& stages, const PipelineSpec& spe
 // useful is 1e-6 on the cells, which are each ~1/n of the area).
 constexpr int kDiskPolygonSides = 1024;
 
+struct DiskPrepared {
+  DiskMap map;
+  std::vector<double> rho;  // per vertex of map.mesh
+  OtProblem problem;        // domain = the disk of radius domain_scale (circumscribed polygon)
+  double radius = 0;
+  StageSeconds seconds;     // conformal, density
+};
+
+DiskPrepared prepare_disk_problem(const PolygonSoup& soup, const TriMesh& mesh, const std::vector<int>& input_vertex,
+                                  const PipelineSpec& spec, const ProgressSink& progress, std::stop_token stop) {
+  DiskPrepared out;
+  Timer conformal_timer;
+  report_progress(progress, {"conformal", 0, 0});
+  out.map = map_to_disk(mesh, {}, progress, stop);
+  out.seconds.conformal = conformal_timer.seconds();
+  Timer density_timer;
+  out.radius = spec.domain_scale;
+  out.rho = evaluate_density(field_on_refined_mesh(spec.density, soup, input_vertex, out.map), out.map.mesh.positions);
+  out.problem.domain = make_disk_domain(Eigen::Vector2d::Zero(), out.radius, kDiskPolygonSides);
+  out.problem.points = out.map.uv;
+  out.problem.masses = target_masses(out.rho, vertex_areas(out.map.mesh), out.problem.domain.area());
+  out.seconds.density = density_timer.seconds();
+  return out;
+}
+
 // The O-grid layout: conformal map onto the unit disk, OT from the disk of radius domain_scale,
 // the equal-area O-grid template on that disk pulled back.
 void run_ogrid_layout(const PolygonSoup& soup, const TriMesh& mesh, const std::vector<int>& input_vertex,
                       const PipelineSpec& spec, const ProgressSink& progress, std::stop_token stop,
                       const SnapshotRequest& snapshots, PipelineResult& result) {
   PipelineReport& report = result.report;
-  Timer conformal_timer;
-  report_progress(progress, {"conformal", 0, 0});
-  const DiskMap map = map_to_disk(mesh, {}, progress, stop);
-  report.seconds.conformal = conformal_timer.seconds();
+  DiskPrepared prepared = prepare_disk_problem(soup, mesh, input_vertex, spec, progress, stop);
+  const DiskMap& map = prepared.map;
+  const double radius = prepared.radius;
+  report.seconds.conformal = prepared.seconds.conformal;
+  report.seconds.density = prepared.seconds.density;
   report.disk_conformal = map.report;
   result.trace.disk_conformal = map.report;
 
-  Timer density_timer;
-  const double radius = spec.domain_scale;
   LayoutStages stages;
   stages.mesh = &map.mesh;
-  stages.rho = evaluate_density(field_on_refined_mesh(spec.density, soup, input_vertex, map), map.mesh.positions);
-  stages.problem.domain = make_disk_domain(Eigen::Vector2d::Zero(), radius, kDiskPolygonSides);
-  stages.problem.points = map.uv;
-  stages.problem.masses = target_masses(stages.rho, vertex_areas(map.mesh), stages.problem.domain.area());
+  stages.rho = std::move(prepared.rho);
+  stages.problem = std::move(prepared.problem);
   stages.on_boundary.assign(map.mesh.num_vertices(), 0);
   for (int v : map.boundary) stages.on_boundary[v] = 1;
-  report.seconds.density = density_timer.seconds();
 
   const auto [n, m] = ogrid_resolution(spec.quads.target_count);
   const OGridTemplate grid = make_ogrid(n, m);
@@ -286,6 +300,32 @@ void run_ogrid_layout(const PolygonSoup& soup, const TriMesh& mesh, const std::v
 }
 
 }  // namespace
+
+PreparedProblem prepare_ot_problem(const PolygonSoup& soup, const PipelineSpec& spec,
+                                   const ProgressSink& progress, std::stop_token stop) {
+  Timer check_timer;
+  report_progress(progress, {"check", 0, 0});
+  std::vector<int> input_vertex;
+  const TriMesh mesh = checked_mesh(soup, spec, input_vertex);
+  const LayoutChoice choice = choose_layout(mesh, spec);
+  const double check_seconds = check_timer.seconds();
+  PreparedProblem out;
+  out.layout = layout_name(choice.layout);
+  out.layout_reason = choice.reason;
+  if (choice.layout == Layout::ogrid) {
+    DiskPrepared disk = prepare_disk_problem(soup, mesh, input_vertex, spec, progress, stop);
+    out.conformal_path = disk.map.report.path;
+    out.problem = std::move(disk.problem);
+    out.seconds = disk.seconds;
+  } else {
+    RectanglePrepared rectangle = prepare_rectangle_problem(soup, mesh, input_vertex, spec, progress, stop);
+    out.conformal_path = rectangle.map.report.path;
+    out.problem = std::move(rectangle.problem);
+    out.seconds = rectangle.seconds;
+  }
+  out.seconds.check = check_seconds;
+  return out;
+}
 
 PipelineResult run_pipeline(const PolygonSoup& soup, const PipelineSpec& spec,
                             const ProgressSink& progress, std::stop_token stop,
@@ -311,7 +351,7 @@ PipelineResult run_pipeline(const PolygonSoup& soup, const PipelineSpec& spec,
     return result;
   }
 
-  PreparedProblem prepared = prepare_rectangle_problem(soup, checked, input_vertex, spec, progress, stop);
+  RectanglePrepared prepared = prepare_rectangle_problem(soup, checked, input_vertex, spec, progress, stop);
   prepared.seconds.check = check_seconds;
   report.seconds = prepared.seconds;
   const RectangleMap& map = prepared.map;

@@ -117,12 +117,15 @@ struct SnapshotRequest {
   std::function<void(int iteration, const QuadMesh&)> write;
 };
 
-// The stages up to the OT problem: validated mesh, conformal map, rho and the target masses.
+// The stages up to the OT problem: validated mesh, layout choice, conformal map, rho and the
+// target masses.
 struct PreparedProblem {
-  RectangleMap map;          // the refined mesh and its conformal rectangle
-  std::vector<double> rho;   // per vertex of map.mesh
-  OtProblem problem;         // points = map.uv, masses = rho * vertex area, domain = scaled rectangle
-  StageSeconds seconds;      // check, conformal, density filled
+  std::string layout;          // "rectangle" or "ogrid" (the one run_pipeline would run)
+  std::string layout_reason;
+  std::string conformal_path;  // which path the conformal map took
+  OtProblem problem;           // points = conformal uv, masses = rho * vertex area; the domain is the
+                               // scaled rectangle or the circumscribed disk polygon
+  StageSeconds seconds;        // check, conformal, density filled
 };
 
 // Same contract as run_pipeline below, stopping before the OT solve (`otquad ot --dump`).
