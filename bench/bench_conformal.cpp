@@ -1,9 +1,11 @@
 // Conformal map onto a rectangle, timed with the load (read + validate + to_tri_mesh), one run per
 // mesh, printed as a markdown table with the path taken, iterations, errors and the process's peak
-// RSS. Usage: bench_conformal [FILES...]; with no argument the two speed targets of the issue
-// (face_modelled_sub_103k.obj.gz, aphrodite_sub_221k.obj.gz) from ../shared/data/meshes.
+// RSS. Usage: bench_conformal [--disk] [FILES...]; with no file the two speed targets of the issue
+// (face_modelled_sub_103k.obj.gz, aphrodite_sub_221k.obj.gz) from ../shared/data/meshes. --disk
+// times map_to_disk instead (Newton iterations, curvature rounds and the map's distortion).
 #include <sys/resource.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -13,6 +15,7 @@
 
 #include "bench/bench_support.h"
 #include "core/common/errors.h"
+#include "core/conformal/disk_map.h"
 #include "core/conformal/rectangle_map.h"
 #include "core/mesh/mesh_io.h"
 #include "core/mesh/validate.h"
@@ -31,6 +34,36 @@ double cpu_seconds() {
 
 double now() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
 
+otquad::TriMesh load(const std::string& file) {
+  const otquad::PolygonSoup soup = otquad::read_polygon_soup(file);
+  const otquad::ValidationReport validation = otquad::validate_mesh(soup);
+  if (!validation.is_valid_disk()) throw otquad::InputError("invalid-mesh", "not a valid disk");
+  return otquad::to_tri_mesh(soup);
+}
+
+void bench_disk(const std::vector<std::string>& files) {
+  std::printf("| mesh | V | map s | cpu s | path | Newton its | rounds | kappa change | qc p99 / max | log area std / max | spread u | peak RSS MiB |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  for (const std::string& file : files) {
+    try {
+      const otquad::TriMesh mesh = load(file);
+      const double cpu0 = cpu_seconds(), t0 = now();
+      const otquad::DiskMap map = otquad::map_to_disk(mesh);
+      const double t1 = now(), cpu = cpu_seconds() - cpu0;
+      const auto& r = map.report;
+      std::printf("| %s | %d | %.2f | %.2f | %s | %d | %d | %.1e | %.4f / %.3f | %.3f / %.3f | %.2f | %.0f |\n",
+                  fs::path(file).filename().c_str(), mesh.num_vertices(), t1 - t0, cpu, r.path.c_str(), r.iterations,
+                  r.curvature_rounds, r.curvature_change, r.quasi_conformal.p99, r.quasi_conformal.max,
+                  r.log_area_ratio.std, std::max(-r.log_area_ratio.min, r.log_area_ratio.max), r.log_scale_spread,
+                  peak_rss_mib());
+      if (!r.fallback_reason.empty()) std::printf("|  | fallback: %s |\n", r.fallback_reason.c_str());
+      std::fflush(stdout);
+    } catch (const std::exception& e) {
+      std::printf("| %s | error: %s |\n", fs::path(file).filename().c_str(), e.what());
+    }
+  }
+}
+
 std::vector<std::string> default_files() {
   const fs::path dir = otquad::bench::shared_meshes_dir(OTQUAD_SOURCE_DIR);
   std::vector<std::string> files;
@@ -45,10 +78,16 @@ std::vector<std::string> default_files() {
 int main(int argc, char** argv) {
   otquad::bench::use_program_allocator_settings();
   std::vector<std::string> files(argv + 1, argv + argc);
+  const bool disk = !files.empty() && files.front() == "--disk";
+  if (disk) files.erase(files.begin());
   if (files.empty()) files = default_files();
   if (files.empty()) {
     std::fprintf(stderr, "bench_conformal: no mesh given and ../shared/data/meshes is absent\n");
     return 1;
+  }
+  if (disk) {
+    bench_disk(files);
+    return 0;
   }
   std::printf("| mesh | V | load s | map s | total s | cpu s | path | corners | Newton its | max angle err | modulus | qc mean / p95 | log area std | spread u | splits e/c/f | peak RSS MiB |\n");
   std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");

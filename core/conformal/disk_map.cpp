@@ -8,6 +8,7 @@
 
 #include <Eigen/Geometry>
 #include <Eigen/LU>
+#include <Eigen/QR>
 
 #include "core/common/errors.h"
 #include "core/common/timer.h"
@@ -32,6 +33,53 @@ constexpr double kTwoPi = 2.0 * std::numbers::pi;
 constexpr int kMaxFlatRounds = 2;        // refinement rounds for triangles flat in the conformal metric
 constexpr int kMaxCentringSteps = 30;    // Moebius fixed-point steps
 constexpr double kCentringTolerance = 1e-6;
+constexpr int kAndersonMemory = 5;       // curvature iterates the acceleration combines
+// A round's angle tolerance, relative to its curvature change (x mean kappa): small enough that the
+// solve's error does not disturb the next curvature, large enough to stop after ~1 Newton step.
+constexpr double kRoundTolerance = 1e-2;
+
+// Anderson acceleration (type II, Walker-Ni 2011) of the curvature fixed point kappa -> G(kappa).
+// The plain iteration contracts each boundary Fourier mode k >= 2 by ~1/k (a flat metric of a disk
+// with boundary length density 1 + e cos k theta re-sets it to 1 + (e/k) cos k theta), so the error
+// only halves per round; the slow modes are few and nearly linear, which is what Anderson removes.
+// Mode 1 is neutral (the Moebius freedom) and is left to the centring.
+class CurvatureAccelerator {
+ public:
+  explicit CurvatureAccelerator(int memory) : memory_(memory) {}
+
+  // The next kappa from the current one and its image G(kappa). Combinations of curvatures summing
+  // to 2pi keep that sum; a combination with a non-positive kappa (or a wild one) is replaced by
+  // the plain step, and the history restarts.
+  std::vector<double> next(const std::vector<double>& kappa, const std::vector<double>& image) {
+    const Eigen::Map<const Eigen::VectorXd> x(kappa.data(), static_cast<Eigen::Index>(kappa.size()));
+    const Eigen::Map<const Eigen::VectorXd> gx(image.data(), static_cast<Eigen::Index>(image.size()));
+    const Eigen::VectorXd g = gx - x;
+    if (last_x_.size() == x.size()) {
+      dx_.push_back(x - last_x_);
+      dg_.push_back(g - last_g_);
+      if (static_cast<int>(dx_.size()) > memory_) dx_.erase(dx_.begin()), dg_.erase(dg_.begin());
+    }
+    last_x_ = x;
+    last_g_ = g;
+    if (dx_.empty()) return image;
+    const Eigen::Index nb = x.size(), k = static_cast<Eigen::Index>(dx_.size());
+    Eigen::MatrixXd dg(nb, k), dx(nb, k);
+    for (Eigen::Index j = 0; j < k; ++j) dg.col(j) = dg_[j], dx.col(j) = dx_[j];
+    const Eigen::VectorXd gamma = dg.colPivHouseholderQr().solve(g);
+    Eigen::VectorXd out = x + g - (dx + dg) * gamma;
+    if (!out.allFinite() || out.minCoeff() <= 0 || gamma.lpNorm<Eigen::Infinity>() > kMaxCoefficient) {
+      dx_.clear(), dg_.clear();
+      return image;
+    }
+    return {out.data(), out.data() + out.size()};
+  }
+
+ private:
+  static constexpr double kMaxCoefficient = 1e3;
+  int memory_;
+  Eigen::VectorXd last_x_, last_g_;
+  std::vector<Eigen::VectorXd> dx_, dg_;
+};
 
 void fill_distortion(const TriMesh& mesh, const std::vector<Eigen::Vector2d>& uv, DiskMapReport& report) {
   const int m = mesh.num_faces();
@@ -126,29 +174,40 @@ std::vector<double> increasing_angles(const std::vector<Eigen::Vector2d>& uv, co
   return phi;
 }
 
-// Solves the interior of uv (boundary fixed) as the map with edge weights `w` (symmetric).
+// Solves the interior of uv (boundary fixed) as the map with edge weights `w` (symmetric), in
+// `system`: the Newton system of the same mesh, whose one eliminated vertex is on the boundary.
+// Boundary rows become identity rows (their couplings move to the right-hand side), which keeps
+// the sparsity pattern, so CHOLMOD's symbolic analysis is reused (a fresh one cost as much as the
+// numeric factorization).
 bool solve_symmetric_interior(const EdgeTopology& topology, const std::vector<char>& on_boundary,
-                              const std::vector<double>& w, std::vector<Eigen::Vector2d>& uv) {
+                              const std::vector<double>& w, LaplacianSystem& system,
+                              std::vector<Eigen::Vector2d>& uv) {
   const int n = static_cast<int>(uv.size());
-  std::vector<int> column(n, -1);
-  int next = 0;
-  for (int v = 0; v < n; ++v)
-    if (!on_boundary[v]) column[v] = next++;
-  if (next == 0) return true;
-  LaplacianSystem system(topology.edge_vertices, column);
+  const std::vector<int>& column = system.column();
   system.clear();
-  Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(next, 2);
-  for (size_t e = 0; e < w.size(); ++e) {
-    system.add_edge(static_cast<int>(e), w[e]);
-    const auto [a, b] = topology.edge_vertices[e];
-    if (column[a] >= 0 && column[b] < 0) rhs.row(column[a]) += w[e] * uv[b].transpose();
-    if (column[b] >= 0 && column[a] < 0) rhs.row(column[b]) += w[e] * uv[a].transpose();
+  Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(system.size(), 2);
+  for (int v = 0; v < n; ++v) {
+    if (column[v] < 0 || !on_boundary[v]) continue;
+    system.add_diagonal(v, 1.0);
+    rhs.row(column[v]) = uv[v].transpose();
   }
+  for (size_t e = 0; e < w.size(); ++e) {
+    const auto [a, b] = topology.edge_vertices[e];
+    if (on_boundary[a] && on_boundary[b]) continue;
+    if (!on_boundary[a] && !on_boundary[b]) {
+      system.add_edge(static_cast<int>(e), w[e]);
+      continue;
+    }
+    const int inner = on_boundary[a] ? b : a, outer = on_boundary[a] ? a : b;
+    system.add_diagonal(inner, w[e]);
+    rhs.row(column[inner]) += w[e] * uv[outer].transpose();
+  }
+  system.forget_factorization();
   if (system.factorize() != 0) return false;  // not positive definite: negative weights dominate
   const Eigen::MatrixXd x = system.solve(rhs);
   if (!x.allFinite()) return false;
   for (int v = 0; v < n; ++v)
-    if (column[v] >= 0) uv[v] = x.row(column[v]).transpose();
+    if (column[v] >= 0 && !on_boundary[v]) uv[v] = x.row(column[v]).transpose();
   return true;
 }
 
@@ -247,6 +306,10 @@ DiskMap map_to_disk(const TriMesh& input, const DiskMapOptions& options, const P
 
   std::vector<Eigen::Vector2d> uv;
   bool mapped = false;
+  // One system per mesh: the curvature rounds reuse its analysis, its last factorization
+  // preconditions the next round's first steps (the warm start keeps the Hessian close), and the
+  // harmonic interior re-solve reuses the analysis once more.
+  std::unique_ptr<LaplacianSystem> system;
   if (options.force_fallback) {
     report.fallback_reason = "fallback forced by the options";
   } else {
@@ -254,9 +317,6 @@ DiskMap map_to_disk(const TriMesh& input, const DiskMapOptions& options, const P
     cetm_options.angle_tolerance = options.angle_tolerance;
     cetm_options.max_iterations = options.max_iterations;
     CetmResult cetm;
-    // One system per mesh: the curvature rounds reuse its analysis, and its last factorization
-    // preconditions the next round's first steps (the warm start keeps the Hessian close).
-    std::unique_ptr<LaplacianSystem> system;
     std::vector<double> metric = lengths0;  // lengths the curvature is measured in
     for (int flat_round = 0;; ++flat_round) {
       if (!system || static_cast<int>(system->column().size()) != mesh.num_vertices()) {
@@ -265,19 +325,34 @@ DiskMap map_to_disk(const TriMesh& input, const DiskMapOptions& options, const P
       }
       std::vector<double> kappa = boundary_curvature(boundary_edge, metric);
       std::vector<double> target(mesh.num_vertices(), kTwoPi);
+      const double mean_kappa = kTwoPi / static_cast<double>(loop.size());
+      CurvatureAccelerator accelerator(kAndersonMemory);
+      // Only the last solve needs the full angle tolerance: the others feed the next curvature,
+      // which they need only to a fraction of its current change (Newton then takes ~1 step).
+      double change = 1.0;
+      bool last = false;
       for (int round = 0; round < options.max_curvature_rounds; ++round) {
+        last = last || round + 1 == options.max_curvature_rounds;
         for (size_t i = 0; i < loop.size(); ++i) target[loop[i]] = std::numbers::pi - kappa[i];
+        cetm_options.angle_tolerance =
+            last ? options.angle_tolerance : std::max(options.angle_tolerance, kRoundTolerance * change * mean_kappa);
         cetm = solve_cetm(mesh, topology, lengths0, target, u0, *system, cetm_options, progress, stop);
         report.iterations += cetm.iterations;
         ++report.curvature_rounds;
         if (!cetm.converged) break;
         u0 = cetm.u;
         const std::vector<double> next = boundary_curvature(boundary_edge, cetm.lengths);
-        double change = 0;
+        change = 0;
         for (size_t i = 0; i < kappa.size(); ++i) change = std::max(change, std::abs(next[i] - kappa[i]));
-        report.curvature_change = change / (kTwoPi / loop.size());
-        kappa = next;
-        if (report.curvature_change <= options.curvature_tolerance) break;
+        change /= mean_kappa;
+        report.curvature_change = change;
+        if (last) break;
+        if (change <= options.curvature_tolerance) {
+          last = true;
+          kappa = next;
+        } else {
+          kappa = accelerator.next(kappa, next);
+        }
       }
       if (!cetm.converged || cetm.flat_corners.empty() || flat_round >= kMaxFlatRounds) break;
       // As in the rectangle map: split the edge opposite a flat corner where the corner projects.
@@ -341,7 +416,7 @@ DiskMap map_to_disk(const TriMesh& input, const DiskMapOptions& options, const P
             for (int k = 0; k < 3; ++k) w[fe[k]] += 0.5 * a.cot[k];
           }
           std::vector<Eigen::Vector2d> harmonic = uv;
-          if (solve_symmetric_interior(topology, on_boundary, w, harmonic) &&
+          if (solve_symmetric_interior(topology, on_boundary, w, *system, harmonic) &&
               non_positive_faces(mesh.faces, harmonic).empty()) {
             uv = std::move(harmonic);
             report.path = "cetm-newton";
