@@ -22,6 +22,12 @@
 #include "core/mesh/parameterization_check.h"
 #include "core/mesh/topology.h"
 
+// OpenBLAS's thread-count controls, when CHOLMOD's BLAS is OpenBLAS (weak: absent otherwise).
+extern "C" {
+void openblas_set_num_threads(int) __attribute__((weak));
+int openblas_get_num_threads() __attribute__((weak));
+}
+
 namespace otquad {
 
 namespace {
@@ -30,6 +36,28 @@ using namespace conformal_detail;
 using Complex = std::complex<double>;
 
 constexpr double kTwoPi = 2.0 * std::numbers::pi;
+
+// One BLAS thread while it lives, the previous count restored after (as core/ot/newton_system.cpp
+// does for the transport): the supernodes of these 2D Laplacians are small, so a second BLAS
+// thread mostly spins. The factorizations are most of the map's time; on the shared 2-core machine
+// (load ~4) face_modelled_sub_103k's map took 1.8-2.1 cpu s with one thread, 1.8-4.1 with two.
+class SingleBlasThread {
+ public:
+  SingleBlasThread() {
+    if (openblas_set_num_threads && openblas_get_num_threads) {
+      previous_ = openblas_get_num_threads();
+      if (previous_ != 1) openblas_set_num_threads(1);
+    }
+  }
+  ~SingleBlasThread() {
+    if (previous_ > 1) openblas_set_num_threads(previous_);
+  }
+  SingleBlasThread(const SingleBlasThread&) = delete;
+  SingleBlasThread& operator=(const SingleBlasThread&) = delete;
+
+ private:
+  int previous_ = 0;
+};
 constexpr int kMaxFlatRounds = 2;        // refinement rounds for triangles flat in the conformal metric
 constexpr int kMaxCentringSteps = 30;    // Moebius fixed-point steps
 constexpr double kCentringTolerance = 1e-6;
@@ -37,6 +65,9 @@ constexpr int kAndersonMemory = 5;       // curvature iterates the acceleration 
 // A round's angle tolerance, relative to its curvature change (x mean kappa): small enough that the
 // solve's error does not disturb the next curvature, large enough to stop after ~1 Newton step.
 constexpr double kRoundTolerance = 1e-2;
+// Curvature change (relative to the mean) below which a flat triangle is split without converging
+// further: the flat triangles are then those of the final metric.
+constexpr double kSplitChange = 5e-2;
 
 // Anderson acceleration (type II, Walker-Ni 2011) of the curvature fixed point kappa -> G(kappa).
 // The plain iteration contracts each boundary Fourier mode k >= 2 by ~1/k (a flat metric of a disk
@@ -251,6 +282,58 @@ std::pair<double, double> centre_by_moebius(std::vector<Eigen::Vector2d>& uv, co
   return {std::abs(a), std::abs(c)};
 }
 
+// Newton solves with the boundary curvature re-set from each solution (from `metric` first) until
+// it changes by at most options.curvature_tolerance; `u` warm-starts and returns the last solution.
+// Only the last solve needs the full angle tolerance: the others feed the next curvature, which
+// needs them only to a fraction of its current change (Newton then stops after ~1 step). With
+// `may_split`, returns early once the curvature has nearly settled while a triangle is flat: the
+// caller splits it and comes back, so converging on this mesh would be wasted.
+CetmResult solve_curvature_rounds(const TriMesh& mesh, const EdgeTopology& topology,
+                                  const std::vector<double>& lengths0, const std::vector<int>& loop,
+                                  const std::vector<int>& boundary_edge, const std::vector<double>& metric,
+                                  bool may_split, LaplacianSystem& system, std::vector<double>& u,
+                                  const DiskMapOptions& options, const ProgressSink& progress,
+                                  const std::stop_token& stop, DiskMapReport& report) {
+  CetmOptions cetm_options;
+  cetm_options.max_iterations = options.max_iterations;
+  std::vector<double> kappa = boundary_curvature(boundary_edge, metric);
+  std::vector<double> target(mesh.num_vertices(), kTwoPi);
+  const double mean_kappa = kTwoPi / static_cast<double>(loop.size());
+  CurvatureAccelerator accelerator(kAndersonMemory);
+  CetmResult cetm;
+  double change = 1.0, previous_change = 0.0;
+  bool full = false;  // this round is solved to the full angle tolerance
+  for (int round = 0; round < options.max_curvature_rounds; ++round) {
+    full = full || round + 1 == options.max_curvature_rounds;
+    for (size_t i = 0; i < loop.size(); ++i) target[loop[i]] = std::numbers::pi - kappa[i];
+    cetm_options.angle_tolerance =
+        full ? options.angle_tolerance : std::max(options.angle_tolerance, kRoundTolerance * change * mean_kappa);
+    cetm = solve_cetm(mesh, topology, lengths0, target, u, system, cetm_options, progress, stop);
+    report.iterations += cetm.iterations;
+    ++report.curvature_rounds;
+    if (!cetm.converged) break;
+    u = cetm.u;
+    const std::vector<double> next = boundary_curvature(boundary_edge, cetm.lengths);
+    previous_change = change;
+    change = 0;
+    for (size_t i = 0; i < kappa.size(); ++i) change = std::max(change, std::abs(next[i] - kappa[i]));
+    change /= mean_kappa;
+    report.curvature_change = change;
+    if (full && (change <= options.curvature_tolerance || round + 1 == options.max_curvature_rounds)) break;
+    if (may_split && change <= kSplitChange && !cetm.flat_corners.empty()) break;
+    if (change <= options.curvature_tolerance) {
+      kappa = next;  // the loose solve's kappa has settled: solve it fully
+      full = true;
+      continue;
+    }
+    kappa = accelerator.next(kappa, next);
+    // Solve fully already when the next change is predicted (by the last contraction) to be small
+    // enough: that saves the extra full round.
+    full = round > 0 && change < previous_change && change * change / previous_change <= options.curvature_tolerance;
+  }
+  return cetm;
+}
+
 std::string inverted_message(const std::vector<int>& bad) {
   return std::to_string(bad.size()) + " inverted or flat triangle(s) (first: face " + std::to_string(bad.front()) + ")";
 }
@@ -260,6 +343,7 @@ std::string inverted_message(const std::vector<int>& bad) {
 DiskMap map_to_disk(const TriMesh& input, const DiskMapOptions& options, const ProgressSink& progress,
                     std::stop_token stop) {
   const Timer timer;
+  const SingleBlasThread single_blas_thread;
   DiskMap out;
   DiskMapReport& report = out.report;
   out.num_input_vertices = input.num_vertices();
@@ -313,9 +397,6 @@ DiskMap map_to_disk(const TriMesh& input, const DiskMapOptions& options, const P
   if (options.force_fallback) {
     report.fallback_reason = "fallback forced by the options";
   } else {
-    CetmOptions cetm_options;
-    cetm_options.angle_tolerance = options.angle_tolerance;
-    cetm_options.max_iterations = options.max_iterations;
     CetmResult cetm;
     std::vector<double> metric = lengths0;  // lengths the curvature is measured in
     for (int flat_round = 0;; ++flat_round) {
@@ -323,37 +404,8 @@ DiskMap map_to_disk(const TriMesh& input, const DiskMapOptions& options, const P
         system.reset();
         system = make_cetm_system(mesh, topology, loop.front());
       }
-      std::vector<double> kappa = boundary_curvature(boundary_edge, metric);
-      std::vector<double> target(mesh.num_vertices(), kTwoPi);
-      const double mean_kappa = kTwoPi / static_cast<double>(loop.size());
-      CurvatureAccelerator accelerator(kAndersonMemory);
-      // Only the last solve needs the full angle tolerance: the others feed the next curvature,
-      // which they need only to a fraction of its current change (Newton then takes ~1 step).
-      double change = 1.0;
-      bool last = false;
-      for (int round = 0; round < options.max_curvature_rounds; ++round) {
-        last = last || round + 1 == options.max_curvature_rounds;
-        for (size_t i = 0; i < loop.size(); ++i) target[loop[i]] = std::numbers::pi - kappa[i];
-        cetm_options.angle_tolerance =
-            last ? options.angle_tolerance : std::max(options.angle_tolerance, kRoundTolerance * change * mean_kappa);
-        cetm = solve_cetm(mesh, topology, lengths0, target, u0, *system, cetm_options, progress, stop);
-        report.iterations += cetm.iterations;
-        ++report.curvature_rounds;
-        if (!cetm.converged) break;
-        u0 = cetm.u;
-        const std::vector<double> next = boundary_curvature(boundary_edge, cetm.lengths);
-        change = 0;
-        for (size_t i = 0; i < kappa.size(); ++i) change = std::max(change, std::abs(next[i] - kappa[i]));
-        change /= mean_kappa;
-        report.curvature_change = change;
-        if (last) break;
-        if (change <= options.curvature_tolerance) {
-          last = true;
-          kappa = next;
-        } else {
-          kappa = accelerator.next(kappa, next);
-        }
-      }
+      cetm = solve_curvature_rounds(mesh, topology, lengths0, loop, boundary_edge, metric,
+                                    flat_round < kMaxFlatRounds, *system, u0, options, progress, stop, report);
       if (!cetm.converged || cetm.flat_corners.empty() || flat_round >= kMaxFlatRounds) break;
       // As in the rectangle map: split the edge opposite a flat corner where the corner projects.
       std::vector<EdgeSplit> splits;
