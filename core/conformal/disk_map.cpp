@@ -68,6 +68,8 @@ constexpr double kRoundTolerance = 1e-2;
 // Curvature change (relative to the mean) below which a flat triangle is split without converging
 // further: the flat triangles are then those of the final metric.
 constexpr double kSplitChange = 5e-2;
+// Safety factor on the predicted next curvature change: a wrong prediction costs a full solve.
+constexpr double kPredictionMargin = 2.0;
 
 // Anderson acceleration (type II, Walker-Ni 2011) of the curvature fixed point kappa -> G(kappa).
 // The plain iteration contracts each boundary Fourier mode k >= 2 by ~1/k (a flat metric of a disk
@@ -282,6 +284,31 @@ std::pair<double, double> centre_by_moebius(std::vector<Eigen::Vector2d>& uv, co
   return {std::abs(a), std::abs(c)};
 }
 
+// `image` = G(kappa) minus its change along the two infinitesimal Moebius maps of the disk, which
+// move the boundary density by kappa_i cos theta_i and kappa_i sin theta_i (theta_i = the angle of
+// vertex i on the circle). The discrete re-set is not exactly Moebius-invariant: it drifts along
+// them by ~1e-4 of the mean per round without converging, which stalled the curvature change at
+// the drift (and the rounds at their cap). The centring picks the Moebius map anyway. The
+// correction has zero sum, so the curvatures keep their total 2pi.
+std::vector<double> without_moebius_drift(const std::vector<double>& kappa, const std::vector<double>& image) {
+  const Eigen::Index nb = static_cast<Eigen::Index>(kappa.size());
+  Eigen::MatrixXd modes(nb, 2);
+  Eigen::VectorXd change(nb);
+  double theta = 0;
+  for (Eigen::Index i = 0; i < nb; ++i) {
+    modes(i, 0) = image[i] * std::cos(theta);
+    modes(i, 1) = image[i] * std::sin(theta);
+    theta += 0.5 * (image[i] + image[(i + 1) % nb]);
+    change[i] = image[i] - kappa[i];
+  }
+  modes.rowwise() -= modes.colwise().mean();
+  const Eigen::VectorXd coefficients = modes.colPivHouseholderQr().solve(change);
+  if (!coefficients.allFinite()) return image;
+  std::vector<double> out(image);
+  for (Eigen::Index i = 0; i < nb; ++i) out[i] -= modes.row(i).dot(coefficients);
+  return out;
+}
+
 // Newton solves with the boundary curvature re-set from each solution (from `metric` first) until
 // it changes by at most options.curvature_tolerance; `u` warm-starts and returns the last solution.
 // Only the last solve needs the full angle tolerance: the others feed the next curvature, which
@@ -313,13 +340,16 @@ CetmResult solve_curvature_rounds(const TriMesh& mesh, const EdgeTopology& topol
     ++report.curvature_rounds;
     if (!cetm.converged) break;
     u = cetm.u;
-    const std::vector<double> next = boundary_curvature(boundary_edge, cetm.lengths);
+    const std::vector<double> next = without_moebius_drift(kappa, boundary_curvature(boundary_edge, cetm.lengths));
     previous_change = change;
     change = 0;
     for (size_t i = 0; i < kappa.size(); ++i) change = std::max(change, std::abs(next[i] - kappa[i]));
     change /= mean_kappa;
     report.curvature_change = change;
     if (full && (change <= options.curvature_tolerance || round + 1 == options.max_curvature_rounds)) break;
+    // A degenerate triangle (triangle inequality broken: Newton is slow there) is split at once;
+    // on a mesh that may not be split any more, it means the Floater fallback, so stop.
+    if (cetm.degenerate_faces > 0 && (may_split || change <= kSplitChange)) break;
     if (may_split && change <= kSplitChange && !cetm.flat_corners.empty()) break;
     if (change <= options.curvature_tolerance) {
       kappa = next;  // the loose solve's kappa has settled: solve it fully
@@ -329,7 +359,8 @@ CetmResult solve_curvature_rounds(const TriMesh& mesh, const EdgeTopology& topol
     kappa = accelerator.next(kappa, next);
     // Solve fully already when the next change is predicted (by the last contraction) to be small
     // enough: that saves the extra full round.
-    full = round > 0 && change < previous_change && change * change / previous_change <= options.curvature_tolerance;
+    full = round > 0 && change < previous_change &&
+           kPredictionMargin * change * change / previous_change <= options.curvature_tolerance;
   }
   return cetm;
 }

@@ -25,9 +25,11 @@ struct DiskMapOptions {
   double angle_tolerance = 1e-10;     // per Newton solve: max |target - angle sum| (radians)
   int max_iterations = 60;            // Newton iterations per solve before falling back
   int max_curvature_rounds = 12;      // re-sets of the boundary curvature
-  // Stop re-setting when no kappa_i changes by more than this fraction of the mean 2pi / #boundary.
-  // The re-set converges linearly (error halves per round, 1-2 warm Newton steps each); the radial
-  // projection absorbs the remainder, so a loose tolerance costs no quality.
+  // Stop re-setting when no kappa_i changes by more than this fraction of the mean 2pi / #boundary
+  // (not counting the change along the two infinitesimal Moebius maps, which the centring fixes).
+  // The plain re-set converges linearly (error halves per round); it is Anderson-accelerated and
+  // its intermediate rounds are solved loosely (~1 warm Newton step each). The radial projection
+  // absorbs the remainder, so a loose tolerance costs no quality.
   double curvature_tolerance = 1e-3;
   bool centre = true;                 // Moebius normalisation: area-weighted centre of S near 0
   bool force_fallback = false;        // skip Newton (tests of the fallback path)
@@ -40,7 +42,7 @@ struct DiskMapReport {
   std::string fallback_reason;  // why Newton was abandoned (empty when it succeeded)
   int iterations = 0;           // Newton iterations over all solves
   int curvature_rounds = 0;     // Newton solves with re-set boundary curvature
-  double curvature_change = 0;  // last max |kappa change| / mean kappa
+  double curvature_change = 0;  // last max |kappa change| / mean kappa, Moebius drift removed
   double max_angle_error = 0;   // radians, of the last Newton metric (0 on the fallback path)
   double mobius_shift = 0;      // |a| of the centring Moebius map z -> (z - a) / (1 - conj(a) z)
   double centre_offset = 0;     // |area-weighted centre| after centring

@@ -94,6 +94,29 @@ TEST_CASE("map_to_disk: a flat square and a curved height field") {
   }
 }
 
+TEST_CASE("map_to_disk: the accelerated curvature rounds converge far below the default tolerance") {
+  // The plain re-set only halves the curvature error per round: 1e-7 would take ~23 rounds, more
+  // than the 12 allowed. The loosely solved intermediate rounds must not spoil the final solve.
+  const TriMesh mesh = testing::height_field_mesh(24, 16, 1.5, 1.0, [](double x, double y) {
+    return 0.3 * std::sin(3 * x) * std::cos(2 * y);
+  });
+  DiskMapOptions options;
+  options.curvature_tolerance = 1e-7;
+  const DiskMap map = map_to_disk(mesh, options);
+  check_disk(map);
+  CHECK(map.report.path.rfind("cetm-newton", 0) == 0);
+  CHECK(map.report.curvature_rounds <= options.max_curvature_rounds);
+  CHECK(map.report.curvature_change <= 1e-7);
+  CHECK(map.report.max_angle_error < 1e-10);
+  // Default tolerance: the same map to within the projection's slack, in fewer Newton steps.
+  const DiskMap loose = map_to_disk(mesh);
+  CHECK(loose.report.iterations < map.report.iterations);
+  CHECK(loose.report.curvature_change <= DiskMapOptions{}.curvature_tolerance);
+  double worst = 0;
+  for (size_t v = 0; v < map.uv.size(); ++v) worst = std::max(worst, (map.uv[v] - loose.uv[v]).norm());
+  CHECK(worst < 1e-3);
+}
+
 TEST_CASE("map_to_disk: the Floater fallback is bijective with the boundary on the circle") {
   const TriMesh mesh = testing::height_field_mesh(16, 12, 1.0, 1.0, [](double x, double y) { return x * y; });
   DiskMapOptions options;
