@@ -126,12 +126,17 @@ class NewtonLevel {
   bool run(double tolerance, int max_iterations, const Timer& clock, std::stop_token stop, OnStep&& on_step) {
     std::vector<double> rhs(n_), direction, trial_weights(n_);
     double alpha_prev = 0.5;
+    // Until the first full step, aim at the log of the areas (see log_area_residual).
+    bool log_phase = true;
     while (errors_.max_rel > tolerance) {
       throw_if_stopped(stop);
       if (iterations_ >= max_iterations) return false;
       ++iterations_;
 
-      for (int i = 0; i < n_; ++i) rhs[i] = nu_[i] - current_.areas[i];
+      if (log_phase)
+        log_area_residual(rhs);
+      else
+        for (int i = 0; i < n_; ++i) rhs[i] = nu_[i] - current_.areas[i];
       Timer solve_timer;
       // Inexact Newton (PCG with a frozen factor). Full steps: the linear model's next error need
       // not beat error^2 (quadratic convergence) nor a quarter of the tolerance. Damped steps:
@@ -197,6 +202,9 @@ class NewtonLevel {
       // tiny steps for 200 iterations.
       if (system_.last_was_pcg() && alpha < 1.0 && alpha <= alpha_prev) system_.refactorize_next();
       alpha_prev = alpha;
+      // Near the solution the plain residual: its PCG accuracy targets are the tuned ones, and the
+      // log step measured no faster there (face103k: the same 10 iterations kept to the end).
+      if (alpha == 1.0) log_phase = false;
       weights_.swap(trial_weights);
       std::swap(current_, trial_);
 
@@ -238,6 +246,27 @@ class NewtonLevel {
   }
 
  private:
+  // rhs_i = A_i (log(nu_i / A_i) + c): J d = rhs is Newton's step for log A = log nu, whose
+  // linear model cannot ask a cell to grow by nu_i / A_i = 1e3 in one step as the plain residual
+  // nu - A does (the step then hides the neighbours and the line search halves it down to 1/256).
+  // c makes the rhs sum to zero as J's columns do (total area is fixed), so the dropped last row
+  // is consistent. Measured (load ~11, Newton its / evaluations, first full step at iteration 5 instead
+  // of 10): face103k 15/25 -> 10/16, Alex 9/13 -> 6/10. Tried and lost: clamping the log
+  // ratio to +-3 (face103k: no admissible step at iteration 3), plain residual for shrinking
+  // cells (not a sufficient-decrease direction for |nu - A|: 30 halvings at iteration 1),
+  // starting log-step line searches at alpha = 1 (2 more rejected trials, same iterations).
+  void log_area_residual(std::vector<double>& rhs) const {
+    const std::vector<double>& a = current_.areas;
+    double weighted = 0, total = 0;
+    for (int i = 0; i < n_; ++i) {
+      rhs[i] = std::log(nu_[i] / a[i]);
+      weighted += a[i] * rhs[i];
+      total += a[i];
+    }
+    const double shift = -weighted / total;
+    for (int i = 0; i < n_; ++i) rhs[i] = a[i] * (rhs[i] + shift);
+  }
+
   PowerDiagramEngine engine_;
   std::vector<double> nu_;
   int n_;
