@@ -11,6 +11,7 @@
 #include <Eigen/QR>
 
 #include "core/common/errors.h"
+#include "core/common/single_blas_thread.h"
 #include "core/common/timer.h"
 #include "core/conformal/cetm_newton.h"
 #include "core/conformal/distortion.h"
@@ -22,12 +23,6 @@
 #include "core/mesh/parameterization_check.h"
 #include "core/mesh/topology.h"
 
-// OpenBLAS's thread-count controls, when CHOLMOD's BLAS is OpenBLAS (weak: absent otherwise).
-extern "C" {
-void openblas_set_num_threads(int) __attribute__((weak));
-int openblas_get_num_threads() __attribute__((weak));
-}
-
 namespace otquad {
 
 namespace {
@@ -37,27 +32,6 @@ using Complex = std::complex<double>;
 
 constexpr double kTwoPi = 2.0 * std::numbers::pi;
 
-// One BLAS thread while it lives, the previous count restored after (as core/ot/newton_system.cpp
-// does for the transport): the supernodes of these 2D Laplacians are small, so a second BLAS
-// thread mostly spins. The factorizations are most of the map's time; on the shared 2-core machine
-// (load ~4) face_modelled_sub_103k's map took 1.8-2.1 cpu s with one thread, 1.8-4.1 with two.
-class SingleBlasThread {
- public:
-  SingleBlasThread() {
-    if (openblas_set_num_threads && openblas_get_num_threads) {
-      previous_ = openblas_get_num_threads();
-      if (previous_ != 1) openblas_set_num_threads(1);
-    }
-  }
-  ~SingleBlasThread() {
-    if (previous_ > 1) openblas_set_num_threads(previous_);
-  }
-  SingleBlasThread(const SingleBlasThread&) = delete;
-  SingleBlasThread& operator=(const SingleBlasThread&) = delete;
-
- private:
-  int previous_ = 0;
-};
 constexpr int kMaxFlatRounds = 2;        // refinement rounds for triangles flat in the conformal metric
 constexpr int kMaxCentringSteps = 30;    // Moebius fixed-point steps
 constexpr double kCentringTolerance = 1e-6;

@@ -8,38 +8,11 @@
 #include <tbb/parallel_for.h>
 
 #include "core/common/progress.h"
+#include "core/common/single_blas_thread.h"
 #include "core/common/timer.h"
-
-// OpenBLAS's thread-count controls, when CHOLMOD's BLAS is OpenBLAS (weak: absent otherwise).
-extern "C" {
-void openblas_set_num_threads(int) __attribute__((weak));
-int openblas_get_num_threads() __attribute__((weak));
-}
 
 namespace otquad::detail {
 namespace {
-
-// One BLAS thread while it lives, the previous count restored after. The supernodes of these 2D
-// Laplacians are small, so BLAS threads mostly spin and yield: on the shared 2-core machine
-// (load 9) Alex's factorisations took 8.0 s with OpenBLAS's 2 threads and 2.4 s with one; at load
-// ~1 the count made no measurable difference. OpenBLAS's count is process-wide, hence the restore.
-class SingleBlasThread {
- public:
-  SingleBlasThread() {
-    if (openblas_set_num_threads && openblas_get_num_threads) {
-      previous_ = openblas_get_num_threads();
-      if (previous_ != 1) openblas_set_num_threads(1);
-    }
-  }
-  ~SingleBlasThread() {
-    if (previous_ > 1) openblas_set_num_threads(previous_);
-  }
-  SingleBlasThread(const SingleBlasThread&) = delete;
-  SingleBlasThread& operator=(const SingleBlasThread&) = delete;
-
- private:
-  int previous_ = 0;
-};
 
 // Upper triangle of a symmetric m x m matrix in CSC (rows sorted); the arrays must outlive use.
 cholmod_sparse sparse_view(int m, std::vector<int>& outer, std::vector<int>& inner, std::vector<double>& values) {
