@@ -14,6 +14,7 @@
 #include "core/ot/power_diagram.h"
 #include "core/ot/power_diagram_engine.h"
 #include "core/ot/semi_discrete_ot.h"
+#include "tests/ot/jacobian_check.h"
 
 namespace otquad {
 namespace {
@@ -203,20 +204,8 @@ TEST_CASE("power cells: the Jacobian matches finite differences of the areas") {
   std::uniform_real_distribution<double> u(-2e-3, 2e-3);
   std::vector<double> w;
   for (std::size_t i = 0; i < points.size(); ++i) w.push_back(u(rng));
-  const PowerCells cells = compute_power_cells(points, w, kDomain, true);
-  const Eigen::MatrixXd jacobian(cells.area_jacobian);
-  const double h = 1e-7;
-  double worst = 0;
-  for (std::size_t j = 0; j < points.size(); ++j) {
-    auto plus = w, minus = w;
-    plus[j] += h;
-    minus[j] -= h;
-    const auto a_plus = compute_power_cells(points, plus, kDomain, false).areas;
-    const auto a_minus = compute_power_cells(points, minus, kDomain, false).areas;
-    for (std::size_t i = 0; i < points.size(); ++i)
-      worst = std::max(worst, std::abs((a_plus[i] - a_minus[i]) / (2 * h) - jacobian(i, j)));
-  }
-  CHECK(worst <= 1e-5 * jacobian.diagonal().maxCoeff());
+  const testing::JacobianCheck check = testing::check_area_jacobian(points, w, kDomain);
+  CHECK(check.worst_error <= 1e-5 * check.max_diagonal);
 }
 
 void check_solution(const OtProblem& problem, const OtResult& result, double tolerance) {

@@ -16,6 +16,7 @@
 #include "core/ot/ot_problem_io.h"
 #include "core/ot/power_diagram.h"
 #include "core/ot/semi_discrete_ot.h"
+#include "tests/ot/jacobian_check.h"
 
 namespace otquad {
 namespace {
@@ -232,21 +233,9 @@ TEST_CASE("power cells on a polygon: the Jacobian matches finite differences of 
   const auto& v = pentagon.polygon_vertices();
   for (int k = 0; k < 5; ++k) points.push_back(0.98 * (0.5 * (v[k] + v[(k + 1) % 5])) + 0.02 * pentagon.interior_point());
   const auto w = random_weights(points.size(), 2e-3, 10);
-  const PowerCells cells = compute_power_cells(points, w, pentagon, true);
-  const Eigen::MatrixXd jacobian(cells.area_jacobian);
-  const double h = 1e-7;
-  double worst = 0;
-  for (std::size_t j = 0; j < points.size(); ++j) {
-    auto plus = w, minus = w;
-    plus[j] += h;
-    minus[j] -= h;
-    const auto a_plus = compute_power_cells(points, plus, pentagon, false).areas;
-    const auto a_minus = compute_power_cells(points, minus, pentagon, false).areas;
-    for (std::size_t i = 0; i < points.size(); ++i)
-      worst = std::max(worst, std::abs((a_plus[i] - a_minus[i]) / (2 * h) - jacobian(i, j)));
-  }
-  CHECK(worst <= 1e-5 * jacobian.diagonal().maxCoeff());
-  CHECK(jacobian.diagonal().minCoeff() > 0);
+  const testing::JacobianCheck check = testing::check_area_jacobian(points, w, pentagon);
+  CHECK(check.worst_error <= 1e-5 * check.max_diagonal);
+  CHECK(check.min_diagonal > 0);
 }
 
 namespace {
