@@ -1,9 +1,7 @@
 #include <doctest/doctest.h>
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
-#include <cstdio>
 #include <limits>
 #include <random>
 
@@ -194,34 +192,21 @@ TEST_CASE("ParamLocator: bad input") {
   CHECK(code([&] { locator.surface_point(ParamLocation{99, {1, 0, 0}, true}); }) == "bad-location");
 }
 
-TEST_CASE("ParamLocator: 20k queries on a 100k-triangle warped grid") {
+TEST_CASE("ParamLocator: 20k queries on a 100k-triangle warped grid, inside and far outside") {
+  // Correctness at size only: the locator's speed is measured by bench_quad, not here.
   const testing::GridCase c = testing::make_grid_case(224, 224, 1.0, 1.0, true, true);
   REQUIRE(c.mesh.num_faces() > 100000);
-  const auto t0 = std::chrono::steady_clock::now();
   const ParamLocator locator(c.mesh, c.uv);
-  const auto t1 = std::chrono::steady_clock::now();
   std::mt19937 rng(3);
   std::uniform_real_distribution<double> u(-0.01, 1.01);
   std::vector<Eigen::Vector2d> queries(20000);
   for (auto& p : queries) p = {u(rng), u(rng)};
   int inside = 0;
   for (const auto& p : queries) inside += locator.locate(p).inside;
-  const auto t2 = std::chrono::steady_clock::now();
-  const double build = std::chrono::duration<double>(t1 - t0).count(), query = std::chrono::duration<double>(t2 - t1).count();
-  std::printf("ParamLocator: %d faces, build %.1f ms, 20000 queries %.1f ms (%d inside)\n", c.mesh.num_faces(),
-              1e3 * build, 1e3 * query, inside);
   CHECK(inside > 19000);
   CHECK(inside < 20000);
-  // Far outside (nearest through the boundary edges): about as fast.
-  const auto t3 = std::chrono::steady_clock::now();
+  for (int k = 1; k < 20000; k += 2000) CHECK(locator.locate(queries[k]).triangle == brute_force(c.mesh, c.uv, queries[k]).triangle);
+  // Far outside (answered through the boundary-edge grid).
   for (auto& p : queries) p = (3.0 * p.array() - 1.0).matrix();  // in [-1.03, 2.03]^2, mostly outside
-  int far_inside = 0;
-  for (const auto& p : queries) far_inside += locator.locate(p).inside;
-  const double far = std::chrono::duration<double>(std::chrono::steady_clock::now() - t3).count();
-  std::printf("ParamLocator: 20000 queries in [-1.03, 2.03]^2 (%d inside) %.1f ms\n", far_inside, 1e3 * far);
-  CHECK(far < 2.0);  // exhaustive search would take seconds per thousand queries
-  // Spot check against the definition.
   for (int k = 0; k < 20000; k += 2000) CHECK(locator.locate(queries[k]).triangle == brute_force(c.mesh, c.uv, queries[k]).triangle);
-  // Generous bound (a shared 2-core machine): a linear scan would take minutes.
-  CHECK(query < 0.5);
 }
