@@ -299,31 +299,44 @@ void run_ogrid_layout(const PolygonSoup& soup, const TriMesh& mesh, const std::v
   result.disk_radius = radius;
 }
 
+// The check stage: the validated mesh and the layout that will run.
+struct CheckedInput {
+  TriMesh mesh;
+  std::vector<int> input_vertex;  // mesh vertex -> the file's
+  LayoutChoice choice;
+  double seconds = 0;
+};
+
+CheckedInput check_input(const PolygonSoup& soup, const PipelineSpec& spec, const ProgressSink& progress) {
+  Timer timer;
+  report_progress(progress, {"check", 0, 0});
+  CheckedInput out;
+  out.mesh = checked_mesh(soup, spec, out.input_vertex);
+  out.choice = choose_layout(out.mesh, spec);
+  out.seconds = timer.seconds();
+  return out;
+}
+
 }  // namespace
 
 PreparedProblem prepare_ot_problem(const PolygonSoup& soup, const PipelineSpec& spec,
                                    const ProgressSink& progress, std::stop_token stop) {
-  Timer check_timer;
-  report_progress(progress, {"check", 0, 0});
-  std::vector<int> input_vertex;
-  const TriMesh mesh = checked_mesh(soup, spec, input_vertex);
-  const LayoutChoice choice = choose_layout(mesh, spec);
-  const double check_seconds = check_timer.seconds();
+  const CheckedInput input = check_input(soup, spec, progress);
   PreparedProblem out;
-  out.layout = layout_name(choice.layout);
-  out.layout_reason = choice.reason;
-  if (choice.layout == Layout::ogrid) {
-    DiskPrepared disk = prepare_disk_problem(soup, mesh, input_vertex, spec, progress, stop);
+  out.layout = layout_name(input.choice.layout);
+  out.layout_reason = input.choice.reason;
+  if (input.choice.layout == Layout::ogrid) {
+    DiskPrepared disk = prepare_disk_problem(soup, input.mesh, input.input_vertex, spec, progress, stop);
     out.conformal_path = disk.map.report.path;
     out.problem = std::move(disk.problem);
     out.seconds = disk.seconds;
   } else {
-    RectanglePrepared rectangle = prepare_rectangle_problem(soup, mesh, input_vertex, spec, progress, stop);
+    RectanglePrepared rectangle = prepare_rectangle_problem(soup, input.mesh, input.input_vertex, spec, progress, stop);
     out.conformal_path = rectangle.map.report.path;
     out.problem = std::move(rectangle.problem);
     out.seconds = rectangle.seconds;
   }
-  out.seconds.check = check_seconds;
+  out.seconds.check = input.seconds;
   return out;
 }
 
@@ -336,23 +349,18 @@ PipelineResult run_pipeline(const PolygonSoup& soup, const PipelineSpec& spec,
   report.input_vertices = soup.num_vertices();
   report.input_faces = soup.num_faces();
 
-  Timer check_timer;
-  report_progress(progress, {"check", 0, 0});
-  std::vector<int> input_vertex;
-  const TriMesh checked = checked_mesh(soup, spec, input_vertex);
-  const LayoutChoice choice = choose_layout(checked, spec);
-  const double check_seconds = check_timer.seconds();
-  report.layout = layout_name(choice.layout);
-  report.layout_reason = choice.reason;
-  if (choice.layout == Layout::ogrid) {
-    run_ogrid_layout(soup, checked, input_vertex, spec, progress, stop, snapshots, result);
-    report.seconds.check = check_seconds;
+  const CheckedInput input = check_input(soup, spec, progress);
+  report.layout = layout_name(input.choice.layout);
+  report.layout_reason = input.choice.reason;
+  if (input.choice.layout == Layout::ogrid) {
+    run_ogrid_layout(soup, input.mesh, input.input_vertex, spec, progress, stop, snapshots, result);
+    report.seconds.check = input.seconds;
     report.seconds.total = total.seconds();
     return result;
   }
 
-  RectanglePrepared prepared = prepare_rectangle_problem(soup, checked, input_vertex, spec, progress, stop);
-  prepared.seconds.check = check_seconds;
+  RectanglePrepared prepared = prepare_rectangle_problem(soup, input.mesh, input.input_vertex, spec, progress, stop);
+  prepared.seconds.check = input.seconds;
   report.seconds = prepared.seconds;
   const RectangleMap& map = prepared.map;
   const Box2 domain = prepared.problem.domain.bounds();

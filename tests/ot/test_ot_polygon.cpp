@@ -16,7 +16,7 @@
 #include "core/ot/ot_problem_io.h"
 #include "core/ot/power_diagram.h"
 #include "core/ot/semi_discrete_ot.h"
-#include "tests/ot/jacobian_check.h"
+#include "tests/ot/ot_checks.h"
 
 namespace otquad {
 namespace {
@@ -241,18 +241,7 @@ TEST_CASE("power cells on a polygon: the Jacobian matches finite differences of 
 namespace {
 
 void check_solution(const OtProblem& problem, const OtResult& result, double tolerance) {
-  REQUIRE(result.converged);
-  const double total = sum(problem.masses);
-  const PowerCells cells = compute_power_cells(problem.points, result.weights, problem.domain, false);
-  CHECK(cells.empty_cells == 0);
-  CHECK(std::abs(sum(cells.areas) - problem.domain.area()) <= 1e-12 * problem.domain.area());
-  double worst = 0;
-  for (std::size_t i = 0; i < problem.points.size(); ++i) {
-    CHECK(cells.areas[i] > 0);
-    const double target = problem.masses[i] * problem.domain.area() / total;
-    worst = std::max(worst, std::abs(cells.areas[i] - target) / target);
-  }
-  CHECK(worst <= tolerance * (1 + 1e-9));
+  testing::check_ot_solution(problem, result, tolerance);
 }
 
 }  // namespace
