@@ -170,6 +170,10 @@ class NewtonLevel {
       double alpha = std::min(1.0, 2.0 * alpha_prev);
       int halvings = 0, empty_met = 0;
       constexpr int kMaxHalvings = 30;
+      // The log step is a heuristic: when its line search gets nowhere, fall back to KMT's own
+      // direction (aphrodite_56k with a 9:1 bump: no admissible log step at iteration 3).
+      constexpr int kMaxLogHalvings = 10;
+      bool abandon_log_step = false;
       while (true) {
         throw_if_stopped(stop);  // a trial costs an evaluation: 50 ms at 100k points
         for (int i = 0; i < n_; ++i) trial_weights[i] = weights_[i] + alpha * direction[i];
@@ -181,6 +185,10 @@ class NewtonLevel {
         if (trial_.empty_cells == 0 && min_area >= eps0_ &&
             trial_errors.gradient_norm <= (1.0 - 0.5 * alpha) * errors_.gradient_norm) {
           errors_ = trial_errors;
+          break;
+        }
+        if (log_phase && halvings + 1 > kMaxLogHalvings) {
+          abandon_log_step = true;
           break;
         }
         if (++halvings > kMaxHalvings) {
@@ -196,6 +204,12 @@ class NewtonLevel {
                                       " halvings (max relative error " + std::to_string(errors_.max_rel) + ")");
         }
         alpha *= 0.5;
+      }
+      if (abandon_log_step) {
+        log_phase = false;
+        --iterations_;  // the iteration is redone with the plain residual
+        system_.refactorize_next();
+        continue;
       }
       // An inexact (PCG) direction that did not let the damped step grow, or cost a full step,
       // is not trusted twice: without this, damped PCG steps on a mass ratio of 2e4 stalled at
