@@ -89,31 +89,10 @@ class CurvatureAccelerator {
 };
 
 void fill_distortion(const TriMesh& mesh, const std::vector<Eigen::Vector2d>& uv, DiskMapReport& report) {
-  const int m = mesh.num_faces();
-  std::vector<double> area3(m), area2(m), qc(m);
-  double total3 = 0, total2 = 0;
-  std::vector<double> a3(mesh.num_vertices(), 0.0), a2(mesh.num_vertices(), 0.0);
-  for (int f = 0; f < m; ++f) {
-    const auto& t = mesh.faces[f];
-    const auto &p0 = mesh.positions[t[0]], &p1 = mesh.positions[t[1]], &p2 = mesh.positions[t[2]];
-    area3[f] = 0.5 * (p1 - p0).cross(p2 - p0).norm();
-    area2[f] = triangle_area_2d(uv[t[0]], uv[t[1]], uv[t[2]]);
-    qc[f] = quasi_conformal_ratio(p0, p1, p2, uv[t[0]], uv[t[1]], uv[t[2]]);
-    total3 += area3[f];
-    total2 += area2[f];
-    for (int v : t) a3[v] += area3[f], a2[v] += area2[f];
-  }
-  std::vector<double> log_ratio(m);
-  for (int f = 0; f < m; ++f) log_ratio[f] = std::log((area2[f] / total2) / (area3[f] / total3));
-  report.quasi_conformal = summarize(std::move(qc));
-  report.log_area_ratio = summarize(std::move(log_ratio));
-  double lo = std::numeric_limits<double>::infinity(), hi = -lo;
-  for (int v = 0; v < mesh.num_vertices(); ++v) {
-    if (!(a3[v] > 0) || !(a2[v] > 0)) continue;
-    const double u = 0.5 * std::log(a2[v] / a3[v]);
-    lo = std::min(lo, u), hi = std::max(hi, u);
-  }
-  report.log_scale_spread = hi >= lo ? hi - lo : 0.0;
+  const MapDistortion d = measure_distortion(mesh, uv);
+  report.quasi_conformal = d.quasi_conformal;
+  report.log_area_ratio = d.log_area_ratio;
+  report.log_scale_spread = area_scale_spread(mesh, uv);
 }
 
 // A boundary vertex with a single triangle would need an angle of pi - kappa ~ pi there: split the

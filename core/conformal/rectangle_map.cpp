@@ -44,40 +44,9 @@ double planar_angle_error(const TriMesh& mesh, const std::vector<Eigen::Vector2d
 }
 
 void fill_distortion(const TriMesh& mesh, const std::vector<Eigen::Vector2d>& uv, ConformalReport& report) {
-  const int m = mesh.num_faces();
-  std::vector<double> area3(m), area2(m), qc(m);
-  double total3 = 0, total2 = 0;
-  for (int f = 0; f < m; ++f) {
-    const auto& t = mesh.faces[f];
-    const auto &p0 = mesh.positions[t[0]], &p1 = mesh.positions[t[1]], &p2 = mesh.positions[t[2]];
-    area3[f] = 0.5 * (p1 - p0).cross(p2 - p0).norm();
-    area2[f] = triangle_area_2d(uv[t[0]], uv[t[1]], uv[t[2]]);
-    qc[f] = quasi_conformal_ratio(p0, p1, p2, uv[t[0]], uv[t[1]], uv[t[2]]);
-    total3 += area3[f];
-    total2 += area2[f];
-  }
-  std::vector<double> log_ratio(m);
-  for (int f = 0; f < m; ++f) log_ratio[f] = std::log((area2[f] / total2) / (area3[f] / total3));
-  report.quasi_conformal = summarize(std::move(qc));
-  report.log_area_ratio = summarize(std::move(log_ratio));
-}
-
-// Log scale factors of a planar map from vertex area ratios (when no metric u exists).
-double area_scale_spread(const TriMesh& mesh, const std::vector<Eigen::Vector2d>& uv) {
-  std::vector<double> a3(mesh.num_vertices(), 0.0), a2(mesh.num_vertices(), 0.0);
-  for (const auto& t : mesh.faces) {
-    const auto &p0 = mesh.positions[t[0]], &p1 = mesh.positions[t[1]], &p2 = mesh.positions[t[2]];
-    const double s3 = 0.5 * (p1 - p0).cross(p2 - p0).norm();
-    const double s2 = triangle_area_2d(uv[t[0]], uv[t[1]], uv[t[2]]);
-    for (int v : t) a3[v] += s3, a2[v] += s2;
-  }
-  double lo = std::numeric_limits<double>::infinity(), hi = -lo;
-  for (int v = 0; v < mesh.num_vertices(); ++v) {
-    if (!(a3[v] > 0) || !(a2[v] > 0)) continue;
-    const double u = 0.5 * std::log(a2[v] / a3[v]);  // area scales by e^{2u}
-    lo = std::min(lo, u), hi = std::max(hi, u);
-  }
-  return hi >= lo ? hi - lo : 0.0;
+  const MapDistortion d = measure_distortion(mesh, uv);
+  report.quasi_conformal = d.quasi_conformal;
+  report.log_area_ratio = d.log_area_ratio;
 }
 
 std::string inverted_message(const std::vector<int>& bad) {
