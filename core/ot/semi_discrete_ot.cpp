@@ -314,6 +314,17 @@ double start_from_prolongation(NewtonLevel& level, const std::vector<double>& pr
   throw SolverError("ot", std::to_string(level.empty_cells()) + " Voronoi cells are empty at the start");
 }
 
+// A level's summary once its Newton iterations are over (`record` has points and blend set).
+OtLevel finished_level(OtLevel record, const NewtonLevel& newton, bool converged, double seconds) {
+  record.iterations = newton.iterations();
+  record.evaluations = newton.evaluations();
+  record.initial_max_rel_error = newton.initial_error();
+  record.max_rel_error = newton.max_rel_error();
+  record.converged = converged;
+  record.seconds = seconds;
+  return record;
+}
+
 }  // namespace
 
 OtResult solve_semi_discrete_ot(const OtProblem& problem, const OtOptions& options, const ProgressSink& progress,
@@ -365,13 +376,7 @@ OtResult solve_semi_discrete_ot(const OtProblem& problem, const OtOptions& optio
     const std::vector<Eigen::Vector2d>& finer = l >= 2 ? coarse[l - 2].points : problem.points;
     prolonged = detail::prolong_weights(level.points, newton.weights(), newton.current().offsets,
                                         newton.current().neighbours, finer, level.parent);
-    record.iterations = newton.iterations();
-    record.evaluations = newton.evaluations();
-    record.initial_max_rel_error = newton.initial_error();
-    record.max_rel_error = newton.max_rel_error();
-    record.converged = converged;
-    record.seconds = level_timer.seconds();
-    result.levels.push_back(record);
+    result.levels.push_back(finished_level(record, newton, converged, level_timer.seconds()));
   }
 
   Timer level_timer;
@@ -394,13 +399,7 @@ OtResult solve_semi_discrete_ot(const OtProblem& problem, const OtOptions& optio
     result.areas = newton.current().areas;
     result.centroids = newton.current().centroids;
     result.seconds = timer.seconds();
-    record.iterations = newton.iterations();
-    record.evaluations = newton.evaluations();
-    record.initial_max_rel_error = newton.initial_error();
-    record.max_rel_error = newton.max_rel_error();
-    record.converged = converged;
-    record.seconds = level_timer.seconds();
-    result.levels.push_back(record);
+    result.levels.push_back(finished_level(record, newton, converged, level_timer.seconds()));
     return std::move(result);
   };
   const bool converged = newton.run(options.tolerance, options.max_iterations, timer, stop,
