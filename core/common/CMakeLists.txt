@@ -1,1 +1,1 @@
-otquad_stage(otquad_common stats.cpp convex_domain.cpp single_blas_thread.cpp)
+otquad_stage(otquad_common stats.cpp convex_domain.cpp serial_cholmod.cpp)

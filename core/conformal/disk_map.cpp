@@ -11,7 +11,7 @@
 #include <Eigen/QR>
 
 #include "core/common/errors.h"
-#include "core/common/single_blas_thread.h"
+#include "core/common/serial_cholmod.h"
 #include "core/common/timer.h"
 #include "core/conformal/cetm_newton.h"
 #include "core/conformal/distortion.h"
@@ -327,7 +327,7 @@ std::string inverted_message(const std::vector<int>& bad) {
 DiskMap map_to_disk(const TriMesh& input, const DiskMapOptions& options, const ProgressSink& progress,
                     std::stop_token stop) {
   const Timer timer;
-  const SingleBlasThread single_blas_thread;
+  const SerialCholmod serial_cholmod;
   DiskMap out;
   DiskMapReport& report = out.report;
   out.num_input_vertices = input.num_vertices();

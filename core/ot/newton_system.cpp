@@ -8,7 +8,7 @@
 #include <tbb/parallel_for.h>
 
 #include "core/common/progress.h"
-#include "core/common/single_blas_thread.h"
+#include "core/common/serial_cholmod.h"
 #include "core/common/timer.h"
 
 namespace otquad::detail {
@@ -315,7 +315,7 @@ bool NewtonSystem::solve(const PowerEvaluation& evaluation, const std::vector<do
                          std::stop_token stop) {
   Impl& s = *impl_;
   const int n = static_cast<int>(evaluation.areas.size());
-  const SingleBlasThread single_blas_thread;
+  const SerialCholmod serial_cholmod;
   // A PCG iteration costs two triangular solves and a product; a factorisation at 100k points
   // costs as much as about 25 of them, so PCG gives up well before that.
   constexpr int kMaxPcgIterations = 16;
