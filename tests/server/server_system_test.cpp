@@ -425,19 +425,22 @@ TEST_CASE("system: 4 clients submitting 20 jobs at once: all finish, none lost o
   ServerProcess server(f.data, {"--workers", "2", "--queue-max", "100"});
   std::mutex m;
   std::vector<std::string> ids;
+  std::vector<std::string> refused;  // why a submit did not get its 202, for the failure message
   std::vector<std::thread> clients;
   for (int k = 0; k < 4; ++k)
     clients.emplace_back([&] {
       auto c = server.client();
       for (int i = 0; i < 5; ++i) {
         auto r = submit(c, R"({"quads": {"target_count": 100}})");
-        if (r && r->status == 202) {
-          std::lock_guard lock(m);
+        std::lock_guard lock(m);
+        if (r && r->status == 202)
           ids.push_back(json::parse(r->body)["id"]);
-        }
+        else
+          refused.push_back(r ? std::to_string(r->status) + " " + r->body : httplib::to_string(r.error()));
       }
     });
   for (auto& t : clients) t.join();
+  INFO("refused submits: " << refused.size() << (refused.empty() ? "" : ", first: " + refused.front()));
   REQUIRE(ids.size() == 20);
   auto c = server.client();
   for (const auto& id : ids) {
