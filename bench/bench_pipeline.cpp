@@ -1,5 +1,5 @@
 // The whole `otquad run` job on one mesh, timed per stage, as one markdown table row.
-// Usage: bench_pipeline MESH [--bump AMPLITUDE] [--tolerance T] [--quads N] [--layout L] [--header]
+// Usage: bench_pipeline MESH [--bump AMPLITUDE] [--tolerance T] [--quads N] [--layout L] [--ot-points N|all] [--header]
 // --bump puts a Gaussian bump on the most protruding vertex (the nose of a face scan), sigma 8%
 // of the bounding diagonal, so rho goes from 1 to 1 + AMPLITUDE. Run one mesh per process so the
 // peak memory column belongs to that run (bench/pipeline_table.sh does this).
@@ -20,7 +20,7 @@ using namespace otquad;
 int main(int argc, char** argv) {
   bench::use_program_allocator_settings();
   if (argc < 2) {
-    std::fprintf(stderr, "usage: bench_pipeline MESH [--bump A] [--tolerance T] [--quads N] [--layout rectangle|ogrid|auto] [--header]\n");
+    std::fprintf(stderr, "usage: bench_pipeline MESH [--bump A] [--tolerance T] [--quads N] [--layout rectangle|ogrid|auto] [--ot-points N|all] [--header]\n");
     return 1;
   }
   std::string mesh_path;
@@ -28,6 +28,7 @@ int main(int argc, char** argv) {
   int quads = 4000;
   bool header = false;
   Layout layout = Layout::rectangle;
+  OtPoints ot_points;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--bump" && i + 1 < argc) bump = std::atof(argv[++i]);
@@ -36,12 +37,15 @@ int main(int argc, char** argv) {
     else if (a == "--layout" && i + 1 < argc) {
       const std::string l = argv[++i];
       layout = l == "ogrid" ? Layout::ogrid : l == "auto" ? Layout::automatic : Layout::rectangle;
+    } else if (a == "--ot-points" && i + 1 < argc) {
+      const std::string p = argv[++i];
+      ot_points = p == "all" ? OtPoints{OtPoints::Mode::all, 0} : OtPoints{OtPoints::Mode::count, std::atoi(p.c_str())};
     } else if (a == "--header") header = true;
     else mesh_path = a;
   }
   if (header) {
-    std::printf("| mesh | V | layout | rho max | tol | load s | check s | conformal s | OT s | quads s | write s | total s | OT its/evals | slope | R^2 | fig-9 std | min SJ | SJ<=0 | angles deg | peak MiB |\n");
-    std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    std::printf("| mesh | V | layout | rho max | tol | load s | check s | conformal s | OT s | quads s | write s | total s | OT its/evals | slope | R^2 | fig-9 std | min SJ | SJ<=0 | angles deg | peak MiB | OT pts |\n");
+    std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   }
   if (mesh_path.empty()) return 0;
   try {
@@ -51,6 +55,7 @@ int main(int argc, char** argv) {
     spec.solver.tolerance = tolerance;
     spec.quads.target_count = quads;
     spec.layout = layout;
+    spec.ot_points = ot_points;
     if (bump != 0) spec.density.bumps.push_back(testing::nose_bump(soup, bump));
     PipelineResult result;
     const double run = bench::seconds_of([&] { result = run_pipeline(soup, spec); });
@@ -58,12 +63,12 @@ int main(int argc, char** argv) {
     const double write = bench::seconds_of([&] { write_quad_mesh(out.string(), result.quads); });
     std::filesystem::remove(out);
     const auto& r = result.report;
-    std::printf("| %s | %d | %s | %.3g | %.0e | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %d/%d | %.3f | %.3f | %.4f | %.3f | %ld | %.0f-%.0f | %.0f |\n",
+    std::printf("| %s | %d | %s | %.3g | %.0e | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %d/%d | %.3f | %.3f | %.4f | %.3f | %ld | %.0f-%.0f | %.0f | %d |\n",
                 std::filesystem::path(mesh_path).filename().c_str(), soup.num_vertices(), r.layout.c_str(), r.rho_max, tolerance, load,
                 r.seconds.check, r.seconds.conformal, r.seconds.ot, r.seconds.quads, write, load + run + write,
                 r.ot_iterations, r.ot_evaluations, r.density_fidelity.slope, r.density_fidelity.r_squared,
                 r.area_fidelity.after_ot.std, r.quality.scaled_jacobian.min, r.quality.non_positive_jacobian,
-                r.quality.min_angle_deg.min, r.quality.max_angle_deg.max, bench::peak_rss_mib());
+                r.quality.min_angle_deg.min, r.quality.max_angle_deg.max, bench::peak_rss_mib(), r.ot_points);
   } catch (const std::exception& e) {
     std::printf("| %s | failed: %s |\n", std::filesystem::path(mesh_path).filename().c_str(), e.what());
     return 2;

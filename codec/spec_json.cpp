@@ -108,6 +108,12 @@ PipelineSpec to_spec(const json& d) {
     spec.solver.max_iterations = s.value("max_iterations", spec.solver.max_iterations);
     spec.domain_scale = s.value("domain_scale", spec.domain_scale);
     if (s.value("placement", std::string("brenier")) == "centroid") spec.placement = VertexPlacement::centroid;
+    if (s.contains("ot_points")) {
+      if (s["ot_points"].is_string())
+        spec.ot_points.mode = OtPoints::Mode::all;
+      else
+        spec.ot_points = {OtPoints::Mode::count, s["ot_points"].get<int>()};
+    }
   }
   return spec;
 }
@@ -140,6 +146,9 @@ SpecParse parse_spec(const json& document) {
   if (spec.layout == Layout::ogrid && spec.quads.resolution)
     result.errors.push_back({"/quads/resolution", "an [nx, ny] grid applies only to the rectangle layout; use "
                                                   "quads.target_count with layout \"ogrid\""});
+  if (spec.ot_points.mode == OtPoints::Mode::count && spec.placement == VertexPlacement::centroid)
+    result.errors.push_back({"/solver/ot_points", "a coarse OT needs placement \"brenier\" (centroids need every "
+                                                  "vertex's cell); use \"all\""});
   if (!result.errors.empty()) return result;
   result.spec = std::move(spec);
   return result;

@@ -4,5 +4,6 @@ otquad_stage(otquad_pipeline
   fidelity.cpp
   brenier_positions.cpp
   layout_choice.cpp
+  ot_resolution.cpp
 )
 target_link_libraries(otquad_pipeline PUBLIC otquad_conformal otquad_density otquad_ot otquad_quad)

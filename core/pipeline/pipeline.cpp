@@ -9,7 +9,6 @@
 #include "core/mesh/topology.h"
 #include "core/mesh/validate.h"
 #include "core/pipeline/boundary_conform.h"
-#include "core/pipeline/brenier_positions.h"
 #include "core/pipeline/fidelity.h"
 #include "core/pipeline/layout_choice.h"
 #include "core/quad/ogrid.h"
@@ -68,6 +67,10 @@ std::array<int, 2> resolution_for(const QuadTarget& target, const Box2& domain) 
   return grid_resolution(target.target_count, domain.width() / domain.height());
 }
 
+int requested_quad_count(const QuadTarget& target) {
+  return target.resolution ? (*target.resolution)[0] * (*target.resolution)[1] : target.target_count;
+}
+
 // The mesh as a validated TriMesh (input_vertex: its vertex -> the file's), or InputError for a
 // mesh that is no disk or a spec that does not fit it.
 TriMesh checked_mesh(const PolygonSoup& soup, const PipelineSpec& spec, std::vector<int>& input_vertex) {
@@ -96,8 +99,7 @@ RectanglePrepared prepare_rectangle_problem(const PolygonSoup& soup, const TriMe
   Timer conformal_timer;
   ConformalOptions conformal;
   // Judge candidate corners at the size of the quads asked for (about one grid edge).
-  const int quad_count = spec.quads.resolution ? (*spec.quads.resolution)[0] * (*spec.quads.resolution)[1]
-                                               : spec.quads.target_count;
+  const int quad_count = requested_quad_count(spec.quads);
   double surface_area = 0;
   for (double a : face_areas(mesh)) surface_area += a;
   conformal.corner_scale = std::sqrt(surface_area / std::max(1, quad_count));
@@ -173,21 +175,22 @@ void transport_and_pull_back(const LayoutStages& stages, const PipelineSpec& spe
     if (untangled) *untangled = u;
     return uv;
   };
-  // Where the vertices go, from the OT state (the snapshots use the same rule as the result).
-  auto placed = [&](const std::vector<Eigen::Vector2d>& centroids, const std::vector<double>& weights) {
-    return spec.placement == VertexPlacement::brenier ? brenier_positions(mesh, stages.problem.points, weights)
-                                                      : centroids;
-  };
-  OtIterationHook hook;
+  TransportHook hook;
   if (snapshots.every > 0 && snapshots.write)
-    hook = [&](const OtIteration& it, const std::vector<Eigen::Vector2d>& centroids, const std::vector<double>& weights) {
+    hook = [&](const OtIteration& it, const std::vector<Eigen::Vector2d>& positions) {
       if (it.iteration % snapshots.every != 0) return;
-      snapshots.write(it.iteration, stages.pull_back(conform(placed(centroids, weights), nullptr), nullptr));
+      snapshots.write(it.iteration, stages.pull_back(conform(positions, nullptr), nullptr));
     };
 
   Timer ot_timer;
-  const OtResult ot = solve_semi_discrete_ot(stages.problem, spec.solver, progress, stop, hook);
+  const int n = static_cast<int>(stages.problem.points.size());
+  const bool brenier = spec.placement == VertexPlacement::brenier;
+  const int ot_points = ot_points_to_solve(spec.ot_points, n, requested_quad_count(spec.quads), brenier);
+  Transport transport = transport_vertices(stages.problem, mesh, ot_points, brenier, spec.solver, progress, stop, hook);
+  const OtResult& ot = transport.ot;
   report.seconds.ot = ot_timer.seconds();
+  report.ot_points = transport.points;
+  report.ot_resolution = transport.points < n ? "coarse" : "all";
   report.ot_iterations = static_cast<int>(ot.trace.size());
   report.ot_evaluations = ot.evaluations;
   report.ot_converged = ot.converged;
@@ -198,7 +201,7 @@ void transport_and_pull_back(const LayoutStages& stages, const PipelineSpec& spe
   Timer quad_timer;
   report_progress(progress, {"quads", 0, 0});
   UntangleResult untangled;
-  std::vector<Eigen::Vector2d> uv = conform(placed(ot.centroids, ot.weights), &untangled);
+  std::vector<Eigen::Vector2d> uv = conform(std::move(transport.positions), &untangled);
   report.placement = spec.placement == VertexPlacement::brenier ? "brenier" : "centroid";
   report.inverted_before_repair = untangled.inverted_before;
   report.inverted_after_repair = untangled.inverted_after;

@@ -15,6 +15,7 @@
 #include "core/density/density.h"
 #include "core/mesh/tri_mesh.h"
 #include "core/ot/semi_discrete_ot.h"
+#include "core/pipeline/ot_resolution.h"
 #include "core/quad/ogrid.h"
 #include "core/quad/quad_mesh.h"
 #include "core/quad/quad_smoothing.h"
@@ -44,6 +45,7 @@ struct PipelineSpec {
   std::optional<std::array<int, 4>> corners;  // input vertex ids; automatic if empty
   QuadTarget quads;
   OtOptions solver;           // tolerance, max_iterations
+  OtPoints ot_points;         // how many points the OT resolves (ot_resolution.h)
   double domain_scale = 1.1;  // OT source = conformal rectangle scaled about its centre
   VertexPlacement placement = VertexPlacement::brenier;
   Layout layout = Layout::rectangle;
@@ -76,7 +78,9 @@ struct PipelineReport {
   Box2 domain;
   int ot_iterations = 0, ot_evaluations = 0;
   bool ot_converged = false;
-  double ot_final_max_rel_error = 0;
+  double ot_final_max_rel_error = 0;  // on the points the OT resolved
+  int ot_points = 0;                  // points the Newton iterations resolved
+  std::string ot_resolution;          // "all" or "coarse" (weights prolonged to every vertex)
   double rho_min = 0, rho_max = 0;
   AreaFidelity area_fidelity;
   std::string placement;  // "brenier" or "centroid"

@@ -92,3 +92,25 @@ TEST_CASE("check_spec_against_mesh: ids out of range and rho <= 0 need the mesh"
   CHECK(codec::describe(errors).find("/density/bumps/0/vertex") != std::string::npos);
   CHECK(codec::describe(errors).find("/corners/3") != std::string::npos);
 }
+
+TEST_CASE("parse_spec: solver.ot_points takes a count or \"all\", absent is automatic") {
+  CHECK(codec::parse_spec(std::string("{}")).spec->ot_points.mode == OtPoints::Mode::automatic);
+  CHECK(codec::parse_spec(std::string(R"({"solver": {"ot_points": "all"}})")).spec->ot_points.mode ==
+        OtPoints::Mode::all);
+  const auto count = codec::parse_spec(std::string(R"({"solver": {"ot_points": 32000}})"));
+  REQUIRE(count.spec.has_value());
+  CHECK(count.spec->ot_points.mode == OtPoints::Mode::count);
+  CHECK(count.spec->ot_points.count == 32000);
+  for (const char* bad : {R"({"solver": {"ot_points": 0}})", R"({"solver": {"ot_points": -5}})",
+                          R"({"solver": {"ot_points": 2.5}})", R"({"solver": {"ot_points": "half"}})",
+                          R"({"solver": {"ot_points": 1e12}})", R"({"solver": {"ot_points": null}})"}) {
+    CAPTURE(bad);
+    const auto parsed = codec::parse_spec(std::string(bad));
+    CHECK_FALSE(parsed.spec.has_value());
+    CHECK(has_error_at(parsed, "/solver/ot_points"));
+  }
+  // Centroids need every vertex's cell.
+  CHECK(has_error_at(codec::parse_spec(std::string(R"({"solver": {"ot_points": 1000, "placement": "centroid"}})")),
+                     "/solver/ot_points"));
+  CHECK(codec::parse_spec(std::string(R"({"solver": {"ot_points": "all", "placement": "centroid"}})")).spec.has_value());
+}
