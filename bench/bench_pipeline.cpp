@@ -1,5 +1,5 @@
 // The whole `otquad run` job on one mesh, timed per stage, as one markdown table row.
-// Usage: bench_pipeline MESH [--bump AMPLITUDE] [--tolerance T] [--quads N] [--layout L] [--ot-points N|all] [--header]
+// Usage: bench_pipeline MESH [--bump AMPLITUDE] [--tolerance T] [--quads N] [--layout L] [--ot-points N|all|auto] [--header]
 // --bump puts a Gaussian bump on the most protruding vertex (the nose of a face scan), sigma 8%
 // of the bounding diagonal, so rho goes from 1 to 1 + AMPLITUDE. Run one mesh per process so the
 // peak memory column belongs to that run (bench/pipeline_table.sh does this).
@@ -47,7 +47,7 @@ double quad_log_area_std(const PipelineResult& result) {
 int main(int argc, char** argv) {
   bench::use_program_allocator_settings();
   if (argc < 2) {
-    std::fprintf(stderr, "usage: bench_pipeline MESH [--bump A] [--tolerance T] [--quads N] [--layout rectangle|ogrid|auto] [--ot-points N|all] [--header]\n");
+    std::fprintf(stderr, "usage: bench_pipeline MESH [--bump A] [--tolerance T] [--quads N] [--layout rectangle|ogrid|auto] [--ot-points N|all|auto] [--header]\n");
     return 1;
   }
   std::string mesh_path;
@@ -66,7 +66,9 @@ int main(int argc, char** argv) {
       layout = l == "ogrid" ? Layout::ogrid : l == "auto" ? Layout::automatic : Layout::rectangle;
     } else if (a == "--ot-points" && i + 1 < argc) {
       const std::string p = argv[++i];
-      ot_points = p == "all" ? OtPoints{OtPoints::Mode::all, 0} : OtPoints{OtPoints::Mode::count, std::atoi(p.c_str())};
+      ot_points = p == "all"    ? OtPoints{OtPoints::Mode::all, 0}
+                  : p == "auto" ? OtPoints{OtPoints::Mode::automatic, 0}
+                                : OtPoints{OtPoints::Mode::count, std::atoi(p.c_str())};
     } else if (a == "--header") header = true;
     else mesh_path = a;
   }

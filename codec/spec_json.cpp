@@ -110,7 +110,7 @@ PipelineSpec to_spec(const json& d) {
     if (s.value("placement", std::string("brenier")) == "centroid") spec.placement = VertexPlacement::centroid;
     if (s.contains("ot_points")) {
       if (s["ot_points"].is_string())
-        spec.ot_points.mode = OtPoints::Mode::all;
+        spec.ot_points.mode = s["ot_points"] == "auto" ? OtPoints::Mode::automatic : OtPoints::Mode::all;
       else
         spec.ot_points = {OtPoints::Mode::count, s["ot_points"].get<int>()};
     }

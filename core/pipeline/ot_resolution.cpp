@@ -12,7 +12,9 @@ namespace {
 
 // Automatic resolution: meshes up to kAllPointsUpTo vertices are solved on all of them (a full
 // solve there takes about a second), larger ones on max(kAllPointsUpTo, kPointsPerQuad x quads)
-// points. See README (solver.ot_points) for the measurements behind both.
+// points when that is at most half of them. 8 points per quad: at 4 (16000 points for 4000 quads)
+// aphrodite_sub_221k with the 9:1 bump reached min scaled Jacobian -0.85 (full solve -0.19, 8 per
+// quad -0.34) and aphrodite_56k uniform 8 folded quads (full 2); see README, solver.ot_points.
 constexpr int kAllPointsUpTo = 30000;
 constexpr int kPointsPerQuad = 8;
 

@@ -13,9 +13,11 @@
 
 namespace otquad {
 
+// Default all: the coarse solve keeps the quads' density fit, folds and quads' area spread but not
+// the per-triangle Figure-9 spread (2-4x the full solve's; README, solver.ot_points).
 struct OtPoints {
-  enum class Mode { automatic, all, count };
-  Mode mode = Mode::automatic;
+  enum class Mode { all, automatic, count };
+  Mode mode = Mode::all;
   int count = 0;  // Mode::count: the coarse level's size (>= 1)
 };
 

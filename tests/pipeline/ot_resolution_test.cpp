@@ -52,8 +52,9 @@ GridProblem grid_problem(int g) {
 
 }  // namespace
 
-TEST_CASE("ot_points_to_solve: all, a count, or automatic by mesh and quad count") {
-  const OtPoints automatic, all{OtPoints::Mode::all, 0}, count{OtPoints::Mode::count, 20000};
+TEST_CASE("ot_points_to_solve: all (the default), a count, or automatic by mesh and quad count") {
+  const OtPoints automatic{OtPoints::Mode::automatic, 0}, all, count{OtPoints::Mode::count, 20000};
+  CHECK(all.mode == OtPoints::Mode::all);
   CHECK(ot_points_to_solve(all, 200000, 4000, true) == 200000);
   CHECK(ot_points_to_solve(count, 200000, 4000, true) == 20000);
   CHECK(ot_points_to_solve(count, 5000, 4000, true) == 5000);
@@ -63,9 +64,9 @@ TEST_CASE("ot_points_to_solve: all, a count, or automatic by mesh and quad count
   CHECK_THROWS_AS(ot_points_to_solve({OtPoints::Mode::count, 0}, 200000, 4000, true), InputError);
   // Small meshes are solved in full, large ones at a multiple of the quad count.
   CHECK(ot_points_to_solve(automatic, 20000, 4000, true) == 20000);
-  const int coarse = ot_points_to_solve(automatic, 220000, 4000, true);
-  CHECK(coarse < 220000);
-  CHECK(coarse >= 4000);
+  CHECK(ot_points_to_solve(automatic, 220000, 4000, true) == 32000);
+  CHECK(ot_points_to_solve(automatic, 103000, 2000, true) == 30000);
+  CHECK(ot_points_to_solve(automatic, 56000, 4000, true) == 56000);  // 32000 > 56000 / 2
   CHECK(ot_points_to_solve(automatic, 220000, 100000, true) == 220000);  // many quads: no coarsening
   CHECK(ot_points_to_solve(automatic, 220000, 4000, false) == 220000);   // centroids need all cells
 }
@@ -129,11 +130,15 @@ TEST_CASE("pipeline: a coarse OT on the bundled sample keeps the density and a v
   }
 }
 
-TEST_CASE("pipeline: the bundled sample is solved on all its vertices by default") {
+TEST_CASE("pipeline: the bundled sample is solved on all its vertices by default and with auto") {
   const PolygonSoup soup = bundled_face();
-  const PipelineResult r = run_pipeline(soup, testing::bump_spec(soup, 0.0, 400));
-  CHECK(r.report.ot_resolution == "all");
-  CHECK(r.report.ot_points == r.mesh.num_vertices());
+  PipelineSpec spec = testing::bump_spec(soup, 0.0, 400);
+  for (const OtPoints::Mode mode : {OtPoints::Mode::all, OtPoints::Mode::automatic}) {
+    spec.ot_points.mode = mode;
+    const PipelineResult r = run_pipeline(soup, spec);
+    CHECK(r.report.ot_resolution == "all");
+    CHECK(r.report.ot_points == r.mesh.num_vertices());
+  }
 }
 
 TEST_CASE("pipeline: a coarse O-grid run and coarse snapshots") {
