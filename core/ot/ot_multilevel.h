@@ -53,13 +53,8 @@ struct CoarseLevel {
 // nearest, so all coarse masses are > 0 and the total is preserved.
 CoarseLevel coarsen(const std::vector<Eigen::Vector2d>& points, const std::vector<double>& masses, int ratio);
 
-// Weights for the finer points from the solved coarse weights: for each coarse point, a weighted
-// least-squares quadratic fit of w over its 2-ring in the coarse neighbour graph (`offsets`,
-// `neighbours`: CSR, e.g. the coarse regular triangulation), evaluated at the finer points whose
-// parent it is. A smooth (quadratic) prolongation keeps the lifted fine points close to convex
-// position, so almost all fine cells are non-empty; the caller checks and blends towards w = 0.
-// Fewer than 6 usable neighbours fall back to an affine fit, then to the constant.
-// Per coarse point, the weighted least-squares quadratic fit of w over its 2-ring used below:
+// Per coarse point, the weighted least-squares quadratic fit of w over its 2-ring (as described
+// for prolong_weights below):
 // w(y_c + scale z) - w_c = coefficients . (z_x, z_y, z_x^2, z_x z_y, z_y^2).
 struct QuadraticFit {
   Eigen::Matrix<double, 5, 1> coefficients = Eigen::Matrix<double, 5, 1>::Zero();
@@ -81,6 +76,12 @@ std::vector<Eigen::Vector2d> interpolate_linear(const std::vector<Eigen::Vector2
                                                 const std::vector<Eigen::Vector2d>& fine_points,
                                                 const std::vector<int>& parent);
 
+// Weights for the finer points from the solved coarse weights: for each coarse point, a weighted
+// least-squares quadratic fit of w over its 2-ring in the coarse neighbour graph (`offsets`,
+// `neighbours`: CSR, e.g. the coarse regular triangulation), evaluated at the finer points whose
+// parent it is. A smooth (quadratic) prolongation keeps the lifted fine points close to convex
+// position, so almost all fine cells are non-empty; the caller checks and blends towards w = 0.
+// Fewer than 6 usable neighbours fall back to an affine fit, then to the constant.
 std::vector<double> prolong_weights(const std::vector<Eigen::Vector2d>& coarse_points,
                                     const std::vector<double>& coarse_weights, const std::vector<int>& offsets,
                                     const std::vector<int>& neighbours, const std::vector<Eigen::Vector2d>& fine_points,

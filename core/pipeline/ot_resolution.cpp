@@ -10,11 +10,11 @@
 namespace otquad {
 namespace {
 
-// Automatic resolution: meshes up to kAllPointsUpTo vertices are solved on all of them (a full
-// solve there takes about a second), larger ones on max(kAllPointsUpTo, kPointsPerQuad x quads)
-// points when that is at most half of them. 8 points per quad: at 4 (16000 points for 4000 quads)
-// aphrodite_sub_221k with the 9:1 bump reached min scaled Jacobian -0.85 (full solve -0.19, 8 per
-// quad -0.34) and aphrodite_56k uniform 8 folded quads (full 2); see README, solver.ot_points.
+// Automatic resolution: max(kAllPointsUpTo, kPointsPerQuad x quads) points when that is at most
+// half the vertices, else all. Measured at 4000 quads (README, solver.ot_points): 8 per quad kept
+// the full solve's density fit, folds and quads' area spread; 4 per quad let aphrodite_sub_221k
+// with the 9:1 bump reach min scaled Jacobian -0.85 (full -0.19, 8 per quad -0.34). The floor
+// keeps aphrodite_56k whole: solved on 18533 points it folded 8 quads (uniform rho; full 2).
 constexpr int kAllPointsUpTo = 30000;
 constexpr int kPointsPerQuad = 8;
 
