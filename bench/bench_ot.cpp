@@ -9,6 +9,8 @@
 // Without problem files it runs the pipeline's problems in ../problems next to the source tree
 // (e.g. /work/problems for /work/wt-ot) when that folder exists. The machine may be shared:
 // each row gives the process CPU time and the 1-minute load average next to the wall time.
+// With OTQUAD_BENCH_TRACE set, each case also prints its Newton trace and triangulation rebuilds
+// to stderr.
 #include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -115,6 +117,14 @@ void run_case(const std::string& name, const std::function<OtProblem()>& make, d
                 r.trace.size(), coarse_iterations, r.evaluations, r.analyses, r.factorizations, r.pcg_solves,
                 r.pcg_iterations, r.seconds, cpu, load[0], r.triangulation_seconds, r.integration_seconds,
                 r.analysis_seconds, factor_only, r.solve_seconds, usage.ru_maxrss / 1024.0);
+    if (std::getenv("OTQUAD_BENCH_TRACE")) {
+      std::fprintf(stderr, "%s tol %.0e: rebuilds %d of %d evaluations\n", name.c_str(), tolerance,
+                   r.triangulation_rebuilds, r.evaluations);
+      for (const OtIteration& it : r.trace)
+        std::fprintf(stderr, "  it %2d  err %.3e  l1 %.3e  step %.4f  halvings %d  empty %d  min/target %.3f  t %.3f\n",
+                     it.iteration, it.max_rel_error, it.l1_rel_error, it.step, it.halvings, it.empty_cells,
+                     it.min_cell_over_target, it.seconds);
+    }
     std::fflush(stdout);
     std::_Exit(0);
   }

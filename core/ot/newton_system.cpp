@@ -85,15 +85,29 @@ struct NewtonSystem::Impl {
     common.nmethods = 1;
     common.method[0].ordering = CHOLMOD_AMD;
     common.postorder = 1;
+    // Relaxed amalgamation 4x CHOLMOD's default (4, 16, 48 columns): these 2D Laplacians have
+    // many tiny supernodes, each a handful of BLAS calls that cost more in call overhead than in
+    // flops. Larger supernodes store some explicit zeros but run BLAS at a better rate. Measured
+    // on the converged Jacobians (thread CPU s, load ~5): face103k factorisation 0.21 -> 0.12,
+    // Alex 0.040 -> 0.024; one triangular solve pair 0.012 -> 0.016 at 103k. Other settings
+    // measured within noise of this one at 103k: nrelax (8|32, 64, 192|256) with zrelax up to
+    // (0.8, 0.2, 0.1); (0.9, 0.4, 0.2) 7% slower. METIS with the same relaxation factorised in
+    // 0.107 s (2.5x fewer flops) but its analysis took 0.48 s instead of 0.06. The price is
+    // memory: the factor's values grow from 7.2M to 12.5M doubles at 103k points.
+    common.nrelax[0] = 16;
+    common.nrelax[1] = 64;
+    common.nrelax[2] = 192;
   }
   ~Impl() {
-    if (factor) cholmod_free_factor(&factor, &common);
+    free_factor();
     if (x_dense) cholmod_free_dense(&x_dense, &common);
     if (y_work) cholmod_free_dense(&y_work, &common);
     if (e_work) cholmod_free_dense(&e_work, &common);
     cholmod_finish(&common);
   }
 
+  void free_factor();
+  void lend_values_buffer();
   void assemble_upper(const PowerEvaluation& evaluation);
   bool scatter_into_analysed(int m);
   void merge_with_analysed(int m);
@@ -108,6 +122,8 @@ struct NewtonSystem::Impl {
   bool frozen_factor;
   cholmod_common common{};
   cholmod_factor* factor = nullptr;
+  // The numeric values of `factor` (see lend_values_buffer); CHOLMOD never frees it.
+  std::vector<double> factor_values;
   bool factor_valid = false;   // holds a numeric factorisation of some earlier Jacobian
   bool factor_stale = false;   // PCG with it needed many iterations: refactorise next time
   bool last_was_pcg = false;
@@ -121,6 +137,28 @@ struct NewtonSystem::Impl {
   std::vector<double> r, z, p, q, b;
   NewtonSolveStats stats;
 };
+
+void NewtonSystem::Impl::free_factor() {
+  if (!factor) return;
+  if (factor->x == factor_values.data()) factor->x = nullptr;
+  cholmod_free_factor(&factor, &common);
+}
+
+// Before the first numeric factorisation after an analysis: the supernodal values go into
+// `factor_values`, kept across analyses, instead of a fresh block CHOLMOD would allocate (a
+// factorisation of a numeric supernodal factor overwrites its values). Fresh memory costs a page
+// fault per 4 KiB on its first write, about 10 us on this (virtual) machine: at 103k points the
+// first factorisation after each analysis took 27k faults, 0.2-0.3 s, on top of 0.14 s of work,
+// because the freed block of the previous factor rarely fits the next, slightly larger one. The
+// 25% headroom absorbs the growth of the analysed pattern over a solve (6% on face103k).
+void NewtonSystem::Impl::lend_values_buffer() {
+  if (!factor || !factor->is_super || factor->xtype != CHOLMOD_PATTERN) return;
+  if (factor_values.size() < factor->xsize) factor_values = std::vector<double>(factor->xsize + factor->xsize / 4);
+  factor->x = factor_values.data();
+  factor->xtype = CHOLMOD_REAL;
+  factor->dtype = CHOLMOD_DOUBLE;
+  factor->is_ll = 1;
+}
 
 // This evaluation's upper-triangular pattern and values (CHOLMOD's supernodal factorisation
 // transposes a lower-stored matrix once more than an upper-stored one).
@@ -203,7 +241,7 @@ void NewtonSystem::Impl::analyze(bool keep_order) {
   std::vector<int> order;
   if (keep_order && factor && static_cast<int>(factor->n) == m && amd_lnz > 0)
     order.assign(static_cast<const int*>(factor->Perm), static_cast<const int*>(factor->Perm) + m);
-  if (factor) cholmod_free_factor(&factor, &common);
+  free_factor();
   factor_valid = false;
   cholmod_sparse a = sparse_view(m, analysed_outer, analysed_inner, analysed_values);
   bool fresh = order.empty();
@@ -212,7 +250,7 @@ void NewtonSystem::Impl::analyze(bool keep_order) {
     factor = cholmod_analyze_p(&a, order.data(), nullptr, 0, &common);
     common.method[0].ordering = CHOLMOD_AMD;
     if (!factor || common.lnz > 1.2 * amd_lnz * static_cast<double>(a.nzmax) / amd_nnz) {
-      if (factor) cholmod_free_factor(&factor, &common);
+      free_factor();
       fresh = true;
     }
   }
@@ -245,6 +283,7 @@ bool NewtonSystem::Impl::factorize_current(const PowerEvaluation& evaluation) {
   }
   Timer timer;
   cholmod_sparse a = sparse_view(m, analysed_outer, analysed_inner, analysed_values);
+  lend_values_buffer();
   const int ok = cholmod_factorize(&a, factor, &common);
   stats.factorization_seconds += timer.seconds();
   ++stats.factorizations;

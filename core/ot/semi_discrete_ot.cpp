@@ -167,7 +167,7 @@ class NewtonLevel {
       // line search from 1 was tried: on face103k 14 instead of 16 iterations but 3-6 rejected
       // trials per damped iteration (the admissible step really only doubles per iteration), on
       // Alex and random 5k no fewer iterations; a net loss.
-      double alpha = std::min(1.0, 2.0 * alpha_prev);
+      double alpha = first_trial_step(std::min(1.0, 2.0 * alpha_prev), rhs);
       int halvings = 0, empty_met = 0;
       constexpr int kMaxHalvings = 30;
       // The log step is a heuristic: when its line search gets nowhere, fall back to KMT's own
@@ -260,6 +260,22 @@ class NewtonLevel {
   }
 
  private:
+  // The line search's first trial: `alpha`, halved while the linear model A + alpha J d (J d =
+  // rhs) predicts some cell to shrink below kMinPredictedRatio of its area, i.e. past zero: the
+  // area is convex along the step, so the linear model overstates shrinking, but such trials hide
+  // or empty cells and are rejected. Measured over all damped trials of Alex, face103k and
+  // aphrodite56k: every trial with a predicted ratio <= -0.33 was rejected, every one >= -0.27
+  // that was rejected was so for other reasons. It saved 3 of 10 evaluations on Alex, 3 of 16 on
+  // face103k and 4 of 17 on aphrodite56k, with the same iterations. It never goes below
+  // kMinPredictedStep: a single far-off cell must not force a tiny step the trials would not.
+  double first_trial_step(double alpha, const std::vector<double>& rhs) const {
+    constexpr double kMinPredictedRatio = -0.3, kMinPredictedStep = 1.0 / 64;
+    double worst = 0;
+    for (int i = 0; i < n_; ++i) worst = std::min(worst, rhs[i] / current_.areas[i]);
+    while (alpha > kMinPredictedStep && 1.0 + alpha * worst < kMinPredictedRatio) alpha *= 0.5;
+    return alpha;
+  }
+
   // rhs_i = A_i (log(nu_i / A_i) + c): J d = rhs is Newton's step for log A = log nu, whose
   // linear model cannot ask a cell to grow by nu_i / A_i = 1e3 in one step as the plain residual
   // nu - A does (the step then hides the neighbours and the line search halves it down to 1/256).
