@@ -3,6 +3,9 @@
 #include <algorithm>
 #include <cmath>
 
+#include <sys/resource.h>
+#include <sys/mman.h>
+
 #include <cholmod.h>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -72,6 +75,42 @@ double max_relative(const std::vector<double>& r, const std::vector<double>& nu)
   return worst;
 }
 
+// Zeroed anonymous memory, with transparent huge pages requested (madvise). Fresh 4 KiB pages
+// cost a fault each on first write, about 10 us on this (virtual) machine: 28k faults, 0.3 s, to
+// first touch the 116 MB of face103k's factor values; 2 MiB pages take 512 times fewer.
+class HugePageBuffer {
+ public:
+  HugePageBuffer() = default;
+  HugePageBuffer(const HugePageBuffer&) = delete;
+  HugePageBuffer& operator=(const HugePageBuffer&) = delete;
+  ~HugePageBuffer() { release(); }
+
+  double* data() const { return static_cast<double*>(memory_); }
+  std::size_t size() const { return bytes_ / sizeof(double); }
+  // Room for `count` doubles unless there is room for `needed` already (the contents are not
+  // kept); false when the memory is not available.
+  bool reserve(std::size_t needed, std::size_t count) {
+    if (needed <= size()) return true;
+    release();
+    const std::size_t bytes = count * sizeof(double);
+    void* memory = mmap(nullptr, bytes, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+    if (memory == MAP_FAILED) return false;
+    madvise(memory, bytes, MADV_HUGEPAGE);  // advice only: without it, plain pages
+    memory_ = memory;
+    bytes_ = bytes;
+    return true;
+  }
+
+ private:
+  void release() {
+    if (memory_) munmap(memory_, bytes_);
+    memory_ = nullptr;
+    bytes_ = 0;
+  }
+  void* memory_ = nullptr;
+  std::size_t bytes_ = 0;
+};
+
 }  // namespace
 
 struct NewtonSystem::Impl {
@@ -123,7 +162,7 @@ struct NewtonSystem::Impl {
   cholmod_common common{};
   cholmod_factor* factor = nullptr;
   // The numeric values of `factor` (see lend_values_buffer); CHOLMOD never frees it.
-  std::vector<double> factor_values;
+  HugePageBuffer factor_values;
   bool factor_valid = false;   // holds a numeric factorisation of some earlier Jacobian
   bool factor_stale = false;   // PCG with it needed many iterations: refactorise next time
   bool last_was_pcg = false;
@@ -146,14 +185,13 @@ void NewtonSystem::Impl::free_factor() {
 
 // Before the first numeric factorisation after an analysis: the supernodal values go into
 // `factor_values`, kept across analyses, instead of a fresh block CHOLMOD would allocate (a
-// factorisation of a numeric supernodal factor overwrites its values). Fresh memory costs a page
-// fault per 4 KiB on its first write, about 10 us on this (virtual) machine: at 103k points the
-// first factorisation after each analysis took 27k faults, 0.2-0.3 s, on top of 0.14 s of work,
+// factorisation of a numeric supernodal factor overwrites its values). At 103k points the first
+// factorisation after each analysis took 27k page faults, 0.2-0.3 s, on top of 0.14 s of work,
 // because the freed block of the previous factor rarely fits the next, slightly larger one. The
-// 25% headroom absorbs the growth of the analysed pattern over a solve (6% on face103k).
+// 10% headroom absorbs the growth of the analysed pattern over a solve (6% on face103k).
 void NewtonSystem::Impl::lend_values_buffer() {
   if (!factor || !factor->is_super || factor->xtype != CHOLMOD_PATTERN) return;
-  if (factor_values.size() < factor->xsize) factor_values = std::vector<double>(factor->xsize + factor->xsize / 4);
+  if (!factor_values.reserve(factor->xsize, factor->xsize + factor->xsize / 10)) return;
   factor->x = factor_values.data();
   factor->xtype = CHOLMOD_REAL;
   factor->dtype = CHOLMOD_DOUBLE;
