@@ -189,13 +189,23 @@ struct PowerDiagramEngine::Impl {
   std::vector<int> degree;
   std::vector<std::pair<int, int>> edges;
   std::vector<double> facet_lengths;  // per adjacency slot, as seen from the slot's row cell
-  // The last evaluation's triangulation, kept when it hides no point so that the next one can be
-  // reached by flips; `handles[i]` is point i's vertex.
-  RegularTriangulation rt;
-  std::vector<RegularTriangulation::Vertex_handle> handles;
-  bool reusable = false;
+  // Two triangulations: `tri[current]` is the last one that hid no point (for `current_weights`),
+  // the start of the next flips; rebuilds go into the other one, which becomes current when it
+  // hides no point. So a rejected line-search trial that hid a point (flips fail, undone,
+  // rebuild) does not force the next trial to rebuild too. On face103k (load ~4.5) one of the
+  // two retrials after a hidden point now flips in 0.03 s instead of rebuilding in 0.08 s (the
+  // other's flips still get stuck); rebuilds 5 -> 4 of 13 evaluations. `handles[t][i]` is point
+  // i's vertex in tri[t].
+  RegularTriangulation tri[2];
+  std::vector<RegularTriangulation::Vertex_handle> handles[2];
+  int current = 0;
+  bool reusable = false;  // tri[current] is valid
+  std::vector<double> current_weights;
   std::vector<RegularTriangulation::Edge> stack;
+  std::vector<std::pair<RegularTriangulation::Face_handle, RegularTriangulation::Face_handle>> flipped;
   int rebuilds = 0, flip_updates = 0;
+
+  const RegularTriangulation& triangulate(const std::vector<double>& weights);
 };
 
 namespace {
@@ -208,10 +218,13 @@ namespace {
 // or a collinear hull point above its neighbours' chord shows it and the caller rebuilds
 // (Edelsbrunner-Shah 1996: flipping is only guaranteed for incremental insertion). Near the
 // solution the weights change little and few edges flip, so this costs a fraction of a rebuild.
+// `flipped` records the flips (the two faces of each new edge), for undo_flips.
 bool update_by_flips(RegularTriangulation& rt, const std::vector<RegularTriangulation::Vertex_handle>& handles,
                      const std::vector<Kernel::Point_2>& points, const std::vector<double>& weights,
-                     std::vector<RegularTriangulation::Edge>& stack) {
+                     std::vector<RegularTriangulation::Edge>& stack,
+                     std::vector<std::pair<RegularTriangulation::Face_handle, RegularTriangulation::Face_handle>>& flipped) {
   using Face_handle = RegularTriangulation::Face_handle;
+  flipped.clear();
   for (std::size_t i = 0; i < handles.size(); ++i) handles[i]->set_point(WeightedPoint(points[i], weights[i]));
   const auto orientation = rt.geom_traits().orientation_2_object();
   const auto power_side = rt.geom_traits().power_side_of_oriented_power_circle_2_object();
@@ -253,6 +266,7 @@ bool update_by_flips(RegularTriangulation& rt, const std::vector<RegularTriangul
     const auto& d = opposite.point();
     if (orientation(c, d, a) != CGAL::RIGHT_TURN || orientation(c, d, b) != CGAL::LEFT_TURN) return false;
     rt.flip(f, i);
+    flipped.emplace_back(f, g);
     if (++flips > max_flips) return false;
     for (int k = 0; k < 3; ++k) {
       stack.emplace_back(f, k);
@@ -260,6 +274,32 @@ bool update_by_flips(RegularTriangulation& rt, const std::vector<RegularTriangul
     }
   }
   return true;
+}
+
+// Returns `rt` to the triangulation it was before update_by_flips (a flip is its own inverse on
+// the same quad) and its points to `weights`.
+void undo_flips(RegularTriangulation& rt, const std::vector<RegularTriangulation::Vertex_handle>& handles,
+                const std::vector<Kernel::Point_2>& points, const std::vector<double>& weights,
+                const std::vector<std::pair<RegularTriangulation::Face_handle, RegularTriangulation::Face_handle>>& flipped) {
+  for (auto it = flipped.rbegin(); it != flipped.rend(); ++it) rt.flip(it->first, it->first->index(it->second));
+  for (std::size_t i = 0; i < handles.size(); ++i) handles[i]->set_point(WeightedPoint(points[i], weights[i]));
+}
+
+// Regular triangulation of all points from scratch, inserted in `order`.
+void rebuild(RegularTriangulation& rt, std::vector<RegularTriangulation::Vertex_handle>& handles,
+             const std::vector<Kernel::Point_2>& points, const std::vector<double>& weights,
+             const std::vector<std::size_t>& order) {
+  rt.clear();
+  handles.assign(points.size(), RegularTriangulation::Vertex_handle());
+  RegularTriangulation::Face_handle hint;
+  for (std::size_t idx : order) {
+    auto v = rt.insert(WeightedPoint(points[idx], weights[idx]), hint);
+    if (v != RegularTriangulation::Vertex_handle()) {
+      v->info() = static_cast<int>(idx);
+      handles[idx] = v;
+      hint = v->face();
+    }
+  }
 }
 
 }  // namespace
@@ -283,31 +323,39 @@ PowerDiagramEngine::~PowerDiagramEngine() = default;
 
 int PowerDiagramEngine::rebuilds() const { return impl_->rebuilds; }
 
+// The regular triangulation for `weights`: by flips from the current one when possible, else
+// rebuilt (and then current when it hides no point).
+const RegularTriangulation& PowerDiagramEngine::Impl::triangulate(const std::vector<double>& weights) {
+  Impl& s = *this;
+  const int n = static_cast<int>(s.points.size());
+  if (s.reusable) {
+    RegularTriangulation& rt = s.tri[s.current];
+    if (update_by_flips(rt, s.handles[s.current], s.cgal_points, weights, s.stack, s.flipped)) {
+      ++s.flip_updates;
+      s.current_weights = weights;
+      return rt;
+    }
+    undo_flips(rt, s.handles[s.current], s.cgal_points, s.current_weights, s.flipped);
+  }
+  ++s.rebuilds;
+  const int other = s.reusable ? 1 - s.current : s.current;
+  RegularTriangulation& rt = s.tri[other];
+  rebuild(rt, s.handles[other], s.cgal_points, weights, s.order);
+  if (rt.dimension() == 2 && rt.number_of_hidden_vertices() == 0 && static_cast<int>(rt.number_of_vertices()) == n) {
+    s.current = other;
+    s.reusable = true;
+    s.current_weights = weights;
+  }
+  return rt;
+}
+
 void PowerDiagramEngine::evaluate(const std::vector<double>& weights, PowerEvaluation& out, bool reject_hidden) {
   Impl& s = *impl_;
   const int n = static_cast<int>(s.points.size());
   Timer triangulation_timer;
 
   // --- regular triangulation: combinatorics only ---
-  RegularTriangulation& rt = s.rt;
-  if (s.reusable && update_by_flips(rt, s.handles, s.cgal_points, weights, s.stack)) {
-    ++s.flip_updates;
-  } else {
-    ++s.rebuilds;
-    rt.clear();
-    s.handles.assign(n, RegularTriangulation::Vertex_handle());
-    RegularTriangulation::Face_handle hint;
-    for (std::size_t idx : s.order) {
-      auto v = rt.insert(WeightedPoint(s.cgal_points[idx], weights[idx]), hint);
-      if (v != RegularTriangulation::Vertex_handle()) {
-        v->info() = static_cast<int>(idx);
-        s.handles[idx] = v;
-        hint = v->face();
-      }
-    }
-  }
-  s.reusable = rt.dimension() == 2 && rt.number_of_hidden_vertices() == 0 &&
-               static_cast<int>(rt.number_of_vertices()) == n;
+  const RegularTriangulation& rt = s.triangulate(weights);
   s.present.assign(n, 0);
   for (auto v = rt.finite_vertices_begin(); v != rt.finite_vertices_end(); ++v) s.present[v->info()] = 1;
   out.hidden_points = n - static_cast<int>(rt.number_of_vertices());

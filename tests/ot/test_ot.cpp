@@ -188,6 +188,35 @@ TEST_CASE("power cells: flip updates give the rebuilt triangulation") {
   }
 }
 
+TEST_CASE("power cells: after a trial that hides a point, the next weights are reached by flips") {
+  const auto points = random_points(600, kDomain, 23);
+  std::mt19937 rng(24);
+  std::uniform_real_distribution<double> u(-1e-4, 1e-4);  // well below a cell's squared size
+  std::vector<double> start, nearby;
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    start.push_back(u(rng));
+    nearby.push_back(start.back() + 1e-2 * u(rng));
+  }
+  std::vector<double> heavy = start;
+  heavy[17] = 0.05;  // hides its neighbours
+  detail::PowerDiagramEngine engine(points, kDomain);
+  detail::PowerEvaluation e, fresh_evaluation;
+  engine.evaluate(start, e);
+  CHECK(e.hidden_points == 0);
+  engine.evaluate(heavy, e, /*reject_hidden=*/true);
+  CHECK(e.hidden_points > 0);
+  const int rebuilds = engine.rebuilds();
+  CHECK(rebuilds == 2);
+  engine.evaluate(nearby, e);
+  CHECK(engine.rebuilds() == rebuilds);
+  detail::PowerDiagramEngine fresh(points, kDomain);
+  fresh.evaluate(nearby, fresh_evaluation);
+  CHECK(e.hidden_points == 0);
+  CHECK(e.neighbours == fresh_evaluation.neighbours);
+  CHECK(e.areas == fresh_evaluation.areas);
+  CHECK(e.coefficients == fresh_evaluation.coefficients);
+}
+
 TEST_CASE("power cells: a point hidden by a heavy neighbour is an empty cell") {
   std::vector<Eigen::Vector2d> points = {{0.5, 0.4}, {0.51, 0.4}, {0.0, 0.0}, {1.0, 0.8}, {0.0, 0.8}, {1.0, 0.0}};
   std::vector<double> w(points.size(), 0.0);
