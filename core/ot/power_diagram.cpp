@@ -202,7 +202,7 @@ struct PowerDiagramEngine::Impl {
   bool reusable = false;  // tri[current] is valid
   std::vector<double> current_weights;
   std::vector<RegularTriangulation::Edge> stack;
-  std::vector<std::pair<RegularTriangulation::Face_handle, RegularTriangulation::Face_handle>> flipped;
+  std::vector<std::pair<RegularTriangulation::Vertex_handle, RegularTriangulation::Vertex_handle>> flipped;
   int rebuilds = 0, flip_updates = 0;
 
   const RegularTriangulation& triangulate(const std::vector<double>& weights);
@@ -218,11 +218,11 @@ namespace {
 // or a collinear hull point above its neighbours' chord shows it and the caller rebuilds
 // (Edelsbrunner-Shah 1996: flipping is only guaranteed for incremental insertion). Near the
 // solution the weights change little and few edges flip, so this costs a fraction of a rebuild.
-// `flipped` records the flips (the two faces of each new edge), for undo_flips.
+// `flipped` records the flips (the ends of each new edge), for undo_flips.
 bool update_by_flips(RegularTriangulation& rt, const std::vector<RegularTriangulation::Vertex_handle>& handles,
                      const std::vector<Kernel::Point_2>& points, const std::vector<double>& weights,
                      std::vector<RegularTriangulation::Edge>& stack,
-                     std::vector<std::pair<RegularTriangulation::Face_handle, RegularTriangulation::Face_handle>>& flipped) {
+                     std::vector<std::pair<RegularTriangulation::Vertex_handle, RegularTriangulation::Vertex_handle>>& flipped) {
   using Face_handle = RegularTriangulation::Face_handle;
   flipped.clear();
   for (std::size_t i = 0; i < handles.size(); ++i) handles[i]->set_point(WeightedPoint(points[i], weights[i]));
@@ -265,8 +265,8 @@ bool update_by_flips(RegularTriangulation& rt, const std::vector<RegularTriangul
     const auto& c = f->vertex(i)->point().point();
     const auto& d = opposite.point();
     if (orientation(c, d, a) != CGAL::RIGHT_TURN || orientation(c, d, b) != CGAL::LEFT_TURN) return false;
+    flipped.emplace_back(f->vertex(i), g->vertex(g->index(f)));
     rt.flip(f, i);
-    flipped.emplace_back(f, g);
     if (++flips > max_flips) return false;
     for (int k = 0; k < 3; ++k) {
       stack.emplace_back(f, k);
@@ -277,12 +277,21 @@ bool update_by_flips(RegularTriangulation& rt, const std::vector<RegularTriangul
 }
 
 // Returns `rt` to the triangulation it was before update_by_flips (a flip is its own inverse on
-// the same quad) and its points to `weights`.
-void undo_flips(RegularTriangulation& rt, const std::vector<RegularTriangulation::Vertex_handle>& handles,
+// the same quad) and its points to `weights`; false if a recorded edge is missing (then `rt` is
+// not to be used). Edges are found by their ends: a flip may swap which of its two face objects
+// holds which triangle, so recorded faces would not survive the undoing of later flips (that
+// corrupted the triangulation in about one test run in three).
+bool undo_flips(RegularTriangulation& rt, const std::vector<RegularTriangulation::Vertex_handle>& handles,
                 const std::vector<Kernel::Point_2>& points, const std::vector<double>& weights,
-                const std::vector<std::pair<RegularTriangulation::Face_handle, RegularTriangulation::Face_handle>>& flipped) {
-  for (auto it = flipped.rbegin(); it != flipped.rend(); ++it) rt.flip(it->first, it->first->index(it->second));
+                const std::vector<std::pair<RegularTriangulation::Vertex_handle, RegularTriangulation::Vertex_handle>>& flipped) {
+  for (auto it = flipped.rbegin(); it != flipped.rend(); ++it) {
+    RegularTriangulation::Face_handle f;
+    int i = 0;
+    if (!rt.is_edge(it->first, it->second, f, i)) return false;
+    rt.flip(f, i);
+  }
   for (std::size_t i = 0; i < handles.size(); ++i) handles[i]->set_point(WeightedPoint(points[i], weights[i]));
+  return true;
 }
 
 // Regular triangulation of all points from scratch, inserted in `order`.
@@ -298,6 +307,30 @@ void rebuild(RegularTriangulation& rt, std::vector<RegularTriangulation::Vertex_
       v->info() = static_cast<int>(idx);
       handles[idx] = v;
       hint = v->face();
+    }
+  }
+}
+
+// coefficients[k] for the slot k = (i, j) from both sides' facet lengths, so that J is exactly
+// symmetric. Rows are sorted, so visiting the rows j in order and in each the neighbours i < j
+// meets row i's slots above its diagonal in order: a cursor per row finds the back slot (j, i)
+// without a search. One serial pass per edge; the parallel per-slot binary search it replaces
+// cost 4.7% of face103k's solve (cache misses into the neighbour's row).
+void symmetric_coefficients(const std::vector<Eigen::Vector2d>& points, const std::vector<double>& facet_lengths,
+                            PowerEvaluation& out, std::vector<int>& cursor) {
+  const int n = static_cast<int>(points.size());
+  cursor.resize(n);
+  for (int i = 0; i < n; ++i)
+    cursor[i] = static_cast<int>(std::upper_bound(out.neighbours.begin() + out.offsets[i],
+                                                  out.neighbours.begin() + out.offsets[i + 1], i) -
+                                 out.neighbours.begin());
+  for (int j = 0; j < n; ++j) {
+    for (int k = out.offsets[j]; k < out.offsets[j + 1]; ++k) {
+      const int i = out.neighbours[k];
+      if (i >= j) break;
+      const int back = cursor[i]++;  // the slot (i, j)
+      const double length = 0.5 * (facet_lengths[back] + facet_lengths[k]);
+      out.coefficients[back] = out.coefficients[k] = length / (2.0 * (points[j] - points[i]).norm());
     }
   }
 }
@@ -335,7 +368,7 @@ const RegularTriangulation& PowerDiagramEngine::Impl::triangulate(const std::vec
       s.current_weights = weights;
       return rt;
     }
-    undo_flips(rt, s.handles[s.current], s.cgal_points, s.current_weights, s.flipped);
+    s.reusable = undo_flips(rt, s.handles[s.current], s.cgal_points, s.current_weights, s.flipped);
   }
   ++s.rebuilds;
   const int other = s.reusable ? 1 - s.current : s.current;
@@ -439,19 +472,7 @@ void PowerDiagramEngine::evaluate(const std::vector<double>& weights, PowerEvalu
       }
     }
   });
-  // Emit each coefficient from both sides' facet lengths so that J is exactly symmetric.
-  tbb::parallel_for(tbb::blocked_range<int>(0, n), [&](const tbb::blocked_range<int>& range) {
-    for (int i = range.begin(); i != range.end(); ++i) {
-      for (int k = out.offsets[i]; k < out.offsets[i + 1]; ++k) {
-        const int j = out.neighbours[k];
-        const auto row_begin = out.neighbours.begin() + out.offsets[j];
-        const auto row_end = out.neighbours.begin() + out.offsets[j + 1];
-        const int back = static_cast<int>(std::lower_bound(row_begin, row_end, i) - out.neighbours.begin());
-        const double length = 0.5 * (s.facet_lengths[k] + s.facet_lengths[back]);
-        out.coefficients[k] = length / (2.0 * (s.points[j] - s.points[i]).norm());
-      }
-    }
-  });
+  symmetric_coefficients(s.points, s.facet_lengths, out, s.degree);
   out.empty_cells = 0;
   for (int i = 0; i < n; ++i)
     if (out.areas[i] <= 0) ++out.empty_cells;

@@ -215,6 +215,30 @@ TEST_CASE("power cells: after a trial that hides a point, the next weights are r
   CHECK(e.neighbours == fresh_evaluation.neighbours);
   CHECK(e.areas == fresh_evaluation.areas);
   CHECK(e.coefficients == fresh_evaluation.coefficients);
+
+  // Rounds of long trial steps (flips, then a hidden point or a stuck flip) and short accepted
+  // ones: the undone flips must leave exactly the triangulation they started from. (This did not
+  // catch undo by recorded faces, which a flip may swap; "strongly non-uniform masses" below did,
+  // in about one run in three.)
+  std::vector<double> w = nearby;
+  int hiding_trials = 0;
+  for (int round = 0; round < 24; ++round) {
+    const double scale = 2.0 + round;
+    std::vector<double> trial = w, next = w;
+    for (std::size_t i = 0; i < points.size(); ++i) {
+      trial[i] += scale * u(rng);
+      next[i] += u(rng);
+    }
+    engine.evaluate(trial, e, /*reject_hidden=*/true);
+    hiding_trials += e.hidden_points > 0;
+    engine.evaluate(next, e);
+    detail::PowerDiagramEngine reference(points, kDomain);
+    reference.evaluate(next, fresh_evaluation);
+    CHECK(e.neighbours == fresh_evaluation.neighbours);
+    CHECK(e.areas == fresh_evaluation.areas);
+    w = next;
+  }
+  CHECK(hiding_trials >= 3);
 }
 
 TEST_CASE("power cells: a point hidden by a heavy neighbour is an empty cell") {
