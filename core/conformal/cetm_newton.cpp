@@ -117,11 +117,11 @@ class CetmProblem {
 }  // namespace
 
 std::unique_ptr<LaplacianSystem> make_cetm_system(const TriMesh& mesh, const EdgeTopology& topology,
-                                                  int fixed_vertex) {
+                                                  int fixed_vertex, std::vector<int> ordering) {
   std::vector<int> column(mesh.num_vertices());
   int next = 0;
   for (int v = 0; v < mesh.num_vertices(); ++v) column[v] = v == fixed_vertex ? -1 : next++;
-  return std::make_unique<LaplacianSystem>(topology.edge_vertices, std::move(column));
+  return std::make_unique<LaplacianSystem>(topology.edge_vertices, std::move(column), std::move(ordering));
 }
 
 CetmResult solve_cetm(const TriMesh& mesh, const EdgeTopology& topology, const std::vector<double>& lengths0,

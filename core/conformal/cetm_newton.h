@@ -44,8 +44,9 @@ inline constexpr double kNearFlatAngle = 1e-6;  // radians
 
 // The Hessian's system: every vertex but `fixed_vertex` free (its u stays 0: the energy is invariant
 // under a common shift), columns in vertex order, so vertices appended later get the last columns.
+// `ordering`: see LaplacianSystem (e.g. the ordering of the unrefined mesh's system, extended).
 std::unique_ptr<LaplacianSystem> make_cetm_system(const TriMesh& mesh, const EdgeTopology& topology,
-                                                  int fixed_vertex);
+                                                  int fixed_vertex, std::vector<int> ordering = {});
 
 // `lengths0` per edge (edge ids of `topology`), `target` per vertex (radians).
 // `initial_u` per vertex (empty: all 0) warm-starts a re-solve after refinement.

@@ -19,6 +19,22 @@ class ReusableLlt : public Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<doubl
  public:
   cholmod_factor* factor() const { return this->m_cholmodFactor; }
   cholmod_common& common() { return this->cholmod(); }
+
+  // analyzePattern with a fill-reducing permutation of the caller's (CHOLMOD still postorders it).
+  void analyze_with_ordering(const Eigen::SparseMatrix<double>& matrix, const std::vector<int>& ordering) {
+    if (this->m_cholmodFactor) cholmod_free_factor(&this->m_cholmodFactor, &this->cholmod());
+    cholmod_sparse a = Eigen::viewAsCholmod(matrix.selfadjointView<Eigen::Lower>());
+    cholmod_common& c = this->cholmod();
+    const int nmethods = c.nmethods, method = c.method[0].ordering;
+    c.nmethods = 1;
+    c.method[0].ordering = CHOLMOD_GIVEN;
+    this->m_cholmodFactor = cholmod_analyze_p(&a, const_cast<int*>(ordering.data()), nullptr, 0, &c);
+    c.nmethods = nmethods, c.method[0].ordering = method;
+    this->m_isInitialized = true;
+    this->m_info = this->m_cholmodFactor ? Eigen::Success : Eigen::NumericalIssue;
+    this->m_analysisIsOk = this->m_cholmodFactor != nullptr;
+    this->m_factorizationIsOk = false;
+  }
 };
 
 }  // namespace
@@ -51,8 +67,10 @@ struct LaplacianSystem::Solver {
   }
 };
 
-LaplacianSystem::LaplacianSystem(const std::vector<std::array<int, 2>>& edge_vertices, std::vector<int> column)
-    : edge_vertices_(edge_vertices), column_(std::move(column)), solver_(std::make_unique<Solver>()) {
+LaplacianSystem::LaplacianSystem(const std::vector<std::array<int, 2>>& edge_vertices, std::vector<int> column,
+                                 std::vector<int> ordering)
+    : edge_vertices_(edge_vertices), column_(std::move(column)), ordering_(std::move(ordering)),
+      solver_(std::make_unique<Solver>()) {
   for (int c : column_) num_free_ = std::max(num_free_, c + 1);
   std::vector<Eigen::Triplet<double>> triplets;
   triplets.reserve(column_.size() + edge_vertices_.size());
@@ -87,13 +105,26 @@ LaplacianSystem::LaplacianSystem(const std::vector<std::array<int, 2>>& edge_ver
 
 LaplacianSystem::~LaplacianSystem() = default;
 
+void LaplacianSystem::analyse() {
+  if (static_cast<int>(ordering_.size()) == num_free_) {
+    solver_->llt.analyze_with_ordering(matrix_, ordering_);
+  } else {
+    // CHOLMOD's default (AMD here). METIS's factor of these surface Laplacians has ~30 % fewer
+    // entries and a third of the flops, but on aphrodite_sub_221k its ordering cost ~1 s more CPU
+    // than AMD's for the same numeric factorization time (assembly, not flops, dominates there).
+    solver_->llt.analyzePattern(matrix_);
+  }
+  if (solver_->llt.info() != Eigen::Success) throw SolverError("conformal", "CHOLMOD analysis failed");
+  const cholmod_factor* factor = solver_->llt.factor();
+  const int* perm = static_cast<const int*>(factor->Perm);
+  ordering_.assign(perm, perm + num_free_);
+  analysed_ = true;
+}
+
 void LaplacianSystem::clear() { std::fill(matrix_.valuePtr(), matrix_.valuePtr() + matrix_.nonZeros(), 0.0); }
 
 double LaplacianSystem::factorize() {
-  if (!analysed_) {
-    solver_->llt.analyzePattern(matrix_);
-    analysed_ = true;
-  }
+  if (!analysed_) analyse();
   solver_->llt.setShift(0.0);
   solver_->llt.factorize(matrix_);
   factorized_ = solver_->llt.info() == Eigen::Success;

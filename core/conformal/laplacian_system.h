@@ -13,8 +13,11 @@ namespace otquad::conformal_detail {
 
 class LaplacianSystem {
  public:
-  // `column[v]` is the unknown index of vertex v, or -1 when v is eliminated (fixed).
-  LaplacianSystem(const std::vector<std::array<int, 2>>& edge_vertices, std::vector<int> column);
+  // `column[v]` is the unknown index of vertex v, or -1 when v is eliminated (fixed). `ordering`:
+  // a fill-reducing permutation of the columns (new to old, as CHOLMOD's Perm), or empty to have one
+  // computed at the first factorize().
+  LaplacianSystem(const std::vector<std::array<int, 2>>& edge_vertices, std::vector<int> column,
+                  std::vector<int> ordering = {});
   ~LaplacianSystem();
   LaplacianSystem(const LaplacianSystem&) = delete;
   LaplacianSystem& operator=(const LaplacianSystem&) = delete;
@@ -54,13 +57,21 @@ class LaplacianSystem {
   // and the factor's memory for the next factorize().
   void forget_factorization() { factorized_ = false; }
 
+  // The fill-reducing permutation of the analysis (empty before the first factorize()). A system
+  // of the same mesh with vertices appended may take it extended by the new columns in order:
+  // that skips the ordering, the expensive part of the analysis.
+  const std::vector<int>& ordering() const { return ordering_; }
+
   // y = A x for the current values (x by column).
   Eigen::VectorXd multiply(const Eigen::VectorXd& x) const;
 
  private:
   struct Solver;
+  void analyse();
+
   std::vector<std::array<int, 2>> edge_vertices_;
   std::vector<int> column_;
+  std::vector<int> ordering_;
   int num_free_ = 0;
   Eigen::SparseMatrix<double> matrix_;  // lower triangle, column-major
   std::vector<long> diag_;              // per vertex: value index of its diagonal, -1 if fixed

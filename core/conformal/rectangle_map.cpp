@@ -8,6 +8,7 @@
 #include <Eigen/LU>
 
 #include "core/common/errors.h"
+#include "core/common/serial_cholmod.h"
 #include "core/common/timer.h"
 #include "core/conformal/cetm_newton.h"
 #include "core/conformal/corner_choice.h"
@@ -59,6 +60,7 @@ std::string inverted_message(const std::vector<int>& bad) {
 RectangleMap map_to_rectangle(const TriMesh& input, const ConformalOptions& options, const ProgressSink& progress,
                               std::stop_token stop) {
   const Timer timer;
+  const SerialCholmod serial_cholmod;
   RectangleMap out;
   ConformalReport& report = out.report;
   out.num_input_vertices = input.num_vertices();
@@ -138,8 +140,12 @@ RectangleMap map_to_rectangle(const TriMesh& input, const ConformalOptions& opti
       // by the diagonal, was tried: the split triangles' large cotangents cost ~10 extra PCG
       // iterations per step, more than a new factorization.)
       if (static_cast<int>(system->column().size()) != mesh.num_vertices()) {
+        // Added vertices take the last columns; eliminating them last keeps the old ordering good.
+        std::vector<int> ordering = system->ordering();
+        if (!ordering.empty())
+          for (int c = static_cast<int>(ordering.size()); c < mesh.num_vertices() - 1; ++c) ordering.push_back(c);
         system.reset();  // its factor's memory first
-        system = make_cetm_system(mesh, topology, fixed_vertex);
+        system = make_cetm_system(mesh, topology, fixed_vertex, std::move(ordering));
       }
       cetm_options.stop_at_flat = round < kMaxFlatRounds;
       cetm = solve_cetm(mesh, topology, lengths0, target, u0, *system, cetm_options, progress, stop);
