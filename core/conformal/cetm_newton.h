@@ -24,7 +24,10 @@ struct CetmOptions {
   bool stop_at_flat = false;
 };
 
-inline constexpr double kFlatCheckError = 1e-3;  // radians
+// Radians. 1e-2 rather than 1e-3 saves aphrodite_sub_221k one Newton iteration (~0.3 s) for the
+// same split and map statistics, as on the other shared meshes mapped by Newton (0.05 split
+// human_face_5k's triangles twice more and changed its quasi-conformal mean).
+inline constexpr double kFlatCheckError = 1e-2;
 
 struct CetmResult {
   bool converged = false;
