@@ -1,0 +1,76 @@
+#include <doctest/doctest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+#include "core/conformal/cetm_newton.h"
+#include "core/conformal/laplacian_system.h"
+#include "core/conformal/refine.h"
+#include "core/mesh/topology.h"
+#include "tests/support/procedural_meshes.h"
+
+using namespace otquad;
+using namespace otquad::conformal_detail;
+
+namespace {
+
+// A graph Laplacian with distinct positive weights (one vertex fixed, so positive definite).
+void fill(LaplacianSystem& system, const EdgeTopology& topology) {
+  system.clear();
+  for (size_t e = 0; e < topology.edge_vertices.size(); ++e)
+    system.add_edge(static_cast<int>(e), 1.0 + 0.01 * static_cast<double>(e % 7));
+}
+
+bool is_permutation_of_columns(const std::vector<int>& ordering, int size) {
+  std::vector<int> sorted = ordering;
+  std::sort(sorted.begin(), sorted.end());
+  std::vector<int> identity(size);
+  std::iota(identity.begin(), identity.end(), 0);
+  return sorted == identity;
+}
+
+}  // namespace
+
+TEST_CASE("LaplacianSystem: a refined mesh's system solves the same with the old ordering extended") {
+  TriMesh mesh = testing::grid_mesh(12, 9, 1.5, 1.0);
+  const EdgeTopology before = build_edge_topology(mesh);
+  const auto first = make_cetm_system(mesh, before, 0);
+  fill(*first, before);
+  REQUIRE(first->ordering().empty());
+  REQUIRE(first->factorize() == 0.0);
+  REQUIRE(is_permutation_of_columns(first->ordering(), first->size()));
+
+  // Two interior edges split: the new vertices take the last columns.
+  const int a = 5 * 13 + 6, b = a + 1, c = a + 13;
+  split_edges(mesh, {{a, b, 0.3}, {a, c, 0.5}}, nullptr);
+  REQUIRE(mesh.num_vertices() == 13 * 10 + 2);
+  const EdgeTopology after = build_edge_topology(mesh);
+  std::vector<int> extended = first->ordering();
+  for (int col = static_cast<int>(extended.size()); col < mesh.num_vertices() - 1; ++col) extended.push_back(col);
+
+  const auto given = make_cetm_system(mesh, after, 0, extended);
+  const auto own = make_cetm_system(mesh, after, 0);
+  fill(*given, after);
+  fill(*own, after);
+  REQUIRE(given->factorize() == 0.0);
+  REQUIRE(own->factorize() == 0.0);
+  CHECK(is_permutation_of_columns(given->ordering(), given->size()));
+
+  Eigen::VectorXd rhs(given->size());
+  for (int i = 0; i < rhs.size(); ++i) rhs[i] = std::sin(0.37 * i);
+  const Eigen::VectorXd x_given = given->solve(rhs), x_own = own->solve(rhs);
+  CHECK((given->multiply(x_given) - rhs).norm() < 1e-10 * rhs.norm());
+  CHECK((x_given - x_own).norm() < 1e-10 * x_own.norm());
+}
+
+TEST_CASE("LaplacianSystem: an ordering of the wrong size is ignored") {
+  const TriMesh mesh = testing::grid_mesh(6, 5, 1.0, 1.0);
+  const EdgeTopology topology = build_edge_topology(mesh);
+  const auto system = make_cetm_system(mesh, topology, 0, {0, 1, 2});
+  fill(*system, topology);
+  REQUIRE(system->factorize() == 0.0);
+  CHECK(is_permutation_of_columns(system->ordering(), system->size()));
+  const Eigen::VectorXd rhs = Eigen::VectorXd::Ones(system->size());
+  CHECK((system->multiply(system->solve(rhs)) - rhs).norm() < 1e-10 * rhs.norm());
+}
