@@ -24,7 +24,10 @@ struct CetmOptions {
   bool stop_at_flat = false;
 };
 
-inline constexpr double kFlatCheckError = 1e-3;  // radians
+// Radians. 1e-2 rather than 1e-3 saves aphrodite_sub_221k one Newton iteration (~0.3 s) for the
+// same split and map statistics, as on the other shared meshes mapped by Newton (0.05 split
+// human_face_5k's triangles twice more and changed its quasi-conformal mean).
+inline constexpr double kFlatCheckError = 1e-2;
 
 struct CetmResult {
   bool converged = false;
@@ -44,8 +47,9 @@ inline constexpr double kNearFlatAngle = 1e-6;  // radians
 
 // The Hessian's system: every vertex but `fixed_vertex` free (its u stays 0: the energy is invariant
 // under a common shift), columns in vertex order, so vertices appended later get the last columns.
+// `ordering`: see LaplacianSystem (e.g. the ordering of the unrefined mesh's system, extended).
 std::unique_ptr<LaplacianSystem> make_cetm_system(const TriMesh& mesh, const EdgeTopology& topology,
-                                                  int fixed_vertex);
+                                                  int fixed_vertex, std::vector<int> ordering = {});
 
 // `lengths0` per edge (edge ids of `topology`), `target` per vertex (radians).
 // `initial_u` per vertex (empty: all 0) warm-starts a re-solve after refinement.
