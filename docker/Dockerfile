@@ -22,8 +22,12 @@ COPY --from=build /out/ /usr/local/bin/
 USER otquad
 VOLUME ["/data"]
 EXPOSE 8080
+# glibc's malloc asks for transparent huge pages: page faults on freshly allocated Cholesky
+# factors were the cost (aphrodite_sub_221k's first conformal factorisation: 29.7k -> 947 faults,
+# 0.88 -> 0.78 s CPU; face_modelled_sub_103k's OT 3.21 -> 3.01 s).
 ENV OTQUAD_LISTEN=0.0.0.0:8080 \
-    OTQUAD_DATA_DIR=/data
+    OTQUAD_DATA_DIR=/data \
+    GLIBC_TUNABLES=glibc.malloc.hugetlb=1
 HEALTHCHECK --interval=10s --timeout=3s --start-period=5s \
   CMD ["curl", "-fsS", "http://127.0.0.1:8080/healthz"]
 STOPSIGNAL SIGTERM
