@@ -13,11 +13,12 @@
 
 namespace otquad {
 
-// Default all: the coarse solve keeps the quads' density fit, folds and quads' area spread but not
-// the per-triangle Figure-9 spread (2-4x the full solve's; README, solver.ot_points).
+// Default automatic: on meshes with far more vertices than the quads need, the coarse solve keeps
+// the quads' density fit, folds and quads' area spread at a fifth of the OT time, though not the
+// per-triangle Figure-9 spread (2-4x the full solve's; README, solver.ot_points).
 struct OtPoints {
   enum class Mode { all, automatic, count };
-  Mode mode = Mode::all;
+  Mode mode = Mode::automatic;
   int count = 0;  // Mode::count: the coarse level's size (>= 1)
 };
 

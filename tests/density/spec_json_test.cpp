@@ -93,8 +93,8 @@ TEST_CASE("check_spec_against_mesh: ids out of range and rho <= 0 need the mesh"
   CHECK(codec::describe(errors).find("/corners/3") != std::string::npos);
 }
 
-TEST_CASE("parse_spec: solver.ot_points takes a count, \"all\" (the default) or \"auto\"") {
-  CHECK(codec::parse_spec(std::string("{}")).spec->ot_points.mode == OtPoints::Mode::all);
+TEST_CASE("parse_spec: solver.ot_points takes a count, \"all\" or \"auto\" (the default)") {
+  CHECK(codec::parse_spec(std::string("{}")).spec->ot_points.mode == OtPoints::Mode::automatic);
   CHECK(codec::parse_spec(std::string(R"({"solver": {"ot_points": "auto"}})")).spec->ot_points.mode ==
         OtPoints::Mode::automatic);
   CHECK(codec::parse_spec(std::string(R"({"solver": {"ot_points": "all"}})")).spec->ot_points.mode ==

@@ -52,9 +52,9 @@ GridProblem grid_problem(int g) {
 
 }  // namespace
 
-TEST_CASE("ot_points_to_solve: all (the default), a count, or automatic by mesh and quad count") {
-  const OtPoints automatic{OtPoints::Mode::automatic, 0}, all, count{OtPoints::Mode::count, 20000};
-  CHECK(all.mode == OtPoints::Mode::all);
+TEST_CASE("ot_points_to_solve: all, a count, or automatic (the default) by mesh and quad count") {
+  const OtPoints automatic, all{OtPoints::Mode::all, 0}, count{OtPoints::Mode::count, 20000};
+  CHECK(automatic.mode == OtPoints::Mode::automatic);
   CHECK(ot_points_to_solve(all, 200000, 4000, true) == 200000);
   CHECK(ot_points_to_solve(count, 200000, 4000, true) == 20000);
   CHECK(ot_points_to_solve(count, 5000, 4000, true) == 5000);
