@@ -1,11 +1,15 @@
 // The quad-quality post-pass on one pipeline run, as one markdown table row: gate counts, min
 // scaled Jacobian, angle range and density fidelity before and after smooth_quads.
-// Usage: bench_smoothing MESH [--bump AMPLITUDE] [--quads N] [--header] [--obj OUT_PREFIX]
+// Usage: bench_smoothing MESH [--bump AMPLITUDE] [--quads N] [--layout rectangle|ogrid] [--header]
+//        [--obj OUT_PREFIX] [--cache FILE]
 //        [--rounds R] [--ring K] [--steps S] [--area MAX_DA_OVER_A]   (QuadSmoothingOptions)
+// The pipeline runs without its own post-pass, so "before" is the raw pull-back. --cache keeps the
+// pipeline's result in FILE (written when missing, read otherwise) so option sweeps skip OT.
 // --bump puts a Gaussian bump (sigma 10% of the bounding diagonal) on the most protruding vertex,
 // so rho goes from 1 to 1 + AMPLITUDE. --obj writes OUT_PREFIX_before.obj and _after.obj.
 #include <cstdio>
 #include <cstdlib>
+#include <fstream>
 #include <filesystem>
 #include <string>
 
@@ -24,6 +28,65 @@ using namespace otquad;
 
 namespace {
 
+// What the post-pass needs from a pipeline run, raw in native byte order (a local cache only).
+struct Cached {
+  TriMesh mesh;
+  std::vector<Eigen::Vector2d> uv;
+  std::vector<double> rho;
+  QuadMesh quads;
+  NodeConstraints constraints;
+  std::string layout;
+  double rho_max = 0;
+};
+
+template <class T>
+void put(std::ofstream& out, const std::vector<T>& v) {
+  const size_t n = v.size();
+  out.write(reinterpret_cast<const char*>(&n), sizeof n);
+  out.write(reinterpret_cast<const char*>(v.data()), static_cast<std::streamsize>(n * sizeof(T)));
+}
+
+template <class T>
+void get(std::ifstream& in, std::vector<T>& v) {
+  size_t n = 0;
+  in.read(reinterpret_cast<char*>(&n), sizeof n);
+  v.resize(n);
+  in.read(reinterpret_cast<char*>(v.data()), static_cast<std::streamsize>(n * sizeof(T)));
+}
+
+struct CacheHeader {
+  double lo[2], hi[2], radius, rho_max;
+  int ogrid;
+};
+
+void save(const std::string& path, const Cached& c, const CacheHeader& h) {
+  std::ofstream out(path, std::ios::binary);
+  out.write(reinterpret_cast<const char*>(&h), sizeof h);
+  put(out, c.mesh.positions);
+  put(out, c.mesh.faces);
+  put(out, c.uv);
+  put(out, c.rho);
+  put(out, c.quads.nodes);
+  put(out, c.quads.params);
+  put(out, c.quads.node_triangle);
+  put(out, c.quads.quads);
+}
+
+bool load(const std::string& path, Cached& c, CacheHeader& h) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return false;
+  in.read(reinterpret_cast<char*>(&h), sizeof h);
+  get(in, c.mesh.positions);
+  get(in, c.mesh.faces);
+  get(in, c.uv);
+  get(in, c.rho);
+  get(in, c.quads.nodes);
+  get(in, c.quads.params);
+  get(in, c.quads.node_triangle);
+  get(in, c.quads.quads);
+  return static_cast<bool>(in);
+}
+
 void print_side(const QuadGateSummary& g, const DensityFidelity& d) {
   std::printf(" %ld | %ld | %ld | %.3f | %.1f-%.1f | %.3f | %.3f |", g.non_positive_jacobian, g.below_sj_0_3,
               g.angle_outside_30_150, g.min_scaled_jacobian, g.min_angle_deg, g.max_angle_deg, d.slope, d.r_squared);
@@ -32,7 +95,7 @@ void print_side(const QuadGateSummary& g, const DensityFidelity& d) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string mesh_path, obj_prefix;
+  std::string mesh_path, obj_prefix, cache, layout = "rectangle";
   double bump = 0;
   int quads = 2000;
   bool header = false, diagnose = false;
@@ -43,6 +106,8 @@ int main(int argc, char** argv) {
     else if (a == "--quads" && i + 1 < argc) quads = std::atoi(argv[++i]);
     else if (a == "--obj" && i + 1 < argc) obj_prefix = argv[++i];
     else if (a == "--header") header = true;
+    else if (a == "--layout" && i + 1 < argc) layout = argv[++i];
+    else if (a == "--cache" && i + 1 < argc) cache = argv[++i];
     else if (a == "--diagnose") diagnose = true;
     else if (a == "--rounds" && i + 1 < argc) options.max_rounds = std::atoi(argv[++i]);
     else if (a == "--ring" && i + 1 < argc) options.max_ring = std::atoi(argv[++i]);
@@ -69,12 +134,40 @@ int main(int argc, char** argv) {
       b.amplitude = bump;
       spec.density.bumps.push_back(b);
     }
-    PipelineResult result = run_pipeline(soup, spec);
+    spec.quads.smoothing = false;
+    spec.layout = layout == "ogrid" ? Layout::ogrid : Layout::rectangle;
+    PipelineResult result;
+    Cached cached;
+    CacheHeader h{};
+    if (!cache.empty() && load(cache, cached, h)) {
+      result.mesh = std::move(cached.mesh);
+      result.uv = std::move(cached.uv);
+      result.rho = std::move(cached.rho);
+      result.quads = std::move(cached.quads);
+      result.report.domain = Box2{{h.lo[0], h.lo[1]}, {h.hi[0], h.hi[1]}};
+      result.disk_radius = h.radius;
+      result.report.rho_max = h.rho_max;
+      result.report.layout = h.ogrid ? "ogrid" : "rectangle";
+    } else {
+      result = run_pipeline(soup, spec);
+      if (!cache.empty()) {
+        const Box2& d = result.report.domain;
+        h = {{d.lo.x(), d.lo.y()}, {d.hi.x(), d.hi.y()}, result.disk_radius, result.report.rho_max,
+             result.report.layout == "ogrid"};
+        cached.mesh = result.mesh;
+        cached.uv = result.uv;
+        cached.rho = result.rho;
+        cached.quads = result.quads;
+        save(cache, cached, h);
+      }
+    }
     const ParamLocator locator(result.mesh, result.uv);
     const DensityFidelity before =
         density_fidelity(result.quads, rho_at_nodes(result.quads, result.mesh, result.uv, result.rho));
     if (!obj_prefix.empty()) write_quad_mesh(obj_prefix + "_before.obj", result.quads);
-    const NodeConstraints constraints = rectangle_constraints(result.quads, result.report.domain);
+    const NodeConstraints constraints = result.report.layout == "ogrid"
+                                            ? disk_constraints(result.quads, Eigen::Vector2d::Zero(), result.disk_radius)
+                                            : rectangle_constraints(result.quads, result.report.domain);
     const QuadSmoothingReport r = smooth_quads(result.quads, locator, constraints, options);
     const DensityFidelity after =
         density_fidelity(result.quads, rho_at_nodes(result.quads, result.mesh, result.uv, result.rho));
@@ -138,8 +231,8 @@ int main(int argc, char** argv) {
     std::printf("| %s | %.3g | %zu |", name.c_str(), result.report.rho_max, result.quads.quads.size());
     print_side(r.before, before);
     print_side(r.after, after);
-    std::printf(" %d | %ld | %.3f | %d | %.2f |\n", r.rounds, r.nodes_moved, r.max_area_change, r.nodes_off_surface,
-                r.seconds);
+    std::printf(" %d | %ld | %.3f | %d | %.2f |\n", r.rounds, r.nodes_moved, r.max_area_change,
+                r.nodes_off_surface, r.seconds);
   } catch (const std::exception& e) {
     std::printf("| %s | failed: %s |\n", name.c_str(), e.what());
     return 2;

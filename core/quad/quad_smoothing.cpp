@@ -43,8 +43,10 @@ constexpr double kAreaWeight = 0.1;
 // Finite-difference step and first line-search step, relative to a node's cell size.
 constexpr double kGradientStep = 1e-4;
 constexpr double kFirstStep = 0.25;
-// Bound on the faces a pull-back walk visits (it stays within two cells of the node anyway).
-constexpr size_t kMaxWalkFaces = 4000;
+constexpr double kMinStep = 1e-3;
+constexpr double kRadiusShrink = 0.25;
+// Gauss-Newton steps of the surface-to-parameter pull-back of a relaxed position.
+constexpr int kPullbackSteps = 4;
 
 double cross2(const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() * b.y() - a.y() * b.x(); }
 
@@ -52,44 +54,6 @@ double signed_area(const std::array<Eigen::Vector2d, 4>& u) {
   double a = 0;
   for (int k = 0; k < 4; ++k) a += cross2(u[k], u[(k + 1) % 4]);
   return 0.5 * a;
-}
-
-// Closest point of triangle (a, b, c) to p (Ericson, Real-Time Collision Detection 5.1.5), as
-// barycentrics; returns the squared distance.
-double closest_on_triangle_3d(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& c,
-                              const Eigen::Vector3d& p, std::array<double, 3>& l) {
-  const Eigen::Vector3d ab = b - a, ac = c - a, ap = p - a;
-  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
-  auto done = [&](double u, double v, double w) {
-    l = {u, v, w};
-    return (u * a + v * b + w * c - p).squaredNorm();
-  };
-  if (d1 <= 0 && d2 <= 0) return done(1, 0, 0);
-  const Eigen::Vector3d bp = p - b;
-  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
-  if (d3 >= 0 && d4 <= d3) return done(0, 1, 0);
-  const double vc = d1 * d4 - d3 * d2;
-  if (vc <= 0 && d1 >= 0 && d3 <= 0) {
-    const double v = d1 / (d1 - d3);
-    return done(1 - v, v, 0);
-  }
-  const Eigen::Vector3d cp = p - c;
-  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
-  if (d6 >= 0 && d5 <= d6) return done(0, 0, 1);
-  const double vb = d5 * d2 - d1 * d6;
-  if (vb <= 0 && d2 >= 0 && d6 <= 0) {
-    const double w = d2 / (d2 - d6);
-    return done(1 - w, 0, w);
-  }
-  const double va = d3 * d6 - d5 * d4;
-  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) {
-    const double w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
-    return done(0, 1 - w, w);
-  }
-  const double sum = va + vb + vc;
-  if (!(std::abs(sum) > 0)) return done(1, 0, 0);  // degenerate triangle: its first corner
-  const double v = vb / sum, w = vc / sum;
-  return done(1 - v - w, v, w);
 }
 
 Eigen::Vector3d face_normal(const TriMesh& mesh, int f) {
@@ -158,6 +122,8 @@ class Smoother {
       scale_[n] = node_quads_[n].empty() ? 0.0 : std::sqrt(sum / node_quads_[n].size());
     }
     start_params_ = q_.params;
+    radius_.resize(num_nodes);
+    for (size_t n = 0; n < num_nodes; ++n) radius_[n] = kFirstStep * scale_[n];
     neighbours_.resize(num_nodes);
     for (const auto& quad : q_.quads)
       for (int k = 0; k < 4; ++k) {
@@ -167,11 +133,9 @@ class Smoother {
           neighbours_[b].push_back(a);
         }
       }
-    face_stamp_.assign(locator_.mesh().faces.size(), 0);
-    vertex_faces_.resize(locator_.mesh().positions.size());
-    for (int f = 0; f < locator_.mesh().num_faces(); ++f)
-      for (int v : locator_.mesh().faces[f]) vertex_faces_[v].push_back(f);
     normal_.resize(num_nodes);
+    moved_at_.assign(num_nodes, 0);
+    stuck_since_.assign(num_nodes, -1);
     target_ = 1.0 + options_.score_margin;
   }
 
@@ -243,13 +207,29 @@ class Smoother {
   }
 
   // Up to steps_per_node accepted descent steps; returns how many were taken.
+  // A node whose last visit found no step is skipped until a node of its quads moves: its
+  // candidates and their evaluation depend on nothing else, so the visit would fail again (most
+  // visits of a stalled round are such repeats).
   int improve_node(int node) {
+    if (stuck_since_[node] >= 0 && !neighbourhood_moved_since(node, stuck_since_[node])) return 0;
     int taken = 0;
     for (int s = 0; s < options_.steps_per_node; ++s) {
-      if (!descend(node)) break;
+      if (!descend(node)) {
+        stuck_since_[node] = move_count_;
+        break;
+      }
       ++taken;
+      moved_at_[node] = ++move_count_;
+      stuck_since_[node] = -1;
     }
     return taken;
+  }
+
+  bool neighbourhood_moved_since(int node, long when) const {
+    for (int f : node_quads_[node])
+      for (int id : q_.quads[f])
+        if (moved_at_[id] > when) return true;
+    return false;
   }
 
   double max_area_change() const {
@@ -410,64 +390,82 @@ class Smoother {
     return param_closest_to(target, node);
   }
 
-  // The parameter point, within two cells of the node, whose surface point is closest to target:
-  // a walk over the faces around the node's triangle.
+  // A parameter point near the node whose surface point is close to target: Gauss-Newton on the
+  // piecewise-linear map, each step the closest point of the current triangle's plane, mapped
+  // back through that triangle's affine uv (O(1) per step, where a walk over the faces within
+  // two cells cost ~1400 triangle tests per call on aphrodite_sub_221k and was 2/3 of the pass).
+  // Displacements are capped at two cells; the caller's acceptance test judges the result.
   std::optional<Eigen::Vector2d> param_closest_to(const Eigen::Vector3d& target, int node) const {
-    const int start = q_.node_triangle[node];
     const TriMesh& mesh = locator_.mesh();
-    if (start < 0 || start >= mesh.num_faces()) return std::nullopt;
     const auto& uv = locator_.uv();
-    const Eigen::Vector2d p = q_.params[node];
-    const double radius2 = 4.0 * scale_[node] * scale_[node];
-    std::vector<int> queue{start};
-    // A visit stamp per face instead of a set: one walk per node visit, thousands per pass.
-    if (++stamp_ == 0) {
-      std::fill(face_stamp_.begin(), face_stamp_.end(), 0u);
-      stamp_ = 1;
+    const Eigen::Vector2d p0 = q_.params[node];
+    const double radius = 2.0 * scale_[node];
+    Eigen::Vector2d p = p0;
+    int triangle = q_.node_triangle[node];
+    for (int step = 0; step < kPullbackSteps; ++step) {
+      if (triangle < 0 || triangle >= mesh.num_faces()) return std::nullopt;
+      const auto& t = mesh.faces[triangle];
+      const Eigen::Vector3d e1 = mesh.positions[t[1]] - mesh.positions[t[0]],
+                            e2 = mesh.positions[t[2]] - mesh.positions[t[0]], d = target - mesh.positions[t[0]];
+      Eigen::Matrix2d g;
+      g << e1.dot(e1), e1.dot(e2), e1.dot(e2), e2.dot(e2);
+      const double det = g.determinant();
+      if (!(std::abs(det) > 1e-300)) break;
+      const Eigen::Vector2d l = g.inverse() * Eigen::Vector2d(e1.dot(d), e2.dot(d));
+      Eigen::Vector2d next = uv[t[0]] + l.x() * (uv[t[1]] - uv[t[0]]) + l.y() * (uv[t[2]] - uv[t[0]]);
+      const Eigen::Vector2d shift = next - p0;
+      if (shift.norm() > radius) next = p0 + shift * (radius / shift.norm());
+      if (!next.allFinite()) break;
+      const bool settled = (next - p).norm() <= 1e-9 * scale_[node];
+      p = next;
+      if (settled) break;
+      triangle = locator_.locate(p).triangle;
     }
-    face_stamp_[start] = stamp_;
-    double best = std::numeric_limits<double>::infinity();
-    Eigen::Vector2d best_param = p;
-    for (size_t k = 0; k < queue.size() && queue.size() < kMaxWalkFaces; ++k) {
-      const auto& face = mesh.faces[queue[k]];
-      std::array<double, 3> l;
-      const double d = closest_on_triangle_3d(mesh.positions[face[0]], mesh.positions[face[1]],
-                                              mesh.positions[face[2]], target, l);
-      if (d < best) {
-        best = d;
-        best_param = l[0] * uv[face[0]] + l[1] * uv[face[1]] + l[2] * uv[face[2]];
-      }
-      for (int v : face)
-        for (int g : vertex_faces_[v]) {
-          if (face_stamp_[g] == stamp_) continue;
-          face_stamp_[g] = stamp_;
-          const auto& gf = mesh.faces[g];
-          if (((uv[gf[0]] + uv[gf[1]] + uv[gf[2]]) / 3.0 - p).squaredNorm() <= radius2) queue.push_back(g);
-        }
-    }
-    return best_param;
+    return p;
   }
 
-  // One accepted move, the lowest-energy among: steps towards the relaxed position, a
-  // descent line search, and a pattern of fixed steps (the map is piecewise linear on a fine
-  // triangulation, so the energy is rough at the cell scale and a gradient alone stalls on kinks).
-  bool descend(int node) {
-    const Eigen::Vector2d p = q_.params[node];
-    double energy = 0, min_newell = std::numeric_limits<double>::infinity(), min_surface = min_newell,
-           min_sj = min_newell;
+  // Neither measure of a node's worst incident quad may get worse (unless it stays above target),
+  // nor may its energy rise.
+  struct Acceptance {
+    double energy = 0, newell = 0, surface = 0, sj = 0;
+  };
+
+  Acceptance acceptance(int node) const {
+    Acceptance a;
+    a.newell = a.surface = a.sj = std::numeric_limits<double>::infinity();
     for (int f : node_quads_[node]) {
       const QuadEval e = eval_current(f);
-      energy += e.energy;
-      min_newell = std::min(min_newell, e.newell_score);
-      min_surface = std::min(min_surface, e.surface_score);
-      min_sj = std::min(min_sj, e.sj);
+      a.energy += e.energy;
+      a.newell = std::min(a.newell, e.newell_score);
+      a.surface = std::min(a.surface, e.surface_score);
+      a.sj = std::min(a.sj, e.sj);
     }
-    const double cell = scale_[node];
-    if (!(cell > 0)) return false;
-    std::vector<Eigen::Vector2d> trials;
-    if (const auto relaxed = relaxed_param(node))
-      for (double t = 1.0; t > 0.1; t *= 0.5) trials.push_back(p + t * (*relaxed - p));
-    const double h = kGradientStep * cell;
+    a.newell = std::min(a.newell, target_);
+    a.surface = std::min(a.surface, target_);
+    a.sj = std::min(a.sj, kGateScaledJacobian * target_);
+    return a;
+  }
+
+  // The admissible trial of lowest energy, if any.
+  std::optional<std::pair<NodeEval, Eigen::Vector2d>> best_trial(int node, const std::vector<Eigen::Vector2d>& trials,
+                                                                 const Acceptance& floor) const {
+    const Eigen::Vector2d p = q_.params[node];
+    std::optional<std::pair<NodeEval, Eigen::Vector2d>> best;
+    for (const Eigen::Vector2d& raw : trials) {
+      const Eigen::Vector2d trial = constrain(node, raw);
+      if (trial == p) continue;
+      NodeEval e = eval_node(node, trial);
+      if (!e.ok || !(e.energy < floor.energy) || e.min_newell < floor.newell || e.min_surface < floor.surface ||
+          e.min_sj < floor.sj)
+        continue;
+      if (!best || e.energy < best->first.energy) best.emplace(std::move(e), trial);
+    }
+    return best;
+  }
+
+  Eigen::Vector2d energy_gradient(int node) const {
+    const Eigen::Vector2d p = q_.params[node];
+    const double h = kGradientStep * scale_[node];
     Eigen::Vector2d gradient;
     for (int axis = 0; axis < 2; ++axis) {
       Eigen::Vector2d step = Eigen::Vector2d::Zero();
@@ -475,36 +473,46 @@ class Smoother {
       const Eigen::Vector2d plus = constrain(node, p + step), minus = constrain(node, p - step);
       gradient[axis] = plus != minus ? (eval_node(node, plus).energy - eval_node(node, minus).energy) / (2 * h) : 0.0;
     }
-    if (gradient.allFinite() && gradient.norm() > 0)
-      for (double t = kFirstStep * cell; t > kFirstStep * cell / 64; t *= 0.5) trials.push_back(p - t * gradient.normalized());
-    // Four radii: two (a factor 4 apart) leave about 20 % more quads failing on lion_8k.
-    for (double r = kFirstStep * cell; r > kFirstStep * cell / 16; r *= 0.5)
-      for (int k = 0; k < 8; ++k)
-        trials.push_back(p + r * Eigen::Vector2d(std::cos(k * M_PI / 4), std::sin(k * M_PI / 4)));
+    return gradient;
+  }
 
-    // Neither measure of the worst incident quad may get worse (unless it stays above target).
-    const double floor_newell = std::min(min_newell, target_), floor_surface = std::min(min_surface, target_);
-    const double floor_sj = std::min(min_sj, kGateScaledJacobian * target_);
-    std::optional<NodeEval> best;
-    Eigen::Vector2d best_param = p;
-    for (const Eigen::Vector2d& raw : trials) {
-      const Eigen::Vector2d trial = constrain(node, raw);
-      if (trial == p) continue;
-      NodeEval e = eval_node(node, trial);
-      if (!e.ok || !(e.energy < energy) || e.min_newell < floor_newell || e.min_surface < floor_surface ||
-          e.min_sj < floor_sj)
-        continue;
-      if (!best || e.energy < best->energy) {
-        best = std::move(e);
-        best_param = trial;
+  // One accepted move, the lowest-energy among: steps towards the relaxed position, then per step
+  // radius (largest first) two steps along the energy's descent direction and a pattern of eight
+  // (the map is piecewise linear on a fine triangulation, so the energy is rough at the cell scale
+  // and a gradient alone stalls on kinks). Each node keeps the radius of its last accepted step
+  // (doubled), so most visits try one radius instead of all; radii go down to kMinStep of a cell
+  // because across a crease the map stretches a cell by 300:1 (h/untangle) and only such short
+  // parameter steps move a surface corner by a fraction of a cell.
+  bool descend(int node) {
+    const Eigen::Vector2d p = q_.params[node];
+    const double cell = scale_[node];
+    if (!(cell > 0)) return false;
+    const Acceptance floor = acceptance(node);
+    std::vector<Eigen::Vector2d> trials;
+    if (const auto relaxed = relaxed_param(node))
+      for (double t = 1.0; t > 0.1; t *= 0.5) trials.push_back(p + t * (*relaxed - p));
+    const Eigen::Vector2d gradient = energy_gradient(node);
+    const bool has_gradient = gradient.allFinite() && gradient.norm() > 0;
+    const Eigen::Vector2d down = has_gradient ? Eigen::Vector2d(-gradient.normalized()) : Eigen::Vector2d::Zero();
+    for (double r = radius_[node]; r >= kMinStep * cell; r *= kRadiusShrink) {
+      if (has_gradient) {
+        trials.push_back(p + r * down);
+        trials.push_back(p + 0.5 * r * down);
       }
+      for (int k = 0; k < 8; ++k) trials.push_back(p + r * Eigen::Vector2d(std::cos(k * M_PI / 4), std::sin(k * M_PI / 4)));
+      if (const auto best = best_trial(node, trials, floor)) {
+        const auto& [e, where] = *best;
+        q_.params[node] = where;
+        q_.nodes[node] = e.x;
+        q_.node_triangle[node] = e.where.triangle;
+        normal_[node] = e.n;
+        radius_[node] = std::min(2 * r, kFirstStep * cell);
+        return true;
+      }
+      trials.clear();
     }
-    if (!best) return false;
-    q_.params[node] = best_param;
-    q_.nodes[node] = best->x;
-    q_.node_triangle[node] = best->where.triangle;
-    normal_[node] = best->n;
-    return true;
+    radius_[node] = kFirstStep * cell;
+    return false;
   }
 
   QuadMesh& q_;
@@ -513,13 +521,15 @@ class Smoother {
   const QuadSmoothingOptions& options_;
   std::vector<std::vector<int>> node_quads_;
   std::vector<double> area0_, scale_;
+  std::vector<double> radius_;  // per node: the first step radius of its next visit
   std::vector<Eigen::Vector2d> start_params_;
   std::vector<Eigen::Vector3d> normal_;
   std::vector<std::vector<int>> neighbours_;    // edge neighbours per node
-  std::vector<std::vector<int>> vertex_faces_;  // of the input mesh
-  mutable std::vector<unsigned> face_stamp_;
-  mutable unsigned stamp_ = 0;
   double target_ = 1.1;
+  // Move clock: moved_at_[n] is the clock at node n's last move, stuck_since_[n] the clock at
+  // its last visit without a step (-1: none since it last moved).
+  long move_count_ = 0;
+  std::vector<long> moved_at_, stuck_since_;
 };
 
 void check_inputs(const QuadMesh& quads, const NodeConstraints& constraints,
@@ -634,7 +644,10 @@ QuadSmoothingReport smooth_quads(QuadMesh& quads, const ParamLocator& locator,
   for (int round = 0; round < options.max_rounds && badness > 0; ++round) {
     if (timer.seconds() > options.time_limit_seconds) break;
     ++report.rounds;
-    for (int node : smoother.active_nodes(scores, ring)) report.node_moves += smoother.improve_node(node);
+    const auto act = smoother.active_nodes(scores, ring);
+    long mv = 0;
+    for (int node : act) mv += smoother.improve_node(node);
+    report.node_moves += mv;
     scores = smoother.all_scores();
     const double now = smoother.badness(scores);
     // Little progress: widen the neighbourhood so the shear can spread over more cells.
