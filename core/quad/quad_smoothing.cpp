@@ -45,6 +45,12 @@ constexpr double kGradientStep = 1e-4;
 constexpr double kFirstStep = 0.25;
 constexpr double kMinStep = 1e-3;
 constexpr double kRadiusShrink = 0.25;
+// Fold repair: quads below this scaled Jacobian are repaired (a margin above 0, where rounding
+// or the next node's move would fold them again), and a step must raise the lowest incident
+// scaled Jacobian by at least kMinFoldGain.
+constexpr double kFoldMargin = 0.05;
+constexpr double kMinFoldGain = 1e-4;
+constexpr int kFoldStepsPerNode = 5;
 // Gauss-Newton steps of the surface-to-parameter pull-back of a relaxed position.
 constexpr int kPullbackSteps = 4;
 
@@ -100,6 +106,7 @@ struct QuadEval {
   double newell_score = 0;   // gate score as reported (the quad's own Newell normal)
   double surface_score = 0;  // gate score with angles signed by the surface normal
   double sj = 0;             // scaled Jacobian as reported
+  double fold_sj = 0;        // that, and for an inverted quad also against the surface normal
   double area_change = 0;
   bool param_ok = true;
 };
@@ -172,11 +179,12 @@ class Smoother {
 
   double target() const { return target_; }
 
-  // Movable nodes within `ring` quad rings of the quads below target, worst neighbourhood first.
-  std::vector<int> active_nodes(const std::vector<double>& scores, int ring) const {
+  // Movable nodes within `ring` quad rings of the quads scoring below `threshold`, worst
+  // neighbourhood first.
+  std::vector<int> active_nodes(const std::vector<double>& scores, int ring, double threshold) const {
     std::vector<int> depth(q_.nodes.size(), -1), frontier;
     for (size_t f = 0; f < scores.size(); ++f)
-      if (scores[f] < target_)
+      if (scores[f] < threshold)
         for (int id : q_.quads[f])
           if (depth[id] < 0) {
             depth[id] = 0;
@@ -219,7 +227,6 @@ class Smoother {
         break;
       }
       ++taken;
-      moved_at_[node] = ++move_count_;
       stuck_since_[node] = -1;
     }
     return taken;
@@ -276,10 +283,11 @@ class Smoother {
     const bool inverted = ref.norm() > 0 && newell.dot(ref) <= 0;
     if (newell.norm() > 0) newell.normalize();
     const CornerMeasures own = corner_measures(pts, newell);
-    e.sj = own.min_sj;
+    e.sj = e.fold_sj = own.min_sj;
     e.newell_score = own.score();
     if (inverted) {
       const CornerMeasures surface = corner_measures(pts, ref.normalized());
+      e.fold_sj = std::min(e.fold_sj, surface.min_sj);
       e.surface_score = surface.score();
       e.energy = surface.energy;
     } else {
@@ -339,7 +347,7 @@ class Smoother {
   }
 
   struct NodeEval {
-    double energy = 0, min_newell = 0, min_surface = 0, min_sj = 0;
+    double energy = 0, min_newell = 0, min_surface = 0, min_sj = 0, min_fold_sj = 0;
     bool ok = true;
     ParamLocation where;
     Eigen::Vector3d x = Eigen::Vector3d::Zero(), n = Eigen::Vector3d::Zero();
@@ -357,13 +365,14 @@ class Smoother {
     out.ok = out.where.inside || constraints_.role[node] != NodeRole::free;
     out.x = locator_.surface_point(out.where);
     out.n = face_normal(locator_.mesh(), out.where.triangle);
-    out.min_newell = out.min_surface = out.min_sj = std::numeric_limits<double>::infinity();
+    out.min_newell = out.min_surface = out.min_sj = out.min_fold_sj = std::numeric_limits<double>::infinity();
     for (int f : node_quads_[node]) {
       const QuadEval e = eval_quad(f, node, p, out.x, out.n);
       out.energy += e.energy;
       out.min_newell = std::min(out.min_newell, e.newell_score);
       out.min_surface = std::min(out.min_surface, e.surface_score);
       out.min_sj = std::min(out.min_sj, e.sj);
+      out.min_fold_sj = std::min(out.min_fold_sj, e.fold_sj);
       out.ok = out.ok && e.param_ok;
     }
     return out;
@@ -501,11 +510,7 @@ class Smoother {
       }
       for (int k = 0; k < 8; ++k) trials.push_back(p + r * Eigen::Vector2d(std::cos(k * M_PI / 4), std::sin(k * M_PI / 4)));
       if (const auto best = best_trial(node, trials, floor)) {
-        const auto& [e, where] = *best;
-        q_.params[node] = where;
-        q_.nodes[node] = e.x;
-        q_.node_triangle[node] = e.where.triangle;
-        normal_[node] = e.n;
+        place(node, best->second, best->first);
         radius_[node] = std::min(2 * r, kFirstStep * cell);
         return true;
       }
@@ -515,6 +520,59 @@ class Smoother {
     return false;
   }
 
+ public:
+  // Fold repair: the incident quads' lowest scaled Jacobian (fold_sj) is raised, max-min, with
+  // no regard to the energy, which trades a fold for many slightly better angles. Every radius is
+  // tried at once (few nodes get here) and parameter quads keep their guarantees.
+  bool untangle_step(int node) {
+    const Eigen::Vector2d p = q_.params[node];
+    const double cell = scale_[node];
+    if (!(cell > 0)) return false;
+    double current = std::numeric_limits<double>::infinity();
+    for (int f : node_quads_[node]) current = std::min(current, eval_current(f).fold_sj);
+    std::vector<Eigen::Vector2d> trials;
+    if (const auto relaxed = relaxed_param(node))
+      for (double t = 1.0; t > 0.1; t *= 0.5) trials.push_back(p + t * (*relaxed - p));
+    for (double r = kFirstStep * cell; r >= kMinStep * cell; r *= 0.5)
+      for (int k = 0; k < 8; ++k)
+        trials.push_back(p + r * Eigen::Vector2d(std::cos((k + 0.5 * (r < kFirstStep * cell)) * M_PI / 4),
+                                                 std::sin((k + 0.5 * (r < kFirstStep * cell)) * M_PI / 4)));
+    std::optional<std::pair<NodeEval, Eigen::Vector2d>> best;
+    for (const Eigen::Vector2d& raw : trials) {
+      const Eigen::Vector2d trial = constrain(node, raw);
+      if (trial == p) continue;
+      NodeEval e = eval_node(node, trial);
+      if (!e.ok || !(e.min_fold_sj > current + kMinFoldGain)) continue;
+      if (!best || e.min_fold_sj > best->first.min_fold_sj) best.emplace(std::move(e), trial);
+    }
+    if (!best) return false;
+    place(node, best->second, best->first);
+    return true;
+  }
+
+  void place(int node, const Eigen::Vector2d& where, const NodeEval& e) {
+    q_.params[node] = where;
+    q_.nodes[node] = e.x;
+    q_.node_triangle[node] = e.where.triangle;
+    normal_[node] = e.n;
+    moved_at_[node] = ++move_count_;
+  }
+
+  std::vector<double> all_fold_sj() const {
+    std::vector<double> s(q_.quads.size());
+    for (size_t f = 0; f < s.size(); ++f) s[f] = eval_current(static_cast<int>(f)).fold_sj;
+    return s;
+  }
+
+  static double fold_deficit(const std::vector<double>& fold_sj) {
+    double sum = 0;
+    for (double sj : fold_sj) sum += std::max(0.0, kFoldMargin - sj);
+    return sum;
+  }
+
+  const std::vector<int>& quads_of(int node) const { return node_quads_[node]; }
+
+ private:
   QuadMesh& q_;
   const ParamLocator& locator_;
   const NodeConstraints& constraints_;
@@ -629,6 +687,27 @@ NodeConstraints disk_constraints(const QuadMesh& quads, const Eigen::Vector2d& c
   return c;
 }
 
+// After the rounds: the quads still folded or nearly so get their own rounds, growing the
+// neighbourhood while the folds' total deficit stalls.
+void repair_folds(Smoother& smoother, const QuadSmoothingOptions& options, const Timer& timer) {
+  std::vector<double> fold_sj = smoother.all_fold_sj();
+  double deficit = Smoother::fold_deficit(fold_sj);
+  int ring = 1;
+  for (int round = 0; round < options.max_rounds && deficit > 0; ++round) {
+    if (timer.seconds() > options.time_limit_seconds) break;
+    for (int node : smoother.active_nodes(fold_sj, ring, kFoldMargin))
+      for (int step = 0; step < kFoldStepsPerNode && smoother.untangle_step(node); ++step) {
+      }
+    fold_sj = smoother.all_fold_sj();
+    const double now = Smoother::fold_deficit(fold_sj);
+    if (now > deficit * 0.99) {
+      if (ring >= options.max_ring) break;
+      ++ring;
+    }
+    deficit = now;
+  }
+}
+
 QuadSmoothingReport smooth_quads(QuadMesh& quads, const ParamLocator& locator,
                                  const NodeConstraints& constraints, const QuadSmoothingOptions& options) {
   const Timer timer;
@@ -644,10 +723,8 @@ QuadSmoothingReport smooth_quads(QuadMesh& quads, const ParamLocator& locator,
   for (int round = 0; round < options.max_rounds && badness > 0; ++round) {
     if (timer.seconds() > options.time_limit_seconds) break;
     ++report.rounds;
-    const auto act = smoother.active_nodes(scores, ring);
-    long mv = 0;
-    for (int node : act) mv += smoother.improve_node(node);
-    report.node_moves += mv;
+    for (int node : smoother.active_nodes(scores, ring, smoother.target()))
+      report.node_moves += smoother.improve_node(node);
     scores = smoother.all_scores();
     const double now = smoother.badness(scores);
     // Little progress: widen the neighbourhood so the shear can spread over more cells.
@@ -658,6 +735,7 @@ QuadSmoothingReport smooth_quads(QuadMesh& quads, const ParamLocator& locator,
     badness = now;
   }
 
+  repair_folds(smoother, options, timer);
   report.after = summarize_gates(quads);
   smoother.movement(report.nodes_moved, report.max_param_shift);
   report.max_area_change = smoother.max_area_change();
