@@ -9,6 +9,7 @@
 // so rho goes from 1 to 1 + AMPLITUDE. --obj writes OUT_PREFIX_before.obj and _after.obj.
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <fstream>
 #include <filesystem>
 #include <string>
@@ -118,8 +119,8 @@ int main(int argc, char** argv) {
   if (header) {
     std::printf("| mesh | rho max | quads | before: SJ<=0 | SJ<0.3 | angle out | min SJ | angles | slope | R^2 |"
                 " after: SJ<=0 | SJ<0.3 | angle out | min SJ | angles | slope | R^2 | rounds | nodes moved |"
-                " max dA/A | off-surface | pass s |\n");
-    std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+                " max dA/A | off-surface | pass s | pass CPU s |\n");
+    std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   }
   if (mesh_path.empty()) return 0;
   const std::string name = std::filesystem::path(mesh_path).filename().string();
@@ -168,7 +169,10 @@ int main(int argc, char** argv) {
     const NodeConstraints constraints = result.report.layout == "ogrid"
                                             ? disk_constraints(result.quads, Eigen::Vector2d::Zero(), result.disk_radius)
                                             : rectangle_constraints(result.quads, result.report.domain);
+    // CPU seconds as well as wall: the build machine is shared, and the pass is single-threaded.
+    const std::clock_t cpu_start = std::clock();
     const QuadSmoothingReport r = smooth_quads(result.quads, locator, constraints, options);
+    const double cpu_seconds = double(std::clock() - cpu_start) / CLOCKS_PER_SEC;
     const DensityFidelity after =
         density_fidelity(result.quads, rho_at_nodes(result.quads, result.mesh, result.uv, result.rho));
     if (!obj_prefix.empty()) write_quad_mesh(obj_prefix + "_after.obj", result.quads);
@@ -231,8 +235,8 @@ int main(int argc, char** argv) {
     std::printf("| %s | %.3g | %zu |", name.c_str(), result.report.rho_max, result.quads.quads.size());
     print_side(r.before, before);
     print_side(r.after, after);
-    std::printf(" %d | %ld | %.3f | %d | %.2f |\n", r.rounds, r.nodes_moved, r.max_area_change,
-                r.nodes_off_surface, r.seconds);
+    std::printf(" %d | %ld | %.3f | %d | %.2f | %.2f |\n", r.rounds, r.nodes_moved, r.max_area_change,
+                r.nodes_off_surface, r.seconds, cpu_seconds);
   } catch (const std::exception& e) {
     std::printf("| %s | failed: %s |\n", name.c_str(), e.what());
     return 2;

@@ -51,8 +51,31 @@ constexpr double kRadiusShrink = 0.25;
 constexpr double kFoldMargin = 0.05;
 constexpr double kMinFoldGain = 1e-4;
 constexpr int kFoldStepsPerNode = 5;
+// Fold repair's neighbourhoods grow to this many quad rings whatever max_ring is: folds are few,
+// so wide neighbourhoods are cheap there.
+constexpr int kFoldMaxRing = 4;
+// Gate-score gain per round below which a quad stops drawing its nodes into the rounds.
+constexpr double kMinQuadProgress = 0.03;
+// A round that lowers the total shortfall below target by less than this fraction has stalled
+// (then the neighbourhood grows, or the rounds end). On aphrodite_sub_221k, 4000 quads, 1 % ran
+// 13 rounds for a 20 % lower shortfall, 3 % (with kMinQuadProgress) 7 rounds for 16 %.
+constexpr double kMinRoundProgress = 0.03;
 // Gauss-Newton steps of the surface-to-parameter pull-back of a relaxed position.
 constexpr int kPullbackSteps = 4;
+
+// atan2 to about 1e-5 rad (6e-4 degrees; a minimax polynomial of atan on [0, 1]): the pass
+// takes four angles per quad per trial, and libm's atan2 was a sixth of its time.
+double fast_atan2(double y, double x) {
+  const double ax = std::abs(x), ay = std::abs(y);
+  const double hi = std::max(ax, ay);
+  if (!(hi > 0)) return 0.0;
+  const double a = std::min(ax, ay) / hi, s = a * a;
+  double r = ((((-0.0117212 * s + 0.05265332) * s - 0.11643287) * s + 0.19354346) * s - 0.33262348) * s + 0.99997723;
+  r *= a;
+  if (ay > ax) r = 0.5 * M_PI - r;
+  if (x < 0) r = M_PI - r;
+  return y < 0 ? -r : r;
+}
 
 double cross2(const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() * b.y() - a.y() * b.x(); }
 
@@ -329,7 +352,7 @@ class Smoother {
       const Eigen::Vector3d next = pts[(k + 1) % 4] - pts[k], prev = pts[(k + 3) % 4] - pts[k];
       const double ln = next.norm(), lp = prev.norm();
       const Eigen::Vector3d c = next.cross(prev);
-      double angle = (ln > 0 && lp > 0) ? std::atan2(c.dot(normal), next.dot(prev)) * kRadToDeg : 0.0;
+      double angle = (ln > 0 && lp > 0) ? fast_atan2(c.dot(normal), next.dot(prev)) * kRadToDeg : 0.0;
       if (angle < 0) angle += 360;
       m.min_sj = std::min(m.min_sj, (ln > 0 && lp > 0) ? c.dot(normal) / (ln * lp) : 0.0);
       m.min_angle = std::min(m.min_angle, angle);
@@ -701,7 +724,7 @@ void repair_folds(Smoother& smoother, const QuadSmoothingOptions& options, const
     fold_sj = smoother.all_fold_sj();
     const double now = Smoother::fold_deficit(fold_sj);
     if (now > deficit * 0.99) {
-      if (ring >= options.max_ring) break;
+      if (ring >= kFoldMaxRing) break;
       ++ring;
     }
     deficit = now;
@@ -720,17 +743,25 @@ QuadSmoothingReport smooth_quads(QuadMesh& quads, const ParamLocator& locator,
   std::vector<double> scores = smoother.all_scores();
   double badness = smoother.badness(scores);
   int ring = 1;
+  std::vector<double> previous;  // scores before the last round; empty: every quad below target is live
   for (int round = 0; round < options.max_rounds && badness > 0; ++round) {
     if (timer.seconds() > options.time_limit_seconds) break;
     ++report.rounds;
-    for (int node : smoother.active_nodes(scores, ring, smoother.target()))
+    // Quads that gained less than kMinQuadProgress in the last round sit in a shear the local
+    // moves cannot undo; working around them again costs most of a round for nothing.
+    std::vector<double> live = scores;
+    for (size_t f = 0; f < previous.size(); ++f)
+      if (scores[f] < previous[f] + kMinQuadProgress) live[f] = std::numeric_limits<double>::infinity();
+    previous = scores;
+    for (int node : smoother.active_nodes(live, ring, smoother.target()))
       report.node_moves += smoother.improve_node(node);
     scores = smoother.all_scores();
     const double now = smoother.badness(scores);
     // Little progress: widen the neighbourhood so the shear can spread over more cells.
-    if (now > badness * 0.99) {
+    if (now > badness * (1.0 - kMinRoundProgress)) {
       if (ring >= options.max_ring) break;
       ++ring;
+      previous.clear();
     }
     badness = now;
   }

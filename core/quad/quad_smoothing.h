@@ -49,8 +49,9 @@ struct QuadSmoothingOptions {
   double max_area_change = 0.25;
   int max_rounds = 40;
   // Nodes within this many quad rings of a quad that needs work may move; the ring grows from 1
-  // when a round stops making progress.
-  int max_ring = 4;
+  // when a round stops making progress. 2 rather than 4: on aphrodite_sub_221k (4000 quads)
+  // rings 3 and 4 cost 0.11 and 0.12 CPU s for 3 % fewer quads outside the angle gate.
+  int max_ring = 2;
   int steps_per_node = 3;      // descent steps per node visit
   double time_limit_seconds = 60;
 };
