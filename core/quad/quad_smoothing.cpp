@@ -54,6 +54,7 @@ constexpr int kFoldStepsPerNode = 5;
 // Fold repair's neighbourhoods grow to this many quad rings whatever max_ring is: folds are few,
 // so wide neighbourhoods are cheap there.
 constexpr int kFoldMaxRing = 4;
+constexpr int kFoldRounds = 40;
 // Gate-score gain per round below which a quad stops drawing its nodes into the rounds.
 constexpr double kMinQuadProgress = 0.03;
 // A round that lowers the total shortfall below target by less than this fraction has stalled
@@ -716,7 +717,7 @@ void repair_folds(Smoother& smoother, const QuadSmoothingOptions& options, const
   std::vector<double> fold_sj = smoother.all_fold_sj();
   double deficit = Smoother::fold_deficit(fold_sj);
   int ring = 1;
-  for (int round = 0; round < options.max_rounds && deficit > 0; ++round) {
+  for (int round = 0; round < kFoldRounds && deficit > 0; ++round) {
     if (timer.seconds() > options.time_limit_seconds) break;
     for (int node : smoother.active_nodes(fold_sj, ring, kFoldMargin))
       for (int step = 0; step < kFoldStepsPerNode && smoother.untangle_step(node); ++step) {

@@ -47,7 +47,7 @@ struct QuadSmoothingOptions {
   // Hard bound on |parameter area / template area - 1| of every quad the pass touches; the
   // template area is the quad's parameter area when the pass starts.
   double max_area_change = 0.25;
-  int max_rounds = 40;
+  int max_rounds = 40;  // of the energy rounds (fold repair has its own, at most 40)
   // Nodes within this many quad rings of a quad that needs work may move; the ring grows from 1
   // when a round stops making progress. 2 rather than 4: on aphrodite_sub_221k (4000 quads)
   // rings 3 and 4 cost 0.11 and 0.12 CPU s for 3 % fewer quads outside the angle gate.

@@ -138,6 +138,28 @@ TEST_CASE("smooth_quads: repairs the quads a swirl folds, keeping parameter area
   CHECK(r.nodes_moved < static_cast<long>(q.nodes.size()) / 2);
 }
 
+TEST_CASE("smooth_quads: fold repair alone unfolds the swirl's quads within the area bound") {
+  const SwirlCase s = make_swirl({0.5, 0.5}, 2.5, 0.12);
+  const ParamLocator locator(s.mesh, s.uv);
+  QuadMesh q = grid_quads(locator, 16);
+  const NodeConstraints c = rectangle_constraints(q, s.domain);
+  const QuadGateSummary before = summarize_gates(q);
+  REQUIRE(before.non_positive_jacobian > 0);
+
+  QuadSmoothingOptions options;
+  options.max_rounds = 0;  // no energy rounds: only the max-min fold repair moves nodes
+  const QuadSmoothingReport r = smooth_quads(q, locator, c, options);
+  MESSAGE("fold repair only: folded " << before.non_positive_jacobian << " -> " << r.after.non_positive_jacobian
+                                      << ", min SJ " << before.min_scaled_jacobian << " -> "
+                                      << r.after.min_scaled_jacobian << ", moved " << r.nodes_moved);
+  CHECK(r.rounds == 0);
+  CHECK(r.after.non_positive_jacobian == 0);
+  CHECK(r.after.min_scaled_jacobian > before.min_scaled_jacobian);
+  CHECK(r.nodes_moved > 0);
+  CHECK(r.max_area_change <= options.max_area_change + 1e-12);
+  check_on_surface(q, locator, c);
+}
+
 TEST_CASE("smooth_quads: boundary nodes slide along their side and corners stay fixed") {
   // A swirl centred on the bottom side folds quads that touch the border.
   const SwirlCase s = make_swirl({0.5, 0.0}, 2.0, 0.12);
