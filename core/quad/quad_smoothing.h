@@ -91,14 +91,17 @@ QuadGateSummary summarize_gates(const QuadMesh& quads);
 // the same orientation and within max_area_change of their template area, (b) free nodes stay
 // inside the parameterisation, (c) no incident quad ends worse than the worst incident quad was
 // before, unless it stays safely inside the gates. Moved nodes get nodes[n] = the surface point
-// of params[n] and node_triangle[n] its triangle; unmoved nodes keep theirs. The rounds end when
-// they stall at max_ring; then the quads still folded or nearly so (scaled Jacobian < 0.05, for
-// an inverted quad also measured against the surface normal) get fold-repair rounds: their nodes
-// move to raise the lowest scaled Jacobian of their quads (max-min, whatever the energy), under
-// guarantees (a) and (b). Deterministic (but
-// the time limit can end it early). Quads at fixed nodes whose surface corner is outside the
-// angle gate cannot be repaired; nor can wide sheared regions in general: moves are local and
-// area bounded, so a wide shear the OT map leaves can only be reduced (bench/bench_smoothing.cpp).
+// of params[n] and node_triangle[n] its triangle; unmoved nodes keep theirs. A quad that gained
+// less than 0.03 in gate score in a round stops drawing its nodes into the next (until the ring
+// grows), and the rounds end when they stall at max_ring; then the quads still folded or nearly
+// so (scaled Jacobian < 0.05, for an inverted quad also measured against the surface normal) get
+// fold-repair rounds: their nodes move to raise the lowest scaled Jacobian of their quads
+// (max-min, whatever the energy), under guarantees (a) and (b). Deterministic (but the time
+// limit can end it early). Quads at fixed nodes whose surface corner is outside the angle gate
+// cannot be repaired; nor can wide sheared regions in general: moves are local and area bounded,
+// so a wide shear the OT map leaves can only be reduced; nor folds where the PL map itself is
+// degenerate (uv triangles of zero area, boundary stretches inside one triangle)
+// (bench/bench_smoothing.cpp).
 // Throws InputError: "params-size" (params or node_triangle not one per node), "params-not-finite",
 // "constraints-size" (role not one per node), "no-projection" (boundary nodes but no projection),
 // "bad-quad-index", "bad-options".
