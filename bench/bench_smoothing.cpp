@@ -1,12 +1,13 @@
 // The quad-quality post-pass on one pipeline run, as one markdown table row: gate counts, min
 // scaled Jacobian, angle range and density fidelity before and after smooth_quads.
-// Usage: bench_smoothing MESH [--bump AMPLITUDE] [--quads N] [--layout rectangle|ogrid] [--header]
-//        [--obj OUT_PREFIX] [--cache FILE]
+// Usage: bench_smoothing MESH [--bump AMPLITUDE] [--tolerance T] [--quads N] [--layout rectangle|ogrid]
+//        [--header] [--obj OUT_PREFIX] [--cache FILE]
 //        [--rounds R] [--ring K] [--steps S] [--area MAX_DA_OVER_A]   (QuadSmoothingOptions)
 // The pipeline runs without its own post-pass, so "before" is the raw pull-back. --cache keeps the
 // pipeline's result in FILE (written when missing, read otherwise) so option sweeps skip OT.
-// --bump puts a Gaussian bump (sigma 10% of the bounding diagonal) on the most protruding vertex,
-// so rho goes from 1 to 1 + AMPLITUDE. --obj writes OUT_PREFIX_before.obj and _after.obj.
+// The pipeline's spec is bench_pipeline's (4000 quads, tolerance 1e-3, the same --bump: a Gaussian
+// bump on the most protruding vertex, rho from 1 to 1 + AMPLITUDE), so rows match its table.
+// --obj writes OUT_PREFIX_before.obj and _after.obj.
 #include <cstdio>
 #include <cstdlib>
 #include <ctime>
@@ -97,13 +98,14 @@ void print_side(const QuadGateSummary& g, const DensityFidelity& d) {
 
 int main(int argc, char** argv) {
   std::string mesh_path, obj_prefix, cache, layout = "rectangle";
-  double bump = 0;
-  int quads = 2000;
+  double bump = 0, tolerance = 1e-3;
+  int quads = 4000;
   bool header = false, diagnose = false;
   QuadSmoothingOptions options;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--bump" && i + 1 < argc) bump = std::atof(argv[++i]);
+    else if (a == "--tolerance" && i + 1 < argc) tolerance = std::atof(argv[++i]);
     else if (a == "--quads" && i + 1 < argc) quads = std::atoi(argv[++i]);
     else if (a == "--obj" && i + 1 < argc) obj_prefix = argv[++i];
     else if (a == "--header") header = true;
@@ -128,13 +130,8 @@ int main(int argc, char** argv) {
     const PolygonSoup soup = read_polygon_soup(mesh_path);
     PipelineSpec spec;
     spec.quads.target_count = quads;
-    if (bump != 0) {
-      GaussianBump b;
-      b.vertex = testing::protruding_vertex(soup);
-      b.sigma = 0.1 * testing::bounding_diagonal(soup);
-      b.amplitude = bump;
-      spec.density.bumps.push_back(b);
-    }
+    spec.solver.tolerance = tolerance;
+    if (bump != 0) spec.density.bumps.push_back(testing::nose_bump(soup, bump));
     spec.quads.smoothing = false;
     spec.layout = layout == "ogrid" ? Layout::ogrid : Layout::rectangle;
     PipelineResult result;
