@@ -43,8 +43,40 @@ constexpr double kAreaWeight = 0.1;
 // Finite-difference step and first line-search step, relative to a node's cell size.
 constexpr double kGradientStep = 1e-4;
 constexpr double kFirstStep = 0.25;
-// Bound on the faces a pull-back walk visits (it stays within two cells of the node anyway).
-constexpr size_t kMaxWalkFaces = 4000;
+constexpr double kMinStep = 1e-3;
+constexpr double kRadiusShrink = 0.25;
+// Fold repair: quads below this scaled Jacobian are repaired (a margin above 0, where rounding
+// or the next node's move would fold them again), and a step must raise the lowest incident
+// scaled Jacobian by at least kMinFoldGain.
+constexpr double kFoldMargin = 0.05;
+constexpr double kMinFoldGain = 1e-4;
+constexpr int kFoldStepsPerNode = 5;
+// Fold repair's neighbourhoods grow to this many quad rings whatever max_ring is: folds are few,
+// so wide neighbourhoods are cheap there.
+constexpr int kFoldMaxRing = 4;
+constexpr int kFoldRounds = 40;
+// Gate-score gain per round below which a quad stops drawing its nodes into the rounds.
+constexpr double kMinQuadProgress = 0.03;
+// A round that lowers the total shortfall below target by less than this fraction has stalled
+// (then the neighbourhood grows, or the rounds end). On aphrodite_sub_221k, 4000 quads, 1 % ran
+// 13 rounds for a 20 % lower shortfall, 3 % (with kMinQuadProgress) 7 rounds for 16 %.
+constexpr double kMinRoundProgress = 0.03;
+// Gauss-Newton steps of the surface-to-parameter pull-back of a relaxed position.
+constexpr int kPullbackSteps = 4;
+
+// atan2 to about 1e-5 rad (6e-4 degrees; a minimax polynomial of atan on [0, 1]): the pass
+// takes four angles per quad per trial, and libm's atan2 was a sixth of its time.
+double fast_atan2(double y, double x) {
+  const double ax = std::abs(x), ay = std::abs(y);
+  const double hi = std::max(ax, ay);
+  if (!(hi > 0)) return 0.0;
+  const double a = std::min(ax, ay) / hi, s = a * a;
+  double r = ((((-0.0117212 * s + 0.05265332) * s - 0.11643287) * s + 0.19354346) * s - 0.33262348) * s + 0.99997723;
+  r *= a;
+  if (ay > ax) r = 0.5 * M_PI - r;
+  if (x < 0) r = M_PI - r;
+  return y < 0 ? -r : r;
+}
 
 double cross2(const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() * b.y() - a.y() * b.x(); }
 
@@ -52,44 +84,6 @@ double signed_area(const std::array<Eigen::Vector2d, 4>& u) {
   double a = 0;
   for (int k = 0; k < 4; ++k) a += cross2(u[k], u[(k + 1) % 4]);
   return 0.5 * a;
-}
-
-// Closest point of triangle (a, b, c) to p (Ericson, Real-Time Collision Detection 5.1.5), as
-// barycentrics; returns the squared distance.
-double closest_on_triangle_3d(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& c,
-                              const Eigen::Vector3d& p, std::array<double, 3>& l) {
-  const Eigen::Vector3d ab = b - a, ac = c - a, ap = p - a;
-  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
-  auto done = [&](double u, double v, double w) {
-    l = {u, v, w};
-    return (u * a + v * b + w * c - p).squaredNorm();
-  };
-  if (d1 <= 0 && d2 <= 0) return done(1, 0, 0);
-  const Eigen::Vector3d bp = p - b;
-  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
-  if (d3 >= 0 && d4 <= d3) return done(0, 1, 0);
-  const double vc = d1 * d4 - d3 * d2;
-  if (vc <= 0 && d1 >= 0 && d3 <= 0) {
-    const double v = d1 / (d1 - d3);
-    return done(1 - v, v, 0);
-  }
-  const Eigen::Vector3d cp = p - c;
-  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
-  if (d6 >= 0 && d5 <= d6) return done(0, 0, 1);
-  const double vb = d5 * d2 - d1 * d6;
-  if (vb <= 0 && d2 >= 0 && d6 <= 0) {
-    const double w = d2 / (d2 - d6);
-    return done(1 - w, 0, w);
-  }
-  const double va = d3 * d6 - d5 * d4;
-  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) {
-    const double w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
-    return done(0, 1 - w, w);
-  }
-  const double sum = va + vb + vc;
-  if (!(std::abs(sum) > 0)) return done(1, 0, 0);  // degenerate triangle: its first corner
-  const double v = vb / sum, w = vc / sum;
-  return done(1 - v - w, v, w);
 }
 
 Eigen::Vector3d face_normal(const TriMesh& mesh, int f) {
@@ -136,6 +130,7 @@ struct QuadEval {
   double newell_score = 0;   // gate score as reported (the quad's own Newell normal)
   double surface_score = 0;  // gate score with angles signed by the surface normal
   double sj = 0;             // scaled Jacobian as reported
+  double fold_sj = 0;        // that, and for an inverted quad also against the surface normal
   double area_change = 0;
   bool param_ok = true;
 };
@@ -158,6 +153,8 @@ class Smoother {
       scale_[n] = node_quads_[n].empty() ? 0.0 : std::sqrt(sum / node_quads_[n].size());
     }
     start_params_ = q_.params;
+    radius_.resize(num_nodes);
+    for (size_t n = 0; n < num_nodes; ++n) radius_[n] = kFirstStep * scale_[n];
     neighbours_.resize(num_nodes);
     for (const auto& quad : q_.quads)
       for (int k = 0; k < 4; ++k) {
@@ -167,11 +164,9 @@ class Smoother {
           neighbours_[b].push_back(a);
         }
       }
-    face_stamp_.assign(locator_.mesh().faces.size(), 0);
-    vertex_faces_.resize(locator_.mesh().positions.size());
-    for (int f = 0; f < locator_.mesh().num_faces(); ++f)
-      for (int v : locator_.mesh().faces[f]) vertex_faces_[v].push_back(f);
     normal_.resize(num_nodes);
+    moved_at_.assign(num_nodes, 0);
+    stuck_since_.assign(num_nodes, -1);
     target_ = 1.0 + options_.score_margin;
   }
 
@@ -208,11 +203,12 @@ class Smoother {
 
   double target() const { return target_; }
 
-  // Movable nodes within `ring` quad rings of the quads below target, worst neighbourhood first.
-  std::vector<int> active_nodes(const std::vector<double>& scores, int ring) const {
+  // Movable nodes within `ring` quad rings of the quads scoring below `threshold`, worst
+  // neighbourhood first.
+  std::vector<int> active_nodes(const std::vector<double>& scores, int ring, double threshold) const {
     std::vector<int> depth(q_.nodes.size(), -1), frontier;
     for (size_t f = 0; f < scores.size(); ++f)
-      if (scores[f] < target_)
+      if (scores[f] < threshold)
         for (int id : q_.quads[f])
           if (depth[id] < 0) {
             depth[id] = 0;
@@ -243,13 +239,28 @@ class Smoother {
   }
 
   // Up to steps_per_node accepted descent steps; returns how many were taken.
+  // A node whose last visit found no step is skipped until a node of its quads moves: its
+  // candidates and their evaluation depend on nothing else, so the visit would fail again (most
+  // visits of a stalled round are such repeats).
   int improve_node(int node) {
+    if (stuck_since_[node] >= 0 && !neighbourhood_moved_since(node, stuck_since_[node])) return 0;
     int taken = 0;
     for (int s = 0; s < options_.steps_per_node; ++s) {
-      if (!descend(node)) break;
+      if (!descend(node)) {
+        stuck_since_[node] = move_count_;
+        break;
+      }
       ++taken;
+      stuck_since_[node] = -1;
     }
     return taken;
+  }
+
+  bool neighbourhood_moved_since(int node, long when) const {
+    for (int f : node_quads_[node])
+      for (int id : q_.quads[f])
+        if (moved_at_[id] > when) return true;
+    return false;
   }
 
   double max_area_change() const {
@@ -296,10 +307,11 @@ class Smoother {
     const bool inverted = ref.norm() > 0 && newell.dot(ref) <= 0;
     if (newell.norm() > 0) newell.normalize();
     const CornerMeasures own = corner_measures(pts, newell);
-    e.sj = own.min_sj;
+    e.sj = e.fold_sj = own.min_sj;
     e.newell_score = own.score();
     if (inverted) {
       const CornerMeasures surface = corner_measures(pts, ref.normalized());
+      e.fold_sj = std::min(e.fold_sj, surface.min_sj);
       e.surface_score = surface.score();
       e.energy = surface.energy;
     } else {
@@ -341,7 +353,7 @@ class Smoother {
       const Eigen::Vector3d next = pts[(k + 1) % 4] - pts[k], prev = pts[(k + 3) % 4] - pts[k];
       const double ln = next.norm(), lp = prev.norm();
       const Eigen::Vector3d c = next.cross(prev);
-      double angle = (ln > 0 && lp > 0) ? std::atan2(c.dot(normal), next.dot(prev)) * kRadToDeg : 0.0;
+      double angle = (ln > 0 && lp > 0) ? fast_atan2(c.dot(normal), next.dot(prev)) * kRadToDeg : 0.0;
       if (angle < 0) angle += 360;
       m.min_sj = std::min(m.min_sj, (ln > 0 && lp > 0) ? c.dot(normal) / (ln * lp) : 0.0);
       m.min_angle = std::min(m.min_angle, angle);
@@ -359,7 +371,7 @@ class Smoother {
   }
 
   struct NodeEval {
-    double energy = 0, min_newell = 0, min_surface = 0, min_sj = 0;
+    double energy = 0, min_newell = 0, min_surface = 0, min_sj = 0, min_fold_sj = 0;
     bool ok = true;
     ParamLocation where;
     Eigen::Vector3d x = Eigen::Vector3d::Zero(), n = Eigen::Vector3d::Zero();
@@ -377,13 +389,14 @@ class Smoother {
     out.ok = out.where.inside || constraints_.role[node] != NodeRole::free;
     out.x = locator_.surface_point(out.where);
     out.n = face_normal(locator_.mesh(), out.where.triangle);
-    out.min_newell = out.min_surface = out.min_sj = std::numeric_limits<double>::infinity();
+    out.min_newell = out.min_surface = out.min_sj = out.min_fold_sj = std::numeric_limits<double>::infinity();
     for (int f : node_quads_[node]) {
       const QuadEval e = eval_quad(f, node, p, out.x, out.n);
       out.energy += e.energy;
       out.min_newell = std::min(out.min_newell, e.newell_score);
       out.min_surface = std::min(out.min_surface, e.surface_score);
       out.min_sj = std::min(out.min_sj, e.sj);
+      out.min_fold_sj = std::min(out.min_fold_sj, e.fold_sj);
       out.ok = out.ok && e.param_ok;
     }
     return out;
@@ -410,64 +423,82 @@ class Smoother {
     return param_closest_to(target, node);
   }
 
-  // The parameter point, within two cells of the node, whose surface point is closest to target:
-  // a walk over the faces around the node's triangle.
+  // A parameter point near the node whose surface point is close to target: Gauss-Newton on the
+  // piecewise-linear map, each step the closest point of the current triangle's plane, mapped
+  // back through that triangle's affine uv (O(1) per step, where a walk over the faces within
+  // two cells cost ~1400 triangle tests per call on aphrodite_sub_221k and was 2/3 of the pass).
+  // Displacements are capped at two cells; the caller's acceptance test judges the result.
   std::optional<Eigen::Vector2d> param_closest_to(const Eigen::Vector3d& target, int node) const {
-    const int start = q_.node_triangle[node];
     const TriMesh& mesh = locator_.mesh();
-    if (start < 0 || start >= mesh.num_faces()) return std::nullopt;
     const auto& uv = locator_.uv();
-    const Eigen::Vector2d p = q_.params[node];
-    const double radius2 = 4.0 * scale_[node] * scale_[node];
-    std::vector<int> queue{start};
-    // A visit stamp per face instead of a set: one walk per node visit, thousands per pass.
-    if (++stamp_ == 0) {
-      std::fill(face_stamp_.begin(), face_stamp_.end(), 0u);
-      stamp_ = 1;
+    const Eigen::Vector2d p0 = q_.params[node];
+    const double radius = 2.0 * scale_[node];
+    Eigen::Vector2d p = p0;
+    int triangle = q_.node_triangle[node];
+    for (int step = 0; step < kPullbackSteps; ++step) {
+      if (triangle < 0 || triangle >= mesh.num_faces()) return std::nullopt;
+      const auto& t = mesh.faces[triangle];
+      const Eigen::Vector3d e1 = mesh.positions[t[1]] - mesh.positions[t[0]],
+                            e2 = mesh.positions[t[2]] - mesh.positions[t[0]], d = target - mesh.positions[t[0]];
+      Eigen::Matrix2d g;
+      g << e1.dot(e1), e1.dot(e2), e1.dot(e2), e2.dot(e2);
+      const double det = g.determinant();
+      if (!(std::abs(det) > 1e-300)) break;
+      const Eigen::Vector2d l = g.inverse() * Eigen::Vector2d(e1.dot(d), e2.dot(d));
+      Eigen::Vector2d next = uv[t[0]] + l.x() * (uv[t[1]] - uv[t[0]]) + l.y() * (uv[t[2]] - uv[t[0]]);
+      const Eigen::Vector2d shift = next - p0;
+      if (shift.norm() > radius) next = p0 + shift * (radius / shift.norm());
+      if (!next.allFinite()) break;
+      const bool settled = (next - p).norm() <= 1e-9 * scale_[node];
+      p = next;
+      if (settled) break;
+      triangle = locator_.locate(p).triangle;
     }
-    face_stamp_[start] = stamp_;
-    double best = std::numeric_limits<double>::infinity();
-    Eigen::Vector2d best_param = p;
-    for (size_t k = 0; k < queue.size() && queue.size() < kMaxWalkFaces; ++k) {
-      const auto& face = mesh.faces[queue[k]];
-      std::array<double, 3> l;
-      const double d = closest_on_triangle_3d(mesh.positions[face[0]], mesh.positions[face[1]],
-                                              mesh.positions[face[2]], target, l);
-      if (d < best) {
-        best = d;
-        best_param = l[0] * uv[face[0]] + l[1] * uv[face[1]] + l[2] * uv[face[2]];
-      }
-      for (int v : face)
-        for (int g : vertex_faces_[v]) {
-          if (face_stamp_[g] == stamp_) continue;
-          face_stamp_[g] = stamp_;
-          const auto& gf = mesh.faces[g];
-          if (((uv[gf[0]] + uv[gf[1]] + uv[gf[2]]) / 3.0 - p).squaredNorm() <= radius2) queue.push_back(g);
-        }
-    }
-    return best_param;
+    return p;
   }
 
-  // One accepted move, the lowest-energy among: steps towards the relaxed position, a
-  // descent line search, and a pattern of fixed steps (the map is piecewise linear on a fine
-  // triangulation, so the energy is rough at the cell scale and a gradient alone stalls on kinks).
-  bool descend(int node) {
-    const Eigen::Vector2d p = q_.params[node];
-    double energy = 0, min_newell = std::numeric_limits<double>::infinity(), min_surface = min_newell,
-           min_sj = min_newell;
+  // Neither measure of a node's worst incident quad may get worse (unless it stays above target),
+  // nor may its energy rise.
+  struct Acceptance {
+    double energy = 0, newell = 0, surface = 0, sj = 0;
+  };
+
+  Acceptance acceptance(int node) const {
+    Acceptance a;
+    a.newell = a.surface = a.sj = std::numeric_limits<double>::infinity();
     for (int f : node_quads_[node]) {
       const QuadEval e = eval_current(f);
-      energy += e.energy;
-      min_newell = std::min(min_newell, e.newell_score);
-      min_surface = std::min(min_surface, e.surface_score);
-      min_sj = std::min(min_sj, e.sj);
+      a.energy += e.energy;
+      a.newell = std::min(a.newell, e.newell_score);
+      a.surface = std::min(a.surface, e.surface_score);
+      a.sj = std::min(a.sj, e.sj);
     }
-    const double cell = scale_[node];
-    if (!(cell > 0)) return false;
-    std::vector<Eigen::Vector2d> trials;
-    if (const auto relaxed = relaxed_param(node))
-      for (double t = 1.0; t > 0.1; t *= 0.5) trials.push_back(p + t * (*relaxed - p));
-    const double h = kGradientStep * cell;
+    a.newell = std::min(a.newell, target_);
+    a.surface = std::min(a.surface, target_);
+    a.sj = std::min(a.sj, kGateScaledJacobian * target_);
+    return a;
+  }
+
+  // The admissible trial of lowest energy, if any.
+  std::optional<std::pair<NodeEval, Eigen::Vector2d>> best_trial(int node, const std::vector<Eigen::Vector2d>& trials,
+                                                                 const Acceptance& floor) const {
+    const Eigen::Vector2d p = q_.params[node];
+    std::optional<std::pair<NodeEval, Eigen::Vector2d>> best;
+    for (const Eigen::Vector2d& raw : trials) {
+      const Eigen::Vector2d trial = constrain(node, raw);
+      if (trial == p) continue;
+      NodeEval e = eval_node(node, trial);
+      if (!e.ok || !(e.energy < floor.energy) || e.min_newell < floor.newell || e.min_surface < floor.surface ||
+          e.min_sj < floor.sj)
+        continue;
+      if (!best || e.energy < best->first.energy) best.emplace(std::move(e), trial);
+    }
+    return best;
+  }
+
+  Eigen::Vector2d energy_gradient(int node) const {
+    const Eigen::Vector2d p = q_.params[node];
+    const double h = kGradientStep * scale_[node];
     Eigen::Vector2d gradient;
     for (int axis = 0; axis < 2; ++axis) {
       Eigen::Vector2d step = Eigen::Vector2d::Zero();
@@ -475,51 +506,112 @@ class Smoother {
       const Eigen::Vector2d plus = constrain(node, p + step), minus = constrain(node, p - step);
       gradient[axis] = plus != minus ? (eval_node(node, plus).energy - eval_node(node, minus).energy) / (2 * h) : 0.0;
     }
-    if (gradient.allFinite() && gradient.norm() > 0)
-      for (double t = kFirstStep * cell; t > kFirstStep * cell / 64; t *= 0.5) trials.push_back(p - t * gradient.normalized());
-    // Four radii: two (a factor 4 apart) leave about 20 % more quads failing on lion_8k.
-    for (double r = kFirstStep * cell; r > kFirstStep * cell / 16; r *= 0.5)
-      for (int k = 0; k < 8; ++k)
-        trials.push_back(p + r * Eigen::Vector2d(std::cos(k * M_PI / 4), std::sin(k * M_PI / 4)));
+    return gradient;
+  }
 
-    // Neither measure of the worst incident quad may get worse (unless it stays above target).
-    const double floor_newell = std::min(min_newell, target_), floor_surface = std::min(min_surface, target_);
-    const double floor_sj = std::min(min_sj, kGateScaledJacobian * target_);
-    std::optional<NodeEval> best;
-    Eigen::Vector2d best_param = p;
+  // One accepted move, the lowest-energy among: steps towards the relaxed position, then per step
+  // radius (largest first) two steps along the energy's descent direction and a pattern of eight
+  // (the map is piecewise linear on a fine triangulation, so the energy is rough at the cell scale
+  // and a gradient alone stalls on kinks). Each node keeps the radius of its last accepted step
+  // (doubled), so most visits try one radius instead of all; radii go down to kMinStep of a cell
+  // because across a crease the map stretches a cell by 300:1 (h/untangle) and only such short
+  // parameter steps move a surface corner by a fraction of a cell.
+  bool descend(int node) {
+    const Eigen::Vector2d p = q_.params[node];
+    const double cell = scale_[node];
+    if (!(cell > 0)) return false;
+    const Acceptance floor = acceptance(node);
+    std::vector<Eigen::Vector2d> trials;
+    if (const auto relaxed = relaxed_param(node))
+      for (double t = 1.0; t > 0.1; t *= 0.5) trials.push_back(p + t * (*relaxed - p));
+    const Eigen::Vector2d gradient = energy_gradient(node);
+    const bool has_gradient = gradient.allFinite() && gradient.norm() > 0;
+    const Eigen::Vector2d down = has_gradient ? Eigen::Vector2d(-gradient.normalized()) : Eigen::Vector2d::Zero();
+    for (double r = radius_[node]; r >= kMinStep * cell; r *= kRadiusShrink) {
+      if (has_gradient) {
+        trials.push_back(p + r * down);
+        trials.push_back(p + 0.5 * r * down);
+      }
+      for (int k = 0; k < 8; ++k) trials.push_back(p + r * Eigen::Vector2d(std::cos(k * M_PI / 4), std::sin(k * M_PI / 4)));
+      if (const auto best = best_trial(node, trials, floor)) {
+        place(node, best->second, best->first);
+        radius_[node] = std::min(2 * r, kFirstStep * cell);
+        return true;
+      }
+      trials.clear();
+    }
+    radius_[node] = kFirstStep * cell;
+    return false;
+  }
+
+ public:
+  // Fold repair: the incident quads' lowest scaled Jacobian (fold_sj) is raised, max-min, with
+  // no regard to the energy, which trades a fold for many slightly better angles. Every radius is
+  // tried at once (few nodes get here) and parameter quads keep their guarantees.
+  bool untangle_step(int node) {
+    const Eigen::Vector2d p = q_.params[node];
+    const double cell = scale_[node];
+    if (!(cell > 0)) return false;
+    double current = std::numeric_limits<double>::infinity();
+    for (int f : node_quads_[node]) current = std::min(current, eval_current(f).fold_sj);
+    std::vector<Eigen::Vector2d> trials;
+    if (const auto relaxed = relaxed_param(node))
+      for (double t = 1.0; t > 0.1; t *= 0.5) trials.push_back(p + t * (*relaxed - p));
+    for (double r = kFirstStep * cell; r >= kMinStep * cell; r *= 0.5)
+      for (int k = 0; k < 8; ++k)
+        trials.push_back(p + r * Eigen::Vector2d(std::cos((k + 0.5 * (r < kFirstStep * cell)) * M_PI / 4),
+                                                 std::sin((k + 0.5 * (r < kFirstStep * cell)) * M_PI / 4)));
+    std::optional<std::pair<NodeEval, Eigen::Vector2d>> best;
     for (const Eigen::Vector2d& raw : trials) {
       const Eigen::Vector2d trial = constrain(node, raw);
       if (trial == p) continue;
       NodeEval e = eval_node(node, trial);
-      if (!e.ok || !(e.energy < energy) || e.min_newell < floor_newell || e.min_surface < floor_surface ||
-          e.min_sj < floor_sj)
-        continue;
-      if (!best || e.energy < best->energy) {
-        best = std::move(e);
-        best_param = trial;
-      }
+      if (!e.ok || !(e.min_fold_sj > current + kMinFoldGain)) continue;
+      if (!best || e.min_fold_sj > best->first.min_fold_sj) best.emplace(std::move(e), trial);
     }
     if (!best) return false;
-    q_.params[node] = best_param;
-    q_.nodes[node] = best->x;
-    q_.node_triangle[node] = best->where.triangle;
-    normal_[node] = best->n;
+    place(node, best->second, best->first);
     return true;
   }
 
+  void place(int node, const Eigen::Vector2d& where, const NodeEval& e) {
+    q_.params[node] = where;
+    q_.nodes[node] = e.x;
+    q_.node_triangle[node] = e.where.triangle;
+    normal_[node] = e.n;
+    moved_at_[node] = ++move_count_;
+  }
+
+  std::vector<double> all_fold_sj() const {
+    std::vector<double> s(q_.quads.size());
+    for (size_t f = 0; f < s.size(); ++f) s[f] = eval_current(static_cast<int>(f)).fold_sj;
+    return s;
+  }
+
+  static double fold_deficit(const std::vector<double>& fold_sj) {
+    double sum = 0;
+    for (double sj : fold_sj) sum += std::max(0.0, kFoldMargin - sj);
+    return sum;
+  }
+
+  const std::vector<int>& quads_of(int node) const { return node_quads_[node]; }
+
+ private:
   QuadMesh& q_;
   const ParamLocator& locator_;
   const NodeConstraints& constraints_;
   const QuadSmoothingOptions& options_;
   std::vector<std::vector<int>> node_quads_;
   std::vector<double> area0_, scale_;
+  std::vector<double> radius_;  // per node: the first step radius of its next visit
   std::vector<Eigen::Vector2d> start_params_;
   std::vector<Eigen::Vector3d> normal_;
   std::vector<std::vector<int>> neighbours_;    // edge neighbours per node
-  std::vector<std::vector<int>> vertex_faces_;  // of the input mesh
-  mutable std::vector<unsigned> face_stamp_;
-  mutable unsigned stamp_ = 0;
   double target_ = 1.1;
+  // Move clock: moved_at_[n] is the clock at node n's last move, stuck_since_[n] the clock at
+  // its last visit without a step (-1: none since it last moved).
+  long move_count_ = 0;
+  std::vector<long> moved_at_, stuck_since_;
 };
 
 void check_inputs(const QuadMesh& quads, const NodeConstraints& constraints,
@@ -619,6 +711,27 @@ NodeConstraints disk_constraints(const QuadMesh& quads, const Eigen::Vector2d& c
   return c;
 }
 
+// After the rounds: the quads still folded or nearly so get their own rounds, growing the
+// neighbourhood while the folds' total deficit stalls.
+void repair_folds(Smoother& smoother, const QuadSmoothingOptions& options, const Timer& timer) {
+  std::vector<double> fold_sj = smoother.all_fold_sj();
+  double deficit = Smoother::fold_deficit(fold_sj);
+  int ring = 1;
+  for (int round = 0; round < kFoldRounds && deficit > 0; ++round) {
+    if (timer.seconds() > options.time_limit_seconds) break;
+    for (int node : smoother.active_nodes(fold_sj, ring, kFoldMargin))
+      for (int step = 0; step < kFoldStepsPerNode && smoother.untangle_step(node); ++step) {
+      }
+    fold_sj = smoother.all_fold_sj();
+    const double now = Smoother::fold_deficit(fold_sj);
+    if (now > deficit * 0.99) {
+      if (ring >= kFoldMaxRing) break;
+      ++ring;
+    }
+    deficit = now;
+  }
+}
+
 QuadSmoothingReport smooth_quads(QuadMesh& quads, const ParamLocator& locator,
                                  const NodeConstraints& constraints, const QuadSmoothingOptions& options) {
   const Timer timer;
@@ -631,20 +744,30 @@ QuadSmoothingReport smooth_quads(QuadMesh& quads, const ParamLocator& locator,
   std::vector<double> scores = smoother.all_scores();
   double badness = smoother.badness(scores);
   int ring = 1;
+  std::vector<double> previous;  // scores before the last round; empty: every quad below target is live
   for (int round = 0; round < options.max_rounds && badness > 0; ++round) {
     if (timer.seconds() > options.time_limit_seconds) break;
     ++report.rounds;
-    for (int node : smoother.active_nodes(scores, ring)) report.node_moves += smoother.improve_node(node);
+    // Quads that gained less than kMinQuadProgress in the last round sit in a shear the local
+    // moves cannot undo; working around them again costs most of a round for nothing.
+    std::vector<double> live = scores;
+    for (size_t f = 0; f < previous.size(); ++f)
+      if (scores[f] < previous[f] + kMinQuadProgress) live[f] = std::numeric_limits<double>::infinity();
+    previous = scores;
+    for (int node : smoother.active_nodes(live, ring, smoother.target()))
+      report.node_moves += smoother.improve_node(node);
     scores = smoother.all_scores();
     const double now = smoother.badness(scores);
     // Little progress: widen the neighbourhood so the shear can spread over more cells.
-    if (now > badness * 0.99) {
+    if (now > badness * (1.0 - kMinRoundProgress)) {
       if (ring >= options.max_ring) break;
       ++ring;
+      previous.clear();
     }
     badness = now;
   }
 
+  repair_folds(smoother, options, timer);
   report.after = summarize_gates(quads);
   smoother.movement(report.nodes_moved, report.max_param_shift);
   report.max_area_change = smoother.max_area_change();
