@@ -49,9 +49,11 @@ struct QuadSmoothingOptions {
   double max_area_change = 0.25;
   int max_rounds = 40;  // of the energy rounds (fold repair has its own, at most 40)
   // Nodes within this many quad rings of a quad that needs work may move; the ring grows from 1
-  // when a round stops making progress. 2 rather than 4: on aphrodite_sub_221k (4000 quads)
-  // rings 3 and 4 cost 0.11 and 0.12 CPU s for 3 % fewer quads outside the angle gate.
-  int max_ring = 2;
+  // when a round stops making progress. 4 rather than 2 for the gates: on the O-grid of
+  // face_modelled_26k with a 9:1 bump, ring 2 left 46 quads outside the angle gate and ring 4 12
+  // (+0.1 s); on aphrodite_sub_221k (4000 quads) rings 3 and 4 cost 0.11 and 0.12 CPU s for 3 %
+  // fewer quads outside the angle gate.
+  int max_ring = 4;
   int steps_per_node = 3;      // descent steps per node visit
   double time_limit_seconds = 60;
 };
