@@ -190,24 +190,12 @@ std::vector<Eigen::Vector2d> brenier_gradients(const std::vector<QuadraticFit>& 
 namespace otquad {
 namespace {
 
-// The checks whose failure would make coarsening itself misbehave (Hilbert sort and nearest-site
-// queries of non-finite points); the coarse solve checks its own points in full.
+// The whole problem is checked before coarsening: the Hilbert sort and nearest-site queries
+// misbehave on non-finite points.
 void check_fine_problem(const OtProblem& problem, int coarse_points) {
   if (coarse_points < 1)
     throw InputError("ot-bad-resolution", "the coarse OT needs at least 1 point, got " + std::to_string(coarse_points));
-  const std::size_t n = problem.points.size();
-  if (n == 0) throw InputError("ot-no-points", "the OT problem has no points");
-  if (problem.masses.size() != n)
-    throw InputError("ot-size-mismatch", std::to_string(n) + " points but " +
-                                             std::to_string(problem.masses.size()) + " masses");
-  for (std::size_t i = 0; i < n; ++i) {
-    const Eigen::Vector2d& p = problem.points[i];
-    if (!(std::isfinite(p.x()) && std::isfinite(p.y())) || !problem.domain.contains(p))
-      throw InputError("ot-point-outside", "point " + std::to_string(i) + " is not finite or lies outside the domain");
-    if (!(std::isfinite(problem.masses[i]) && problem.masses[i] > 0))
-      throw InputError("ot-bad-mass", "mass " + std::to_string(i) + " is " + std::to_string(problem.masses[i]) +
-                                          " (masses must be finite and > 0)");
-  }
+  validate_ot_problem(problem);
 }
 
 // Every fine point's image under the coarse transport map: y - grad(w)(y) / 2 (as

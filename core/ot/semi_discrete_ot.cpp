@@ -33,40 +33,6 @@ void validate_domain(const ConvexDomain& domain) {
     throw InputError("ot-bad-domain", "the OT domain must be a finite rectangle of positive area");
 }
 
-void validate(const OtProblem& problem) {
-  const ConvexDomain& domain = problem.domain;
-  validate_domain(domain);
-  const std::size_t n = problem.points.size();
-  if (n == 0) throw InputError("ot-no-points", "the OT problem has no points");
-  if (problem.masses.size() != n)
-    throw InputError("ot-size-mismatch", std::to_string(n) + " points but " +
-                                             std::to_string(problem.masses.size()) + " masses");
-  for (std::size_t i = 0; i < n; ++i) {
-    const Eigen::Vector2d& p = problem.points[i];
-    if (!(std::isfinite(p.x()) && std::isfinite(p.y())))
-      throw InputError("ot-bad-point", "point " + std::to_string(i) + " is not finite");
-    if (!domain.contains(p))
-      throw InputError("ot-point-outside", "point " + std::to_string(i) + " " + point_text(p) +
-                                               " lies outside the domain");
-    const double m = problem.masses[i];
-    if (!(std::isfinite(m) && m > 0))
-      throw InputError("ot-bad-mass", "mass " + std::to_string(i) + " is " + std::to_string(m) +
-                                          " (masses must be finite and > 0)");
-  }
-  std::vector<int> order(n);
-  std::iota(order.begin(), order.end(), 0);
-  const auto& pts = problem.points;
-  std::sort(order.begin(), order.end(), [&](int a, int b) {
-    return pts[a].x() < pts[b].x() || (pts[a].x() == pts[b].x() && pts[a].y() < pts[b].y());
-  });
-  for (std::size_t k = 1; k < n; ++k)
-    if (pts[order[k]] == pts[order[k - 1]]) {
-      const int a = std::min(order[k], order[k - 1]), b = std::max(order[k], order[k - 1]);
-      throw InputError("ot-duplicate-point", "points " + std::to_string(a) + " and " + std::to_string(b) +
-                                                 " coincide at " + point_text(pts[a]));
-    }
-}
-
 struct Errors {
   double max_rel = 0, l1_rel = 0, gradient_norm = 0, min_cell_over_target = 0;
 };
@@ -343,10 +309,44 @@ OtLevel finished_level(OtLevel record, const NewtonLevel& newton, bool converged
 
 }  // namespace
 
+void validate_ot_problem(const OtProblem& problem) {
+  const ConvexDomain& domain = problem.domain;
+  validate_domain(domain);
+  const std::size_t n = problem.points.size();
+  if (n == 0) throw InputError("ot-no-points", "the OT problem has no points");
+  if (problem.masses.size() != n)
+    throw InputError("ot-size-mismatch", std::to_string(n) + " points but " +
+                                             std::to_string(problem.masses.size()) + " masses");
+  for (std::size_t i = 0; i < n; ++i) {
+    const Eigen::Vector2d& p = problem.points[i];
+    if (!(std::isfinite(p.x()) && std::isfinite(p.y())))
+      throw InputError("ot-bad-point", "point " + std::to_string(i) + " is not finite");
+    if (!domain.contains(p))
+      throw InputError("ot-point-outside", "point " + std::to_string(i) + " " + point_text(p) +
+                                               " lies outside the domain");
+    const double m = problem.masses[i];
+    if (!(std::isfinite(m) && m > 0))
+      throw InputError("ot-bad-mass", "mass " + std::to_string(i) + " is " + std::to_string(m) +
+                                          " (masses must be finite and > 0)");
+  }
+  std::vector<int> order(n);
+  std::iota(order.begin(), order.end(), 0);
+  const auto& pts = problem.points;
+  std::sort(order.begin(), order.end(), [&](int a, int b) {
+    return pts[a].x() < pts[b].x() || (pts[a].x() == pts[b].x() && pts[a].y() < pts[b].y());
+  });
+  for (std::size_t k = 1; k < n; ++k)
+    if (pts[order[k]] == pts[order[k - 1]]) {
+      const int a = std::min(order[k], order[k - 1]), b = std::max(order[k], order[k - 1]);
+      throw InputError("ot-duplicate-point", "points " + std::to_string(a) + " and " + std::to_string(b) +
+                                                 " coincide at " + point_text(pts[a]));
+    }
+}
+
 OtResult solve_semi_discrete_ot(const OtProblem& problem, const OtOptions& options, const ProgressSink& progress,
                                 std::stop_token stop, const OtIterationHook& on_iteration) {
   Timer timer;
-  validate(problem);
+  validate_ot_problem(problem);
   const int n = static_cast<int>(problem.points.size());
   const double domain_area = problem.domain.area();
   OtResult result;

@@ -99,6 +99,10 @@ struct OtResult {
 using OtIterationHook = std::function<void(const OtIteration&, const std::vector<Eigen::Vector2d>& centroids,
                                            const std::vector<double>& weights)>;
 
+// Throws InputError when `problem` cannot be solved: a bad domain, no points, sizes that differ,
+// a point not finite or outside the domain, a mass not finite and > 0, two points that coincide.
+void validate_ot_problem(const OtProblem& problem);
+
 // Returns with converged == false after max_iterations or when stalled at the precision floor
 // (the caller decides). Throws SolverError
 // when no step keeps every cell non-empty, InputError for bad problems (duplicate points, points
