@@ -13,8 +13,10 @@ namespace otquad {
 // - Debian's CHOLMOD is built with a fixed team of 4 OpenMP threads (CHOLMOD_OMP_NUM_THREADS)
 //   for zeroing and scattering into supernodes. On 2 cores that team cost more than it saved:
 //   face_modelled_sub_103k's four factorisations took 1.87 s with it and 1.37 s without (load 1).
-// Both settings are process-wide, hence the restore. No-ops when CHOLMOD's BLAS is not OpenBLAS
-// or no OpenMP runtime is loaded (weak symbols).
+// OpenBLAS's count is process-wide, OpenMP's level limit belongs to the calling thread (libgomp):
+// a guard serves CHOLMOD calls on the thread that made it, so a task that factorises on another
+// thread makes its own. Both are restored after. No-ops when CHOLMOD's BLAS is not OpenBLAS or
+// no OpenMP runtime is loaded (weak symbols).
 class SerialCholmod {
  public:
   SerialCholmod();

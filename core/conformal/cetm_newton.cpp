@@ -124,6 +124,13 @@ std::unique_ptr<LaplacianSystem> make_cetm_system(const TriMesh& mesh, const Edg
   return std::make_unique<LaplacianSystem>(topology.edge_vertices, std::move(column), std::move(ordering));
 }
 
+void assemble_initial_hessian(const TriMesh& mesh, const EdgeTopology& topology, const std::vector<double>& lengths0,
+                              LaplacianSystem& system) {
+  const std::vector<double> zero(mesh.num_vertices(), 0.0);  // u, and a target the Hessian ignores
+  CetmProblem problem(mesh, topology, lengths0, zero, system);
+  problem.evaluate(zero, true);
+}
+
 CetmResult solve_cetm(const TriMesh& mesh, const EdgeTopology& topology, const std::vector<double>& lengths0,
                       const std::vector<double>& target, const std::vector<double>& initial_u,
                       LaplacianSystem& system, const CetmOptions& options, const ProgressSink& progress,

@@ -51,6 +51,11 @@ inline constexpr double kNearFlatAngle = 1e-6;  // radians
 std::unique_ptr<LaplacianSystem> make_cetm_system(const TriMesh& mesh, const EdgeTopology& topology,
                                                   int fixed_vertex, std::vector<int> ordering = {});
 
+// The Hessian at u = 0 into `system`'s values, as solve_cetm's first evaluation writes it: a
+// factorization of it made beforehand then serves as the exact first step.
+void assemble_initial_hessian(const TriMesh& mesh, const EdgeTopology& topology, const std::vector<double>& lengths0,
+                              LaplacianSystem& system);
+
 // `lengths0` per edge (edge ids of `topology`), `target` per vertex (radians).
 // `initial_u` per vertex (empty: all 0) warm-starts a re-solve after refinement.
 // `system` from make_cetm_system for this mesh (its values are overwritten); a factorization it

@@ -6,6 +6,7 @@
 
 #include <Eigen/Geometry>
 #include <Eigen/LU>
+#include <tbb/task_group.h>
 
 #include "core/common/errors.h"
 #include "core/common/serial_cholmod.h"
@@ -50,6 +51,28 @@ void fill_distortion(const TriMesh& mesh, const std::vector<Eigen::Vector2d>& uv
   report.log_area_ratio = d.log_area_ratio;
 }
 
+double total_area(const TriMesh& mesh) {
+  double area = 0;
+  for (const auto& t : mesh.faces)
+    area += 0.5 * (mesh.positions[t[1]] - mesh.positions[t[0]]).cross(mesh.positions[t[2]] - mesh.positions[t[0]]).norm();
+  return area;
+}
+
+// Edge lengths times `scale`, per edge of `topology`.
+std::vector<double> scaled_lengths(const TriMesh& mesh, const EdgeTopology& topology, double scale) {
+  std::vector<double> lengths(topology.edge_vertices.size());
+  for (size_t e = 0; e < lengths.size(); ++e) {
+    const auto [a, b] = topology.edge_vertices[e];
+    lengths[e] = scale * (mesh.positions[a] - mesh.positions[b]).norm();
+  }
+  return lengths;
+}
+
+// Newton's: unit total area keeps the Hessian and the angle tolerance independent of the units.
+std::vector<double> unit_area_lengths(const TriMesh& mesh, const EdgeTopology& topology) {
+  return scaled_lengths(mesh, topology, 1.0 / std::sqrt(total_area(mesh)));
+}
+
 std::string inverted_message(const std::vector<int>& bad) {
   return std::to_string(bad.size()) + " inverted or flat triangle(s) in the layout (first: face " +
          std::to_string(bad.front()) + ")";
@@ -67,8 +90,6 @@ RectangleMap map_to_rectangle(const TriMesh& input, const ConformalOptions& opti
 
   const std::vector<int> loop = boundary_loop(input);
   if (loop.empty()) throw InputError("boundary-loops", "the mesh has no boundary (a disk has one boundary loop)");
-  // One sparse system serves the corner choice's harmonic measure and Newton (same pattern: every
-  // vertex but one boundary vertex free), so its symbolic analysis and memory are made once.
   EdgeTopology topology = build_edge_topology(input);
   const int fixed_vertex = loop[0];
   std::unique_ptr<LaplacianSystem> system = make_cetm_system(input, topology, fixed_vertex);
@@ -78,8 +99,27 @@ RectangleMap map_to_rectangle(const TriMesh& input, const ConformalOptions& opti
     corners = *options.corners;
     report.corner_method = "user";
   } else {
-    corners = choose_corners(input, topology, *system, report.corner_scale, &report.corner_method);
-    system->forget_factorization();
+    // Newton's first Hessian does not depend on the corners, so it is factorized on the second
+    // core while the corner choice factorizes its own harmonic-measure Laplacian (CHOLMOD runs
+    // serially; each takes ~0.6 s on aphrodite_sub_221k). Measured at load ~1, map wall s, serial
+    // -> overlapped: aphrodite_sub_221k 6.20-6.29 -> 5.88-5.94, face_modelled_sub_103k 1.08-1.10
+    // -> 0.93-0.94; the cost is a second factor's memory (face_modelled_sub_103k peak 140 -> 203
+    // MB) and wasted work when ears or chords get split before Newton.
+    const std::vector<double> lengths0 = unit_area_lengths(input, topology);
+    tbb::task_group group;
+    group.run([&] {
+      const SerialCholmod serial_here;  // OpenMP's setting is per thread, and this may be another
+      assemble_initial_hessian(input, topology, lengths0, *system);
+      system->factorize();
+    });
+    try {
+      const std::unique_ptr<LaplacianSystem> corner_system = make_cetm_system(input, topology, fixed_vertex);
+      corners = choose_corners(input, topology, *corner_system, report.corner_scale, &report.corner_method);
+    } catch (...) {
+      group.wait();
+      throw;
+    }
+    group.wait();
   }
   DiskSides sides = make_disk_sides(input.num_vertices(), loop, corners);
   report.corner_angles_deg = corner_angles_deg(input, corners, report.corner_scale);
@@ -103,11 +143,7 @@ RectangleMap map_to_rectangle(const TriMesh& input, const ConformalOptions& opti
   };
   split_elements();
 
-  double surface_area = 0;  // splits do not change it
-  for (const auto& t : mesh.faces)
-    surface_area += 0.5 * (mesh.positions[t[1]] - mesh.positions[t[0]])
-                              .cross(mesh.positions[t[2]] - mesh.positions[t[0]])
-                              .norm();
+  const double surface_area = total_area(mesh);  // splits do not change it
   std::vector<double> target;
   auto rebuild = [&] {
     if (mesh.num_vertices() != input.num_vertices()) topology = build_edge_topology(mesh);
@@ -131,11 +167,7 @@ RectangleMap map_to_rectangle(const TriMesh& input, const ConformalOptions& opti
     cetm_options.max_iterations = options.max_iterations;
     CetmResult cetm;
     for (int round = 0;; ++round) {
-      std::vector<double> lengths0(topology.edge_vertices.size());
-      for (size_t e = 0; e < lengths0.size(); ++e) {
-        const auto [a, b] = topology.edge_vertices[e];
-        lengths0[e] = scale * (mesh.positions[a] - mesh.positions[b]).norm();
-      }
+      const std::vector<double> lengths0 = scaled_lengths(mesh, topology, scale);
       // Refinement changes the pattern. (Preconditioning the re-solve with the old factor, extended
       // by the diagonal, was tried: the split triangles' large cotangents cost ~10 extra PCG
       // iterations per step, more than a new factorization.)
