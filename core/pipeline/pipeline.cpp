@@ -82,6 +82,9 @@ TriMesh checked_mesh(const PolygonSoup& soup, const PipelineSpec& spec, std::vec
       if ((*spec.corners)[k] < 0 || (*spec.corners)[k] >= soup.num_vertices())
         spec_errors.push_back({"/corners/" + std::to_string(k), "vertex id out of range"});
   if (!spec_errors.empty()) throw InputError("invalid-spec", describe(spec_errors));
+  // A bad solver.ot_points is refused here, before the conformal map, not at the OT stage.
+  ot_points_to_solve(spec.ot_points, soup.num_vertices(), requested_quad_count(spec.quads),
+                     spec.placement == VertexPlacement::brenier);
   return to_tri_mesh(soup, &input_vertex);
 }
 

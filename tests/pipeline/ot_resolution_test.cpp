@@ -2,6 +2,7 @@
 // against the full solve's, and coarse runs of the whole pipeline on the bundled sample.
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -159,16 +160,19 @@ TEST_CASE("pipeline: a coarse O-grid run and coarse snapshots") {
   CHECK(r.report.density_fidelity.slope == doctest::Approx(-1.0).epsilon(0.1));
 }
 
-TEST_CASE("pipeline: a coarse OT with centroid placement is refused with its pointer") {
+TEST_CASE("pipeline: a coarse OT with centroid placement is refused with its pointer, before any map") {
   const PolygonSoup soup = bundled_face();
   PipelineSpec spec = testing::bump_spec(soup, 0.0, 400);
   spec.placement = VertexPlacement::centroid;
   spec.ot_points = {OtPoints::Mode::count, 1000};
+  std::vector<std::string> stages;
+  const ProgressSink progress = [&](const ProgressEvent& e) { stages.push_back(e.stage); };
   try {
-    run_pipeline(soup, spec);
+    run_pipeline(soup, spec, progress);
     FAIL("expected InputError");
   } catch (const InputError& e) {
     CHECK(e.code() == "invalid-spec");
     CHECK(std::string(e.what()).find("/solver/ot_points") != std::string::npos);
   }
+  CHECK(std::find(stages.begin(), stages.end(), "conformal") == stages.end());
 }
