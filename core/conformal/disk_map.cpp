@@ -391,16 +391,7 @@ DiskMap map_to_disk(const TriMesh& input, const DiskMapOptions& options, const P
       cetm = solve_curvature_rounds(mesh, topology, lengths0, loop, boundary_edge, metric,
                                     flat_round < kMaxFlatRounds, *system, u0, options, progress, stop, report);
       if (!cetm.converged || cetm.flat_corners.empty() || flat_round >= kMaxFlatRounds) break;
-      // As in the rectangle map: split the edge opposite a flat corner where the corner projects.
-      std::vector<EdgeSplit> splits;
-      for (const auto& [f, k] : cetm.flat_corners) {
-        const auto& t = mesh.faces[f];
-        const auto& fe = topology.face_edges[f];
-        const double l_ab = cetm.lengths[fe[k]], l_ca = cetm.lengths[fe[(k + 2) % 3]], l_bc = cetm.lengths[fe[(k + 1) % 3]];
-        const double foot = (l_ab * l_ab + l_ca * l_ca - l_bc * l_bc) / (2 * l_ab * l_ab);
-        splits.push_back({t[(k + 1) % 3], t[(k + 2) % 3], std::clamp(foot, 0.2, 0.8)});
-      }
-      report.split_flat += apply_splits(splits);
+      report.split_flat += apply_splits(flat_corner_splits(mesh, topology, cetm.flat_corners, cetm.lengths));
       report.split_ears += apply_splits(ear_splits(mesh, boundary_loop(mesh)));
       rebuild();
       metric = lengths0;

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <numbers>
+#include <numeric>
 
 #include <Eigen/Geometry>
 #include <Eigen/LU>
@@ -52,10 +53,8 @@ void fill_distortion(const TriMesh& mesh, const std::vector<Eigen::Vector2d>& uv
 }
 
 double total_area(const TriMesh& mesh) {
-  double area = 0;
-  for (const auto& t : mesh.faces)
-    area += 0.5 * (mesh.positions[t[1]] - mesh.positions[t[0]]).cross(mesh.positions[t[2]] - mesh.positions[t[0]]).norm();
-  return area;
+  const std::vector<double> areas = face_areas(mesh);
+  return std::accumulate(areas.begin(), areas.end(), 0.0);
 }
 
 // Edge lengths times `scale`, per edge of `topology`.
@@ -66,11 +65,6 @@ std::vector<double> scaled_lengths(const TriMesh& mesh, const EdgeTopology& topo
     lengths[e] = scale * (mesh.positions[a] - mesh.positions[b]).norm();
   }
   return lengths;
-}
-
-// Newton's: unit total area keeps the Hessian and the angle tolerance independent of the units.
-std::vector<double> unit_area_lengths(const TriMesh& mesh, const EdgeTopology& topology) {
-  return scaled_lengths(mesh, topology, 1.0 / std::sqrt(total_area(mesh)));
 }
 
 std::string inverted_message(const std::vector<int>& bad) {
@@ -102,10 +96,10 @@ RectangleMap map_to_rectangle(const TriMesh& input, const ConformalOptions& opti
     // Newton's first Hessian does not depend on the corners, so it is factorized on the second
     // core while the corner choice factorizes its own harmonic-measure Laplacian (CHOLMOD runs
     // serially; each takes ~0.6 s on aphrodite_sub_221k). Measured at load ~1, map wall s, serial
-    // -> overlapped: aphrodite_sub_221k 6.20-6.29 -> 5.88-5.94, face_modelled_sub_103k 1.08-1.10
-    // -> 0.93-0.94; the cost is a second factor's memory (face_modelled_sub_103k peak 140 -> 203
+    // -> overlapped: aphrodite_sub_221k 6.20-6.29 -> 5.31-5.61, face_modelled_sub_103k 1.08-1.10
+    // -> 0.84-1.03; the cost is a second factor's memory (face_modelled_sub_103k peak 140 -> 203
     // MB) and wasted work when ears or chords get split before Newton.
-    const std::vector<double> lengths0 = unit_area_lengths(input, topology);
+    const std::vector<double> lengths0 = scaled_lengths(input, topology, 1.0 / std::sqrt(total_area(input)));
     tbb::task_group group;
     group.run([&] {
       const SerialCholmod serial_here;  // OpenMP's setting is per thread, and this may be another
@@ -183,18 +177,9 @@ RectangleMap map_to_rectangle(const TriMesh& input, const ConformalOptions& opti
       cetm = solve_cetm(mesh, topology, lengths0, target, u0, *system, cetm_options, progress, stop);
       report.iterations += cetm.iterations;
       if (!(cetm.converged || cetm.stopped_at_flat) || cetm.flat_corners.empty() || round >= kMaxFlatRounds) break;
-      // A triangle (nearly) flat in the conformal metric cannot be laid out: split the edge opposite
-      // its flat corner where that corner projects onto it (clamped away from the ends), which gives
-      // the conformal factor room to vary across the old triangle; then re-solve from the old u.
-      std::vector<EdgeSplit> splits;
-      for (const auto& [f, k] : cetm.flat_corners) {
-        const auto& t = mesh.faces[f];
-        const auto& fe = topology.face_edges[f];
-        const double l_ab = cetm.lengths[fe[k]], l_ca = cetm.lengths[fe[(k + 2) % 3]],
-                     l_bc = cetm.lengths[fe[(k + 1) % 3]];
-        const double foot = (l_ab * l_ab + l_ca * l_ca - l_bc * l_bc) / (2 * l_ab * l_ab);
-        splits.push_back({t[(k + 1) % 3], t[(k + 2) % 3], std::clamp(foot, 0.2, 0.8)});
-      }
+      // A triangle (nearly) flat in the conformal metric cannot be laid out: split it, then re-solve
+      // from the old u.
+      const std::vector<EdgeSplit> splits = flat_corner_splits(mesh, topology, cetm.flat_corners, cetm.lengths);
       u0 = cetm.u;
       std::vector<double> weights;
       const auto parents = split_edges(mesh, splits, &weights);

@@ -131,4 +131,18 @@ std::vector<std::array<int, 2>> split_edges(TriMesh& mesh, const std::vector<Edg
   return parents;
 }
 
+std::vector<EdgeSplit> flat_corner_splits(const TriMesh& mesh, const EdgeTopology& topology,
+                                          const std::vector<std::array<int, 2>>& flat_corners,
+                                          const std::vector<double>& lengths) {
+  std::vector<EdgeSplit> splits;
+  for (const auto& [f, k] : flat_corners) {
+    const auto& t = mesh.faces[f];
+    const auto& fe = topology.face_edges[f];
+    const double l_ab = lengths[fe[k]], l_ca = lengths[fe[(k + 2) % 3]], l_bc = lengths[fe[(k + 1) % 3]];
+    const double foot = (l_ab * l_ab + l_ca * l_ca - l_bc * l_bc) / (2 * l_ab * l_ab);
+    splits.push_back({t[(k + 1) % 3], t[(k + 2) % 3], std::clamp(foot, 0.2, 0.8)});
+  }
+  return splits;
+}
+
 }  // namespace otquad::conformal_detail

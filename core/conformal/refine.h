@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "core/conformal/disk_sides.h"
+#include "core/mesh/topology.h"
 #include "core/mesh/tri_mesh.h"
 
 namespace otquad::conformal_detail {
@@ -30,5 +31,12 @@ struct EdgeSplit {
 // the sides when a boundary edge was split.
 std::vector<std::array<int, 2>> split_edges(TriMesh& mesh, const std::vector<EdgeSplit>& splits,
                                             std::vector<double>* weights);
+
+// For each (face, corner) nearly flat in the conformal metric (`lengths` per edge of `topology`):
+// the split of the edge opposite that corner where the corner projects onto it, clamped away from
+// the ends. It gives the conformal factor room to vary across the old triangle.
+std::vector<EdgeSplit> flat_corner_splits(const TriMesh& mesh, const EdgeTopology& topology,
+                                          const std::vector<std::array<int, 2>>& flat_corners,
+                                          const std::vector<double>& lengths);
 
 }  // namespace otquad::conformal_detail
