@@ -479,21 +479,28 @@ class Smoother {
     return a;
   }
 
-  // The admissible trial of lowest energy, if any.
+  // Among the trials (constrained, and other than where the node is) that `admissible` accepts,
+  // the one `better` prefers to all others, if any.
+  template <class Admissible, class Better>
   std::optional<std::pair<NodeEval, Eigen::Vector2d>> best_trial(int node, const std::vector<Eigen::Vector2d>& trials,
-                                                                 const Acceptance& floor) const {
+                                                                 Admissible admissible, Better better) const {
     const Eigen::Vector2d p = q_.params[node];
     std::optional<std::pair<NodeEval, Eigen::Vector2d>> best;
     for (const Eigen::Vector2d& raw : trials) {
       const Eigen::Vector2d trial = constrain(node, raw);
       if (trial == p) continue;
       NodeEval e = eval_node(node, trial);
-      if (!e.ok || !(e.energy < floor.energy) || e.min_newell < floor.newell || e.min_surface < floor.surface ||
-          e.min_sj < floor.sj)
-        continue;
-      if (!best || e.energy < best->first.energy) best.emplace(std::move(e), trial);
+      if (!e.ok || !admissible(e)) continue;
+      if (!best || better(e, best->first)) best.emplace(std::move(e), trial);
     }
     return best;
+  }
+
+  // Steps towards the relaxed position (the fraction 1, 1/2, 1/4, 1/8 of the way), when it exists.
+  void add_relaxed_trials(int node, std::vector<Eigen::Vector2d>& trials) const {
+    const Eigen::Vector2d p = q_.params[node];
+    if (const auto relaxed = relaxed_param(node))
+      for (double t = 1.0; t > 0.1; t *= 0.5) trials.push_back(p + t * (*relaxed - p));
   }
 
   Eigen::Vector2d energy_gradient(int node) const {
@@ -521,9 +528,13 @@ class Smoother {
     const double cell = scale_[node];
     if (!(cell > 0)) return false;
     const Acceptance floor = acceptance(node);
+    auto admissible = [&](const NodeEval& e) {
+      return e.energy < floor.energy && !(e.min_newell < floor.newell) && !(e.min_surface < floor.surface) &&
+             !(e.min_sj < floor.sj);
+    };
+    auto lower_energy = [](const NodeEval& a, const NodeEval& b) { return a.energy < b.energy; };
     std::vector<Eigen::Vector2d> trials;
-    if (const auto relaxed = relaxed_param(node))
-      for (double t = 1.0; t > 0.1; t *= 0.5) trials.push_back(p + t * (*relaxed - p));
+    add_relaxed_trials(node, trials);
     const Eigen::Vector2d gradient = energy_gradient(node);
     const bool has_gradient = gradient.allFinite() && gradient.norm() > 0;
     const Eigen::Vector2d down = has_gradient ? Eigen::Vector2d(-gradient.normalized()) : Eigen::Vector2d::Zero();
@@ -533,7 +544,7 @@ class Smoother {
         trials.push_back(p + 0.5 * r * down);
       }
       for (int k = 0; k < 8; ++k) trials.push_back(p + r * Eigen::Vector2d(std::cos(k * M_PI / 4), std::sin(k * M_PI / 4)));
-      if (const auto best = best_trial(node, trials, floor)) {
+      if (const auto best = best_trial(node, trials, admissible, lower_energy)) {
         place(node, best->second, best->first);
         radius_[node] = std::min(2 * r, kFirstStep * cell);
         return true;
@@ -555,20 +566,14 @@ class Smoother {
     double current = std::numeric_limits<double>::infinity();
     for (int f : node_quads_[node]) current = std::min(current, eval_current(f).fold_sj);
     std::vector<Eigen::Vector2d> trials;
-    if (const auto relaxed = relaxed_param(node))
-      for (double t = 1.0; t > 0.1; t *= 0.5) trials.push_back(p + t * (*relaxed - p));
+    add_relaxed_trials(node, trials);
     for (double r = kFirstStep * cell; r >= kMinStep * cell; r *= 0.5)
       for (int k = 0; k < 8; ++k)
         trials.push_back(p + r * Eigen::Vector2d(std::cos((k + 0.5 * (r < kFirstStep * cell)) * M_PI / 4),
                                                  std::sin((k + 0.5 * (r < kFirstStep * cell)) * M_PI / 4)));
-    std::optional<std::pair<NodeEval, Eigen::Vector2d>> best;
-    for (const Eigen::Vector2d& raw : trials) {
-      const Eigen::Vector2d trial = constrain(node, raw);
-      if (trial == p) continue;
-      NodeEval e = eval_node(node, trial);
-      if (!e.ok || !(e.min_fold_sj > current + kMinFoldGain)) continue;
-      if (!best || e.min_fold_sj > best->first.min_fold_sj) best.emplace(std::move(e), trial);
-    }
+    const auto best = best_trial(
+        node, trials, [&](const NodeEval& e) { return e.min_fold_sj > current + kMinFoldGain; },
+        [](const NodeEval& a, const NodeEval& b) { return a.min_fold_sj > b.min_fold_sj; });
     if (!best) return false;
     place(node, best->second, best->first);
     return true;
