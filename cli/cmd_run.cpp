@@ -99,7 +99,8 @@ int run_command(const Args& args) {
   std::printf("%s: %s layout (%s), %d quads, %d nodes; OT on %d points%s, %d iterations (error %.2e); density "
               "slope %.3f (R^2 %.3f); min scaled Jacobian %.3f, corner angles %.0f-%.0f deg; %.2f s\n",
               output.c_str(), r.layout.c_str(), shape, r.num_quads, r.num_nodes, r.ot_points,
-              r.ot_resolution == "coarse" ? " (coarse)" : "", r.ot_iterations, r.ot_final_max_rel_error, r.density_fidelity.slope, r.density_fidelity.r_squared,
+              r.ot_resolution == "coarse" ? " (coarse)" : "", r.ot_iterations, r.ot_final_max_rel_error,
+              r.density_fidelity.slope, r.density_fidelity.r_squared,
               r.quality.scaled_jacobian.min, r.quality.min_angle_deg.min, r.quality.max_angle_deg.max, r.seconds.total);
   return 0;
 }

@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 
-#include <sys/resource.h>
 #include <sys/mman.h>
 
 #include <cholmod.h>
