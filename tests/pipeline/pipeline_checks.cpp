@@ -5,6 +5,7 @@
 #include <algorithm>
 
 #include "core/mesh/parameterization_check.h"
+#include "tests/quad/ogrid_pullback_checks.h"
 #include "tests/quad/quad_test_helpers.h"
 
 namespace otquad::testing {
@@ -24,6 +25,14 @@ void check_result(const PipelineResult& r, const PipelineSpec& spec, bool check_
   CHECK(r.report.num_quads == r.report.nx * r.report.ny);
   const GridCase grid{r.mesh, r.uv, r.report.domain, r.sides};
   check_structured(grid, r.quads, check_orientation);
+}
+
+QuadQuality check_ogrid_result(const PipelineResult& r, const PipelineSpec& spec, double min_agreeing) {
+  CHECK(r.report.ot_converged);
+  CHECK(r.report.ot_final_max_rel_error <= spec.solver.tolerance);
+  CHECK(r.report.inverted_after_repair == 0);
+  REQUIRE(r.ogrid.has_value());
+  return check_ogrid_pullback(r.mesh, r.uv, r.boundary, *r.ogrid, r.quads, r.disk_radius, min_agreeing, true);
 }
 
 std::vector<int> bad_quads_off_corners(const PipelineResult& r) {

@@ -14,6 +14,11 @@ PipelineSpec bump_spec(const PolygonSoup& soup, double amplitude, int quads);
 // manifold, boundary-conforming grid (quad orientation checked when `check_orientation`).
 void check_result(const PipelineResult& r, const PipelineSpec& spec, bool check_orientation);
 
+// The O-grid's counterpart: OT converged within tolerance, no inverted parameter triangle, and the
+// smoothed grid passing check_ogrid_pullback with `min_agreeing` (tests/quad/ogrid_pullback_checks.h).
+// Returns the quads' quality.
+QuadQuality check_ogrid_result(const PipelineResult& r, const PipelineSpec& spec, double min_agreeing);
+
 // Quads with scaled Jacobian <= 0 that are not one of the grid's four corner quads. On smooth
 // boundaries a rectangle corner quad inherits the boundary's angle at the corner vertex (near
 // 180 degrees), which only the corner choice or the O-grid layout can fix.

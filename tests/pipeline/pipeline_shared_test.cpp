@@ -6,7 +6,6 @@
 #include "core/mesh/mesh_io.h"
 #include "core/pipeline/pipeline.h"
 #include "tests/pipeline/pipeline_checks.h"
-#include "tests/quad/ogrid_pullback_checks.h"
 #include "tests/support/test_data.h"
 
 using namespace otquad;
@@ -90,13 +89,8 @@ TEST_CASE("pipeline: every shared disk mesh, O-grid layout, uniform and 9:1 bump
       PipelineSpec spec = testing::bump_spec(soup, amplitude, 2000);
       spec.layout = Layout::ogrid;
       const PipelineResult r = run_pipeline(soup, spec);
-      CHECK(r.report.ot_converged);
-      CHECK(r.report.ot_final_max_rel_error <= spec.solver.tolerance);
-      CHECK(r.report.inverted_after_repair == 0);
-      REQUIRE(r.ogrid.has_value());
       // Orientation per quad is a quality outcome here (folded quads: WARN below).
-      const QuadQuality q =
-          testing::check_ogrid_pullback(r.mesh, r.uv, r.boundary, *r.ogrid, r.quads, r.disk_radius, 0.95, true);
+      const QuadQuality q = testing::check_ogrid_result(r, spec, 0.95);
       MESSAGE(path << " O-grid amplitude " << amplitude << ": min scaled Jacobian " << q.scaled_jacobian.min
                    << ", non-positive " << q.non_positive_jacobian << ", failing a gate " << q.failing_any_gate
                    << ", slope " << r.report.density_fidelity.slope << ", R^2 " << r.report.density_fidelity.r_squared);

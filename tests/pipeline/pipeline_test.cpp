@@ -43,12 +43,7 @@ TEST_CASE("pipeline: O-grid layout on the bundled sample, uniform and with a 4:1
     const PipelineResult r = run_pipeline(soup, spec);
     CHECK(r.report.layout == "ogrid");
     CHECK(r.report.disk_conformal.has_value());
-    CHECK(r.report.ot_converged);
-    CHECK(r.report.ot_final_max_rel_error <= spec.solver.tolerance);
-    CHECK(r.report.inverted_after_repair == 0);
-    REQUIRE(r.ogrid.has_value());
-    const QuadQuality q =
-        testing::check_ogrid_pullback(r.mesh, r.uv, r.boundary, *r.ogrid, r.quads, r.disk_radius, 1.0, true);
+    const QuadQuality q = testing::check_ogrid_result(r, spec, 1.0);
     CHECK(q.non_positive_jacobian == 0);
     CHECK(q.scaled_jacobian.min >= 0.3);  // no boundary corner: measured 0.67 at 4000 quads, uniform
     if (amplitude > 0) {
