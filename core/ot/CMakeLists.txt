@@ -1,5 +1,6 @@
 otquad_stage(otquad_ot
   power_diagram.cpp
+  coincident_points.cpp
   semi_discrete_ot.cpp
   ot_problem_io.cpp
   ot_multilevel.cpp

@@ -2,11 +2,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <numeric>
 #include <string>
 
 #include "core/common/errors.h"
 #include "core/common/timer.h"
+#include "core/ot/coincident_points.h"
 #include "core/ot/newton_system.h"
 #include "core/ot/ot_multilevel.h"
 #include "core/ot/power_diagram_engine.h"
@@ -329,18 +331,15 @@ void validate_ot_problem(const OtProblem& problem) {
       throw InputError("ot-bad-mass", "mass " + std::to_string(i) + " is " + std::to_string(m) +
                                           " (masses must be finite and > 0)");
   }
-  std::vector<int> order(n);
-  std::iota(order.begin(), order.end(), 0);
-  const auto& pts = problem.points;
-  std::sort(order.begin(), order.end(), [&](int a, int b) {
-    return pts[a].x() < pts[b].x() || (pts[a].x() == pts[b].x() && pts[a].y() < pts[b].y());
-  });
-  for (std::size_t k = 1; k < n; ++k)
-    if (pts[order[k]] == pts[order[k - 1]]) {
-      const int a = std::min(order[k], order[k - 1]), b = std::max(order[k], order[k - 1]);
-      throw InputError("ot-duplicate-point", "points " + std::to_string(a) + " and " + std::to_string(b) +
-                                                 " coincide at " + point_text(pts[a]));
-    }
+  if (const auto pair = find_coincident_points(problem.points, coincidence_distance(domain))) {
+    char distance[32];
+    std::snprintf(distance, sizeof distance, "%.3g", pair->distance);
+    throw InputError("ot-duplicate-point",
+                     "points " + std::to_string(pair->a) + " and " + std::to_string(pair->b) + " at " +
+                         point_text(problem.points[pair->a]) + " lie " + distance +
+                         " apart, too close for the power diagram to give them separate cells; merge them "
+                         "(adding their masses) or move one");
+  }
 }
 
 OtResult solve_semi_discrete_ot(const OtProblem& problem, const OtOptions& options, const ProgressSink& progress,
