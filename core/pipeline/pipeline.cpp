@@ -2,12 +2,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <functional>
 #include <sstream>
 
 #include "core/common/timer.h"
 #include "core/mesh/topology.h"
 #include "core/mesh/validate.h"
+#include "core/ot/coincident_points.h"
 #include "core/pipeline/boundary_conform.h"
 #include "core/pipeline/fidelity.h"
 #include "core/pipeline/layout_choice.h"
@@ -141,6 +143,7 @@ RectanglePrepared prepare_rectangle_problem(const PolygonSoup& soup, const TriMe
 // template is pulled back through it.
 struct LayoutStages {
   const TriMesh* mesh = nullptr;
+  const std::vector<int>* input_vertex = nullptr;  // checked mesh vertex -> the file's (refinement appends)
   OtProblem problem;
   std::vector<double> rho;
   std::vector<char> on_boundary;
@@ -156,6 +159,29 @@ void throw_unless_converged(const OtResult& ot, const PipelineSpec& spec, double
       << spec.solver.max_iterations << " Newton iterations (max relative cell-area error " << final_error
       << "); raise solver.max_iterations or smooth the density";
   throw SolverError("ot", msg.str());
+}
+
+// A conformal map squeezes a long thin protrusion exponentially; below double precision two
+// vertices land on (nearly) one point and no power diagram can give them their cells. Said here
+// in the surface's terms, before the OT fails with no admissible step.
+void throw_if_squeezed(const LayoutStages& stages) {
+  const auto pair = find_coincident_points(stages.problem.points, coincidence_distance(stages.problem.domain));
+  if (!pair) return;
+  const TriMesh& mesh = *stages.mesh;
+  const Eigen::Vector3d& p = mesh.positions[pair->a];
+  auto name = [&](int v) {
+    return v < static_cast<int>(stages.input_vertex->size()) ? "vertex " + std::to_string((*stages.input_vertex)[v])
+                                                             : std::string("a vertex added by refinement");
+  };
+  const Box2& box = stages.problem.domain.bounds();
+  char text[512];
+  std::snprintf(text, sizeof text,
+                "the conformal map squeezes the surface near (%.6g, %.6g, %.6g) below double precision: %s and "
+                "%s land %.3g apart in a parameter domain %.3g across (a long, thin protrusion there?); trim "
+                "it or try the other layout",
+                p.x(), p.y(), p.z(), name(pair->a).c_str(), name(pair->b).c_str(), pair->distance,
+                std::hypot(box.width(), box.height()));
+  throw SolverError("conformal", text);
 }
 
 // Wall-time budget of the quality post-pass; measured 0.04-15 s on the shared scans at 2000-4000
@@ -184,6 +210,8 @@ void transport_and_pull_back(const LayoutStages& stages, const PipelineSpec& spe
       if (it.iteration % snapshots.every != 0) return;
       snapshots.write(it.iteration, stages.pull_back(conform(positions, nullptr), nullptr));
     };
+
+  throw_if_squeezed(stages);
 
   Timer ot_timer;
   const int n = static_cast<int>(stages.problem.points.size());
@@ -280,6 +308,7 @@ void run_ogrid_layout(const PolygonSoup& soup, const TriMesh& mesh, const std::v
 
   LayoutStages stages;
   stages.mesh = &map.mesh;
+  stages.input_vertex = &input_vertex;
   stages.rho = std::move(prepared.rho);
   stages.problem = std::move(prepared.problem);
   stages.on_boundary.assign(map.mesh.num_vertices(), 0);
@@ -303,6 +332,44 @@ void run_ogrid_layout(const PolygonSoup& soup, const TriMesh& mesh, const std::v
   result.boundary = map.boundary;
   result.ogrid = grid;
   result.disk_radius = radius;
+}
+
+// The rectangle layout: conformal map onto a rectangle with four boundary corners, OT from the
+// rectangle scaled by domain_scale, the regular nx x ny grid pulled back.
+void run_rectangle_layout(const PolygonSoup& soup, const TriMesh& mesh, const std::vector<int>& input_vertex,
+                          const PipelineSpec& spec, const ProgressSink& progress, std::stop_token stop,
+                          const SnapshotRequest& snapshots, PipelineResult& result) {
+  PipelineReport& report = result.report;
+  RectanglePrepared prepared = prepare_rectangle_problem(soup, mesh, input_vertex, spec, progress, stop);
+  report.seconds = prepared.seconds;
+  const RectangleMap& map = prepared.map;
+  const Box2 domain = prepared.problem.domain.bounds();
+  const auto [nx, ny] = resolution_for(spec.quads, domain);
+  report.conformal = map.report;
+  report.domain = domain;
+  report.nx = nx;
+  report.ny = ny;
+  result.trace.conformal = map.report;
+  result.sides = map.sides;
+
+  LayoutStages stages;
+  stages.mesh = &map.mesh;
+  stages.input_vertex = &input_vertex;
+  stages.problem = std::move(prepared.problem);
+  stages.rho = std::move(prepared.rho);
+  stages.on_boundary = boundary_flags(map);
+  stages.snap_boundary = [&](std::vector<Eigen::Vector2d>& uv) { snap_to_domain_boundary(uv, domain, map.sides); };
+  stages.pull_back = [&, nx = nx, ny = ny](const std::vector<Eigen::Vector2d>& uv, PullbackStats* stats) {
+    return pull_back_grid(map.mesh, uv, domain, map.sides, nx, ny, stats);
+  };
+  stages.smoothing_constraints = [&](const QuadMesh& quads) { return rectangle_constraints(quads, domain); };
+  transport_and_pull_back(stages, spec, progress, stop, snapshots, result);
+}
+
+// Layout "auto" may switch to the other layout when its choice fails, unless the spec pins the
+// rectangle (corners or an [nx, ny] grid make no sense on the disk).
+bool auto_may_switch(const PipelineSpec& spec) {
+  return spec.layout == Layout::automatic && !spec.corners && !spec.quads.resolution;
 }
 
 // The check stage: the validated mesh and the layout that will run.
@@ -350,46 +417,42 @@ PipelineResult run_pipeline(const PolygonSoup& soup, const PipelineSpec& spec,
                             const ProgressSink& progress, std::stop_token stop,
                             const SnapshotRequest& snapshots) {
   Timer total;
-  PipelineResult result;
-  PipelineReport& report = result.report;
-  report.input_vertices = soup.num_vertices();
-  report.input_faces = soup.num_faces();
-
   const CheckedInput input = check_input(soup, spec, progress);
-  report.layout = layout_name(input.choice.layout);
-  report.layout_reason = input.choice.reason;
-  if (input.choice.layout == Layout::ogrid) {
-    run_ogrid_layout(soup, input.mesh, input.input_vertex, spec, progress, stop, snapshots, result);
-    report.seconds.check = input.seconds;
-    report.seconds.total = total.seconds();
+  auto attempt = [&](Layout layout) {
+    PipelineResult result;
+    result.report.input_vertices = soup.num_vertices();
+    result.report.input_faces = soup.num_faces();
+    if (layout == Layout::ogrid)
+      run_ogrid_layout(soup, input.mesh, input.input_vertex, spec, progress, stop, snapshots, result);
+    else
+      run_rectangle_layout(soup, input.mesh, input.input_vertex, spec, progress, stop, snapshots, result);
     return result;
-  }
-
-  RectanglePrepared prepared = prepare_rectangle_problem(soup, input.mesh, input.input_vertex, spec, progress, stop);
-  prepared.seconds.check = input.seconds;
-  report.seconds = prepared.seconds;
-  const RectangleMap& map = prepared.map;
-  const Box2 domain = prepared.problem.domain.bounds();
-  const auto [nx, ny] = resolution_for(spec.quads, domain);
-  report.conformal = map.report;
-  report.domain = domain;
-  report.nx = nx;
-  report.ny = ny;
-  result.trace.conformal = map.report;
-  result.sides = map.sides;
-
-  LayoutStages stages;
-  stages.mesh = &map.mesh;
-  stages.problem = std::move(prepared.problem);
-  stages.rho = std::move(prepared.rho);
-  stages.on_boundary = boundary_flags(map);
-  stages.snap_boundary = [&](std::vector<Eigen::Vector2d>& uv) { snap_to_domain_boundary(uv, domain, map.sides); };
-  stages.pull_back = [&, nx = nx, ny = ny](const std::vector<Eigen::Vector2d>& uv, PullbackStats* stats) {
-    return pull_back_grid(map.mesh, uv, domain, map.sides, nx, ny, stats);
   };
-  stages.smoothing_constraints = [&](const QuadMesh& quads) { return rectangle_constraints(quads, domain); };
-  transport_and_pull_back(stages, spec, progress, stop, snapshots, result);
-  report.seconds.total = total.seconds();
+  LayoutChoice choice = input.choice;
+  PipelineResult result;
+  try {
+    result = attempt(choice.layout);
+  } catch (const SolverError& first) {
+    // "auto" promises a mesh from whichever layout works; an explicit layout is honoured. Both
+    // layouts fail differently: the disk map squeezes elongated surfaces far more than the
+    // rectangle, the rectangle's corners can sit badly on a ragged boundary.
+    if (!auto_may_switch(spec)) throw;
+    const Layout other = choice.layout == Layout::ogrid ? Layout::rectangle : Layout::ogrid;
+    const std::string failed = std::string(layout_name(choice.layout)) + " layout failed (" + first.stage() +
+                               ": " + first.what() + ")";
+    try {
+      result = attempt(other);
+    } catch (const SolverError& second) {
+      throw SolverError(second.stage(), "both layouts failed: the " + failed + "; the " + layout_name(other) +
+                                            " layout failed too (" + second.stage() + ": " + second.what() + ")");
+    }
+    choice.reason += "; the " + failed + ", so the " + layout_name(other) + " layout ran";
+    choice.layout = other;
+  }
+  result.report.layout = layout_name(choice.layout);
+  result.report.layout_reason = choice.reason;
+  result.report.seconds.check = input.seconds;
+  result.report.seconds.total = total.seconds();
   return result;
 }
 

@@ -37,7 +37,10 @@ struct QuadTarget {
 enum class VertexPlacement { brenier, centroid };
 
 // The parameter domain: the rectangle with a structured grid, the unit disk with an O-grid, or
-// the rectangle only when the boundary has four clear corners (layout_choice.h).
+// the rectangle only when the boundary has four clear corners (layout_choice.h). With
+// "automatic", when the chosen layout fails with a SolverError the other one runs (unless the
+// spec pins the rectangle), and the report's layout_reason says so; snapshots written by the
+// failed attempt are not removed.
 enum class Layout { rectangle, ogrid, automatic };
 
 struct PipelineSpec {

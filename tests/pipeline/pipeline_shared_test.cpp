@@ -107,3 +107,24 @@ TEST_CASE("pipeline: every shared disk mesh, O-grid layout, uniform and 9:1 bump
     }
   }
 }
+
+// A scan we were not tuned on: alex_face_21k stretched 8:1 across (bench/make_scan_variants.py's
+// "stretched"). Its boundary has no four clear corners, so "auto" picks the O-grid, whose disk map
+// distorts area so much that the OT finds no admissible step; the rectangle then runs.
+TEST_CASE("pipeline: layout auto falls back to the rectangle when the O-grid fails (alex stretched 8:1)") {
+  const auto data = testing::shared_data_or_skip("pipeline auto fallback");
+  if (!data) return;
+  PolygonSoup soup = read_polygon_soup(*data + "/meshes/alex_face_21k.obj");
+  for (auto& p : soup.positions) p.x() *= 8;
+  PipelineSpec spec = testing::bump_spec(soup, 0.0, 4000);
+  spec.layout = Layout::ogrid;
+  CHECK_THROWS_AS(run_pipeline(soup, spec), SolverError);
+  spec.layout = Layout::automatic;
+  const PipelineResult r = run_pipeline(soup, spec);
+  MESSAGE("layout " << r.report.layout << ": " << r.report.layout_reason);
+  CHECK(r.report.layout == "rectangle");
+  CHECK(r.report.layout_reason.find("the ogrid layout failed (ot: ") != std::string::npos);
+  CHECK(r.report.layout_reason.find("so the rectangle layout ran") != std::string::npos);
+  testing::check_result(r, spec, false);
+  CHECK(r.report.disk_conformal == std::nullopt);  // nothing of the failed attempt is left in the report
+}
