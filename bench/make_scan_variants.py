@@ -116,7 +116,11 @@ def variants(name, verts, faces, rng):
     noise = rng.random(len(faces))
     dmid = np.linalg.norm(centroids - centroids[middle_seed], axis=1)
     scale = dmid.max()
-    # Jagged: distance plus a strong random term, like a scanner's ragged silhouette.
+    # Ragged: distance plus a random term, like a scanner's ragged silhouette (100-200 boundary
+    # vertices with one triangle on a 13k-vertex crop); jagged: a strong random term, a boundary
+    # with narrow peninsulas everywhere (a stress case more than a scan).
+    yield "crop_ragged", grow_disk(verts, faces, middle_seed, int(len(faces) * 0.6),
+                                   lambda g: dmid[g] / scale + 0.05 * noise[g])
     yield "crop_jagged", grow_disk(verts, faces, middle_seed, int(len(faces) * 0.6),
                                    lambda g: dmid[g] / scale + 0.35 * noise[g])
     h = mean_edge(verts, faces)
