@@ -3,6 +3,7 @@ otquad_stage(otquad_pipeline
   boundary_conform.cpp
   fidelity.cpp
   brenier_positions.cpp
+  quad_equidistribution.cpp
   layout_choice.cpp
   ot_resolution.cpp
 )

@@ -11,6 +11,7 @@
 #include "core/pipeline/boundary_conform.h"
 #include "core/pipeline/fidelity.h"
 #include "core/pipeline/layout_choice.h"
+#include "core/pipeline/quad_equidistribution.h"
 #include "core/quad/ogrid.h"
 #include "core/quad/ogrid_pullback.h"
 #include "core/quad/param_locator.h"
@@ -213,10 +214,11 @@ void transport_and_pull_back(const LayoutStages& stages, const PipelineSpec& spe
                                    " triangles stay inverted after moving vertices to their cell centroids "
                                    "and untangling; the grid cannot be pulled back");
   result.quads = stages.pull_back(uv, &report.pullback);
+  const ParamLocator locator(mesh, uv);
+  report.equidistribution = equidistribute_quads(result.quads, locator, stages.rho, stages.smoothing_constraints(result.quads));
   if (spec.quads.smoothing) {
     throw_if_stopped(stop);
     report_progress(progress, {"smoothing", 0, 0});
-    const ParamLocator locator(mesh, uv);
     QuadSmoothingOptions options;
     options.time_limit_seconds = kSmoothingSeconds;
     report.smoothing = smooth_quads(result.quads, locator, stages.smoothing_constraints(result.quads), options);

@@ -16,6 +16,7 @@
 #include "core/mesh/tri_mesh.h"
 #include "core/ot/semi_discrete_ot.h"
 #include "core/pipeline/ot_resolution.h"
+#include "core/pipeline/quad_equidistribution.h"
 #include "core/quad/ogrid.h"
 #include "core/quad/quad_mesh.h"
 #include "core/quad/quad_smoothing.h"
@@ -89,6 +90,7 @@ struct PipelineReport {
   int ogrid_n = 0, ogrid_m = 0;    // layout ogrid: central block n x n, ring blocks n x m
   int num_quads = 0, num_nodes = 0;
   PullbackStats pullback;
+  EquidistributionReport equidistribution;      // before the post-pass (quad_equidistribution.h)
   std::optional<QuadSmoothingReport> smoothing;  // when the post-pass ran
   QuadQuality quality;
   DensityFidelity density_fidelity;
