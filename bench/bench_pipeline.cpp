@@ -219,7 +219,11 @@ int main(int argc, char** argv) {
                 r.ot_iterations, r.ot_evaluations, r.density_fidelity.slope, r.density_fidelity.r_squared,
                 r.area_fidelity.after_ot.std, r.quality.scaled_jacobian.min, r.quality.non_positive_jacobian,
                 r.quality.min_angle_deg.min, r.quality.max_angle_deg.max, bench::peak_rss_mib(), r.ot_points, quad_log_area_std(result));
-    if (diagnostics) diagnose(result);
+    if (diagnostics) {
+      std::printf("  equidistribution: %d steps, quad std %.4f -> %.4f, %.3f s\n", r.equidistribution.steps,
+                  r.equidistribution.std_before, r.equidistribution.std_after, r.equidistribution.seconds);
+      diagnose(result);
+    }
   } catch (const std::exception& e) {
     std::printf("| %s | failed: %s |\n", std::filesystem::path(mesh_path).filename().c_str(), e.what());
     return 2;

@@ -9,6 +9,7 @@
 #include <Eigen/Sparse>
 
 #include "core/common/errors.h"
+#include "core/common/timer.h"
 
 namespace otquad {
 
@@ -26,6 +27,11 @@ namespace otquad {
 // on the quads split into triangles, with the natural (Neumann) condition so the boundary only
 // slides along itself; g = log(mean / (area x rho)), clamped, since the linearisation holds for
 // small ratios.
+// Steps are not refused for the surface shape; the quality pass that follows repairs shape
+// (measured at 4000 quads, 9:1 bump, lion_8k O-grid R^2 0.847 before): refusing any step that adds
+// a quad failing a gate kept R^2 at 0.935 (unrefused 0.957); undoing the moves around every new
+// surface fold gave 0.900 and still left aphrodite_56k's O-grid with 11 folded quads after the
+// quality pass (unrefused 4, before 5).
 namespace {
 
 constexpr double kMaxLogRatio = 0.5;
@@ -82,6 +88,16 @@ long non_convex(const QuadMesh& quads, const std::vector<Eigen::Vector2d>& param
       }
     }
   return count;
+}
+
+// Node i of `quads` to the surface point of its parameter, with its triangle and rho.
+void remap_node(QuadMesh& quads, std::vector<double>& node_rho, int i, const ParamLocator& locator,
+                const std::vector<double>& rho) {
+  const ParamLocation where = locator.locate(quads.params[i]);
+  quads.nodes[i] = locator.surface_point(where);
+  quads.node_triangle[i] = where.triangle;
+  const auto& t = locator.mesh().faces[where.triangle];
+  node_rho[i] = where.bary[0] * rho[t[0]] + where.bary[1] * rho[t[1]] + where.bary[2] * rho[t[2]];
 }
 
 // Per node, the area-weighted mean over its triangles (each quad split along a diagonal) of
@@ -172,8 +188,9 @@ void check_sizes(const QuadMesh& quads, const ParamLocator& locator, const std::
 
 EquidistributionReport equidistribute_quads(QuadMesh& quads, const ParamLocator& locator,
                                             const std::vector<double>& rho, const NodeConstraints& constraints,
-                                            const EquidistributionOptions& options) {
+                                            int max_steps) {
   check_sizes(quads, locator, rho, constraints);
+  const Timer timer;
   EquidistributionReport report;
   if (quads.quads.empty()) return report;
   const int n = static_cast<int>(quads.nodes.size());
@@ -187,12 +204,13 @@ EquidistributionReport equidistribute_quads(QuadMesh& quads, const ParamLocator&
   std::vector<double> log_m = log_mass(quads, node_rho);
   double current = spread(log_m);
   report.std_before = report.std_after = current;
-  if (!std::isfinite(current)) return report;
+  if (!std::isfinite(current)) {
+    report.seconds = timer.seconds();
+    return report;
+  }
   const long non_convex_before = non_convex(quads, quads.params, orientation);
 
-  QuadQuality quality;
-  if (options.keep_gates) quality = measure_quad_quality(quads, 0);
-  for (int step = 0; step < options.max_steps; ++step) {
+  for (int step = 0; step < max_steps; ++step) {
     const std::vector<Eigen::Vector2d> move =
         poisson_move(quads, area_change_wanted(quads, log_m, orientation), orientation);
     bool accepted = false;
@@ -205,24 +223,11 @@ EquidistributionReport equidistribute_quads(QuadMesh& quads, const ParamLocator&
         trial.params[i] = constraints.role[i] == NodeRole::boundary ? constraints.project(i, target) : target;
       }
       if (non_convex(trial, trial.params, orientation) > non_convex_before) continue;
-      for (int i = 0; i < n; ++i) {
-        if (trial.params[i] == quads.params[i]) continue;
-        const ParamLocation where = locator.locate(trial.params[i]);
-        trial.nodes[i] = locator.surface_point(where);
-        trial.node_triangle[i] = where.triangle;
-        const auto& t = locator.mesh().faces[where.triangle];
-        trial_rho[i] = where.bary[0] * rho[t[0]] + where.bary[1] * rho[t[1]] + where.bary[2] * rho[t[2]];
-      }
+      for (int i = 0; i < n; ++i)
+        if (trial.params[i] != quads.params[i]) remap_node(trial, trial_rho, i, locator, rho);
       std::vector<double> trial_log_m = log_mass(trial, trial_rho);
       const double trial_spread = spread(trial_log_m);
       if (!(trial_spread < current)) continue;
-      if (options.keep_gates) {
-        QuadQuality trial_quality = measure_quad_quality(trial, 0);
-        if (trial_quality.failing_any_gate > quality.failing_any_gate ||
-            trial_quality.non_positive_jacobian > quality.non_positive_jacobian)
-          continue;
-        quality = std::move(trial_quality);
-      }
       quads = std::move(trial), node_rho = std::move(trial_rho), log_m = std::move(trial_log_m);
       current = trial_spread;
       accepted = true;
@@ -231,6 +236,7 @@ EquidistributionReport equidistribute_quads(QuadMesh& quads, const ParamLocator&
     ++report.steps;
   }
   report.std_after = current;
+  report.seconds = timer.seconds();
   return report;
 }
 

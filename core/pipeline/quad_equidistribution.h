@@ -9,30 +9,23 @@
 
 namespace otquad {
 
-struct EquidistributionOptions {
-  int max_steps = 6;
-  // Also refuse a step that adds quads failing a gate (quad_mesh.h) or with a non-positive scaled
-  // Jacobian: for a mesh the quality pass has already repaired.
-  bool keep_gates = false;
-};
-
 struct EquidistributionReport {
   int steps = 0;          // accepted steps
   double std_before = 0;  // std over quads of log(surface area x rho at the quad)
   double std_after = 0;
+  double seconds = 0;
 };
 
 // Moves the nodes of `quads` in the parameter domain (`constraints`: free nodes anywhere, boundary
 // nodes along the boundary through project, fixed nodes not at all) and re-maps the moved ones to
 // the surface through `locator`, so the quads' surface area x rho (rho per vertex of the locator's
 // mesh, averaged over the quad's nodes as in density_fidelity) comes closer to equal. A step is
-// kept only when every quad stays strictly convex in the parameter domain and the std drops (and
-// with keep_gates the gate counts do not grow), so
+// kept only when every quad stays strictly convex in the parameter domain and the std drops, so
 // the result is never worse than the input by that measure. Throws InputError("rho-size") when rho
 // does not fit the locator's mesh, InputError("params-size") when quads lacks a parameter or
 // triangle per node, InputError("bad-quad-index") for a quad naming a missing node.
 EquidistributionReport equidistribute_quads(QuadMesh& quads, const ParamLocator& locator,
                                             const std::vector<double>& rho, const NodeConstraints& constraints,
-                                            const EquidistributionOptions& options = {});
+                                            int max_steps = 6);
 
 }  // namespace otquad
