@@ -214,11 +214,13 @@ void transport_and_pull_back(const LayoutStages& stages, const PipelineSpec& spe
                                    " triangles stay inverted after moving vertices to their cell centroids "
                                    "and untangling; the grid cannot be pulled back");
   result.quads = stages.pull_back(uv, &report.pullback);
-  const ParamLocator locator(mesh, uv);
-  report.equidistribution = equidistribute_quads(result.quads, locator, stages.rho, stages.smoothing_constraints(result.quads));
+  // Smoothing off keeps the plain pull-back of the OT map (the paper's result, the template's
+  // parameters), so both post-passes go with it.
   if (spec.quads.smoothing) {
     throw_if_stopped(stop);
     report_progress(progress, {"smoothing", 0, 0});
+    const ParamLocator locator(mesh, uv);
+    report.equidistribution = equidistribute_quads(result.quads, locator, stages.rho, stages.smoothing_constraints(result.quads));
     QuadSmoothingOptions options;
     options.time_limit_seconds = kSmoothingSeconds;
     report.smoothing = smooth_quads(result.quads, locator, stages.smoothing_constraints(result.quads), options);

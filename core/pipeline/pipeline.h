@@ -26,8 +26,10 @@ namespace otquad {
 struct QuadTarget {
   int target_count = 4000;                      // used when resolution is empty
   std::optional<std::array<int, 2>> resolution; // [nx, ny]
-  // The quality post-pass (core/quad/quad_smoothing.h): nodes moved in the parameter domain to
-  // repair folded and badly shaped quads, each quad's parameter area kept within 25%.
+  // The post-passes: quads equidistributed (core/pipeline/quad_equidistribution.h), then the
+  // quality pass (core/quad/quad_smoothing.h): nodes moved in the parameter domain to repair
+  // folded and badly shaped quads, each quad's parameter area kept within 25%. Off: the plain
+  // pull-back of the OT map.
   bool smoothing = true;
 };
 
@@ -90,7 +92,7 @@ struct PipelineReport {
   int ogrid_n = 0, ogrid_m = 0;    // layout ogrid: central block n x n, ring blocks n x m
   int num_quads = 0, num_nodes = 0;
   PullbackStats pullback;
-  EquidistributionReport equidistribution;      // before the post-pass (quad_equidistribution.h)
+  EquidistributionReport equidistribution;      // before the quality pass; zeros when smoothing is off
   std::optional<QuadSmoothingReport> smoothing;  // when the post-pass ran
   QuadQuality quality;
   DensityFidelity density_fidelity;
