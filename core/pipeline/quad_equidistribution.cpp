@@ -28,10 +28,11 @@ namespace otquad {
 // slides along itself; g = log(mean / (area x rho)), clamped, since the linearisation holds for
 // small ratios.
 // Steps are not refused for the surface shape; the quality pass that follows repairs shape
-// (measured at 4000 quads, 9:1 bump, lion_8k O-grid R^2 0.847 before): refusing any step that adds
-// a quad failing a gate kept R^2 at 0.935 (unrefused 0.957); undoing the moves around every new
-// surface fold gave 0.900 and still left aphrodite_56k's O-grid with 11 folded quads after the
-// quality pass (unrefused 4, before 5).
+// (measured with 6 steps at 4000 quads, 9:1 bump, lion_8k O-grid R^2 0.847 before): refusing any
+// step that adds a quad failing a gate kept R^2 at 0.935 (unrefused 0.957); undoing the moves
+// around every new surface fold gave 0.900 and still left aphrodite_56k's O-grid with 11 folded
+// quads after the quality pass (unrefused 4, before 5). Fewer steps are the better brake
+// (kEquidistributionSteps).
 namespace {
 
 constexpr double kMaxLogRatio = 0.5;

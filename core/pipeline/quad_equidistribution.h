@@ -9,6 +9,12 @@
 
 namespace otquad {
 
+// Measured at 4000 quads with the 9:1 bump on the 9 shared scans, both layouts, after the quality
+// pass: 3 steps left 11 folded quads in all and a mean per-quad std of log(area x rho) of 0.112;
+// 6 steps 20 and 0.110 (before equidistribution: 24 and 0.153). Every run met slope -1 +/- 0.1
+// and R^2 >= 0.9 with either.
+inline constexpr int kEquidistributionSteps = 3;
+
 struct EquidistributionReport {
   int steps = 0;          // accepted steps
   double std_before = 0;  // std over quads of log(surface area x rho at the quad)
@@ -26,6 +32,6 @@ struct EquidistributionReport {
 // triangle per node, InputError("bad-quad-index") for a quad naming a missing node.
 EquidistributionReport equidistribute_quads(QuadMesh& quads, const ParamLocator& locator,
                                             const std::vector<double>& rho, const NodeConstraints& constraints,
-                                            int max_steps = 6);
+                                            int max_steps = kEquidistributionSteps);
 
 }  // namespace otquad
