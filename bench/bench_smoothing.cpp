@@ -8,6 +8,8 @@
 // The pipeline's spec is bench_pipeline's (4000 quads, tolerance 1e-3, the same --bump: a Gaussian
 // bump on the most protruding vertex, rho from 1 to 1 + AMPLITUDE), so rows match its table.
 // --obj writes OUT_PREFIX_before.obj and _after.obj.
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <ctime>
@@ -15,6 +17,7 @@
 #include <filesystem>
 #include <string>
 
+#include <Eigen/Geometry>
 #include <Eigen/LU>
 #include <Eigen/SVD>
 
@@ -92,6 +95,79 @@ bool load(const std::string& path, Cached& c, CacheHeader& h) {
 void print_side(const QuadGateSummary& g, const DensityFidelity& d) {
   std::printf(" %ld | %ld | %ld | %.3f | %.1f-%.1f | %.3f | %.3f |", g.non_positive_jacobian, g.below_sj_0_3,
               g.angle_outside_30_150, g.min_scaled_jacobian, g.min_angle_deg, g.max_angle_deg, d.slope, d.r_squared);
+}
+
+// What lies under each folded quad: the uv triangles whose centroid is inside its parameter box,
+// their least uv / surface area ratio against the median ratio of the mesh, their largest
+// anisotropy (sigma_max / sigma_min of the surface-to-uv map), whether one is on the border, and
+// the largest dihedral angle between two of them (a crease).
+void describe_folds(const PipelineResult& result, const NodeConstraints& constraints) {
+  const TriMesh& mesh = result.mesh;
+  const auto& uv = result.uv;
+  std::vector<double> ratio(mesh.num_faces());
+  std::vector<Eigen::Vector3d> normal(mesh.num_faces());
+  std::vector<char> border_face(mesh.num_faces(), 0);
+  std::vector<int> vertex_on_border(mesh.num_vertices(), 0);
+  {
+    std::vector<std::pair<int, int>> edges;
+    for (const auto& f : mesh.faces)
+      for (int k = 0; k < 3; ++k) edges.emplace_back(std::minmax(f[k], f[(k + 1) % 3]));
+    std::sort(edges.begin(), edges.end());
+    for (size_t e = 0; e < edges.size();) {
+      size_t end = e;
+      while (end < edges.size() && edges[end] == edges[e]) ++end;
+      if (end - e == 1) vertex_on_border[edges[e].first] = vertex_on_border[edges[e].second] = 1;
+      e = end;
+    }
+  }
+  for (int t = 0; t < mesh.num_faces(); ++t) {
+    const auto& f = mesh.faces[t];
+    const Eigen::Vector3d n = (mesh.positions[f[1]] - mesh.positions[f[0]]).cross(mesh.positions[f[2]] - mesh.positions[f[0]]);
+    const Eigen::Vector2d a = uv[f[1]] - uv[f[0]], b = uv[f[2]] - uv[f[0]];
+    ratio[t] = 0.5 * (a.x() * b.y() - a.y() * b.x()) / (0.5 * n.norm());
+    normal[t] = n.normalized();
+    for (int v : f) border_face[t] |= vertex_on_border[v];
+  }
+  std::vector<double> sorted = ratio;
+  std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+  const double median = sorted[sorted.size() / 2];
+  const QuadQuality all = measure_quad_quality(result.quads, static_cast<int>(result.quads.quads.size()));
+  for (const QuadDefect& d : all.worst) {
+    if (d.shape.scaled_jacobian > 0) continue;
+    Eigen::Vector2d lo = Eigen::Vector2d::Constant(1e300), hi = -lo;
+    bool border_node = false;
+    for (int id : result.quads.quads[d.quad]) {
+      lo = lo.cwiseMin(result.quads.params[id]);
+      hi = hi.cwiseMax(result.quads.params[id]);
+      border_node |= constraints.role[id] != NodeRole::free;
+    }
+    int count = 0, border = 0;
+    double min_ratio = 1e300, max_aniso = 0, max_dihedral = 0;
+    std::vector<int> under;
+    for (int t = 0; t < mesh.num_faces(); ++t) {
+      const auto& f = mesh.faces[t];
+      const Eigen::Vector2d c = (uv[f[0]] + uv[f[1]] + uv[f[2]]) / 3;
+      if ((c.array() < lo.array()).any() || (c.array() > hi.array()).any()) continue;
+      under.push_back(t);
+      ++count;
+      border += border_face[t];
+      min_ratio = std::min(min_ratio, ratio[t] / median);
+      Eigen::Matrix<double, 3, 2> X;
+      Eigen::Matrix2d U;
+      X.col(0) = mesh.positions[f[1]] - mesh.positions[f[0]];
+      X.col(1) = mesh.positions[f[2]] - mesh.positions[f[0]];
+      U.col(0) = uv[f[1]] - uv[f[0]];
+      U.col(1) = uv[f[2]] - uv[f[0]];
+      Eigen::JacobiSVD<Eigen::Matrix<double, 3, 2>> svd(X * U.inverse());
+      max_aniso = std::max(max_aniso, svd.singularValues()[0] / svd.singularValues()[1]);
+    }
+    for (int a : under)
+      for (int b : under) max_dihedral = std::max(max_dihedral, std::acos(std::clamp(normal[a].dot(normal[b]), -1.0, 1.0)) * 180 / M_PI);
+    std::fprintf(stderr, "  fold quad %d SJ %.3f angles %.0f-%.0f border-node %d: %d tris (%d at border), "
+                 "min area ratio/median %.2e, max anisotropy %.1f, max normal spread %.0f deg\n",
+                 d.quad, d.shape.scaled_jacobian, d.shape.min_angle_deg, d.shape.max_angle_deg, int(border_node), count,
+                 border, min_ratio, max_aniso, max_dihedral);
+  }
 }
 
 }  // namespace
@@ -197,6 +273,7 @@ int main(int argc, char** argv) {
       }
       std::fprintf(stderr, "  failing after: %d, touching the border %d, a corner %d\n", failing, at_border, at_corner);
     }
+    if (diagnose) describe_folds(result, constraints);
     if (diagnose && !quality.worst.empty()) {
       const int f = quality.worst[0].quad;
       Eigen::Vector2d lo = Eigen::Vector2d::Constant(1e300), hi = -lo;

@@ -2,7 +2,15 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
+#include <string>
+
+#include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
+#include <Eigen/LU>
+
+#include "core/common/errors.h"
 
 #include "core/mesh/parameterization_check.h"
 
@@ -174,6 +182,264 @@ UntangleResult untangle(const TriMesh& mesh, const std::vector<char>& is_boundar
     bad = non_positive_faces(mesh.faces, uv);
   }
   result.inverted_after = static_cast<int>(bad.size());
+  return result;
+}
+
+namespace {
+
+// Per triangle: the inverse edge matrix of its target shape (the surface triangle laid flat,
+// scaled to the uv area rho asks for) and that shape's area.
+struct TargetShapes {
+  std::vector<Eigen::Matrix2d> inverse;
+  std::vector<double> area;
+};
+
+TargetShapes target_shapes(const TriMesh& mesh, const std::vector<double>& rho,
+                           const std::vector<Eigen::Vector2d>& uv) {
+  const int nf = mesh.num_faces();
+  TargetShapes out;
+  out.inverse.resize(nf);
+  out.area.resize(nf);
+  std::vector<double> weight(nf);
+  double uv_area = 0, weighted = 0;
+  for (int t = 0; t < nf; ++t) {
+    const auto& f = mesh.faces[t];
+    const Eigen::Vector2d a = uv[f[1]] - uv[f[0]], b = uv[f[2]] - uv[f[0]];
+    uv_area += 0.5 * (a.x() * b.y() - a.y() * b.x());
+    const Eigen::Vector3d e1 = mesh.positions[f[1]] - mesh.positions[f[0]], e2 = mesh.positions[f[2]] - mesh.positions[f[0]];
+    weight[t] = (rho[f[0]] + rho[f[1]] + rho[f[2]]) / 3.0 * 0.5 * e1.cross(e2).norm();
+    weighted += weight[t];
+  }
+  const double scale = weighted > 0 ? uv_area / weighted : 0.0;  // uv area per unit of rho x surface area
+  for (int t = 0; t < nf; ++t) {
+    const auto& f = mesh.faces[t];
+    const Eigen::Vector3d e1 = mesh.positions[f[1]] - mesh.positions[f[0]], e2 = mesh.positions[f[2]] - mesh.positions[f[0]];
+    const double l1 = e1.norm(), twice_area = e1.cross(e2).norm();
+    const double area = 0.5 * twice_area;
+    Eigen::Matrix2d r;
+    if (l1 > 0 && area > 0) r << l1, e2.dot(e1) / l1, 0, twice_area / l1;
+    else r.setZero();
+    const double s = area > 0 && scale > 0 ? std::sqrt(scale * weight[t] / area) : 0.0;
+    r *= s;
+    const double det = r.determinant();
+    out.area[t] = 0.5 * det;
+    out.inverse[t] = det > 0 ? Eigen::Matrix2d(r.inverse()) : Eigen::Matrix2d::Zero();
+  }
+  return out;
+}
+
+Eigen::Matrix2d uv_edges(const std::array<int, 3>& f, const std::vector<Eigen::Vector2d>& uv) {
+  Eigen::Matrix2d d;
+  d.col(0) = uv[f[1]] - uv[f[0]];
+  d.col(1) = uv[f[2]] - uv[f[0]];
+  return d;
+}
+
+// Symmetric Dirichlet energy of triangle t, area x (|J|^2 + |J^-1|^2) with J from the target
+// shape to uv; infinite unless J keeps orientation. A degenerate target counts as 0 (nothing to
+// match).
+double triangle_energy(const TargetShapes& shapes, int t, const Eigen::Matrix2d& d) {
+  if (!(shapes.area[t] > 0)) return 0.0;
+  const Eigen::Matrix2d j = d * shapes.inverse[t];
+  const double det = j.determinant();
+  if (!(det > 0)) return std::numeric_limits<double>::infinity();
+  const double f = j.squaredNorm();
+  return shapes.area[t] * f * (1.0 + 1.0 / (det * det));
+}
+
+// The distortion the repair judges by: energy / (4 x target area), 1 for an exact match.
+double triangle_distortion(const TargetShapes& shapes, int t, const Eigen::Matrix2d& d) {
+  if (!(shapes.area[t] > 0)) return 1.0;
+  return triangle_energy(shapes, t, d) / (4.0 * shapes.area[t]);
+}
+
+// A vertex step worth another visit lowers its ring energy by at least this fraction.
+constexpr double kMinRelativeGain = 1e-2;
+
+class StretchSolver {
+ public:
+  StretchSolver(const TriMesh& mesh, const VertexFaces& incident, const TargetShapes& shapes,
+                std::vector<Eigen::Vector2d>& uv)
+      : mesh_(mesh), incident_(incident), shapes_(shapes), uv_(uv) {}
+
+  double ring_energy(int v) const {
+    double e = 0;
+    for (int k = incident_.offsets[v]; k < incident_.offsets[v + 1]; ++k) {
+      const int t = incident_.faces[k];
+      e += triangle_energy(shapes_, t, uv_edges(mesh_.faces[t], uv_));
+    }
+    return e;
+  }
+
+  // A few Newton steps (Hessian eigenvalues clamped positive) on v's ring energy. Returns the
+  // energy decrease (0: no step found).
+  double relax(int v) {
+    double gain = 0;
+    for (int k = 0; k < kStepsPerVisit; ++k) {
+      const double g = step(v);
+      gain += g;
+      if (!(g > 0)) break;
+    }
+    return gain;
+  }
+
+ private:
+  // Near a barrier Newton's step is short (it shrinks the gap to a degenerate triangle by about
+  // a third), so the line search starts at the farthest point along the step that keeps the
+  // ring positive (dets are linear in uv[v], so that point is exact), goes down by halves, and
+  // keeps the lowest energy seen until it rises again.
+  double step(int v) {
+    const double e0 = ring_energy(v);
+    if (!std::isfinite(e0)) return 0.0;
+    Eigen::Vector2d g = Eigen::Vector2d::Zero();
+    Eigen::Matrix2d h = Eigen::Matrix2d::Zero();
+    double reach = kMaxStepScale;
+    for (int k = incident_.offsets[v]; k < incident_.offsets[v + 1]; ++k) accumulate(incident_.faces[k], v, g, h);
+    if (!g.allFinite() || !h.allFinite() || g.squaredNorm() == 0) return 0.0;
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(h);
+    Eigen::Vector2d lambda = eig.eigenvalues();
+    const double floor = std::max(1e-300, 1e-6 * lambda.cwiseAbs().maxCoeff());
+    lambda = lambda.cwiseMax(floor);
+    const Eigen::Vector2d dir =
+        -(eig.eigenvectors() * lambda.cwiseInverse().asDiagonal() * eig.eigenvectors().transpose() * g);
+    if (!dir.allFinite()) return 0.0;
+    for (int k = incident_.offsets[v]; k < incident_.offsets[v + 1]; ++k) {
+      const auto [det, slope] = det_along(incident_.faces[k], v, dir);
+      if (slope < 0) reach = std::min(reach, -0.9 * det / slope);
+    }
+    const Eigen::Vector2d start = uv_[v];
+    double best = e0, best_alpha = 0;
+    for (double alpha = reach; alpha > kMinStepScale; alpha *= 0.5) {
+      uv_[v] = start + alpha * dir;
+      const double e = ring_energy(v);
+      if (e < best) best = e, best_alpha = alpha;
+      else if (best_alpha > 0) break;
+    }
+    uv_[v] = start + best_alpha * dir;
+    return e0 - best;
+  }
+
+  // det J of triangle t and its derivative along `dir` moved by vertex v.
+  std::pair<double, double> det_along(int t, int v, const Eigen::Vector2d& dir) const {
+    if (!(shapes_.area[t] > 0)) return {1.0, 0.0};
+    const auto& f = mesh_.faces[t];
+    const int k = f[0] == v ? 0 : f[1] == v ? 1 : 2;
+    const Eigen::Vector2d c = k == 0 ? Eigen::Vector2d(-1, -1) : k == 1 ? Eigen::Vector2d(1, 0) : Eigen::Vector2d(0, 1);
+    const Eigen::Vector2d w = shapes_.inverse[t].transpose() * c;
+    const Eigen::Matrix2d j = uv_edges(f, uv_) * shapes_.inverse[t];
+    const Eigen::Vector2d grad_det(w.x() * j(1, 1) - w.y() * j(1, 0), w.y() * j(0, 0) - w.x() * j(0, 1));
+    return {j.determinant(), grad_det.dot(dir)};
+  }
+
+  static constexpr int kStepsPerVisit = 2;
+  static constexpr double kMaxStepScale = 16, kMinStepScale = 1e-6;
+
+  // Gradient and Hessian of triangle t's energy in the position of its vertex v.
+  void accumulate(int t, int v, Eigen::Vector2d& g, Eigen::Matrix2d& h) const {
+    if (!(shapes_.area[t] > 0)) return;
+    const auto& f = mesh_.faces[t];
+    const int k = f[0] == v ? 0 : f[1] == v ? 1 : 2;
+    // d(edges)/d(uv[v]) = e_v c^T, so J = J0 + uv[v] w^T with w = R^-T c.
+    const Eigen::Vector2d c = k == 0 ? Eigen::Vector2d(-1, -1) : k == 1 ? Eigen::Vector2d(1, 0) : Eigen::Vector2d(0, 1);
+    const Eigen::Vector2d w = shapes_.inverse[t].transpose() * c;
+    const Eigen::Matrix2d j = uv_edges(f, uv_) * shapes_.inverse[t];
+    const double det = j.determinant(), fro = j.squaredNorm(), a = shapes_.area[t];
+    const Eigen::Vector2d grad_f = 2.0 * j * w;
+    const Eigen::Vector2d grad_det(w.x() * j(1, 1) - w.y() * j(1, 0), w.y() * j(0, 0) - w.x() * j(0, 1));
+    const double inv2 = 1.0 / (det * det), inv3 = inv2 / det, inv4 = inv2 * inv2;
+    g += a * (grad_f * (1.0 + inv2) - 2.0 * fro * inv3 * grad_det);
+    h += a * (2.0 * w.squaredNorm() * (1.0 + inv2) * Eigen::Matrix2d::Identity() -
+              2.0 * inv3 * (grad_f * grad_det.transpose() + grad_det * grad_f.transpose()) +
+              6.0 * fro * inv4 * grad_det * grad_det.transpose());
+  }
+
+  const TriMesh& mesh_;
+  const VertexFaces& incident_;
+  const TargetShapes& shapes_;
+  std::vector<Eigen::Vector2d>& uv_;
+};
+
+// Interior vertices of the `bad` faces and `rings` rings of faces around them, ascending.
+std::vector<int> repair_region(const TriMesh& mesh, const VertexFaces& incident, const std::vector<char>& is_boundary,
+                               const std::vector<int>& bad, int rings) {
+  std::vector<char> in(mesh.num_vertices(), 0);
+  std::vector<int> region, frontier;
+  for (int t : bad)
+    for (int v : mesh.faces[t])
+      if (!in[v]) in[v] = 1, frontier.push_back(v);
+  for (int r = 0; r < rings; ++r) {
+    std::vector<int> next;
+    for (int v : frontier)
+      for (int k = incident.offsets[v]; k < incident.offsets[v + 1]; ++k)
+        for (int w : mesh.faces[incident.faces[k]])
+          if (!in[w]) in[w] = 1, next.push_back(w);
+    frontier = std::move(next);
+  }
+  for (int v = 0; v < mesh.num_vertices(); ++v)
+    if (in[v] && !is_boundary[v]) region.push_back(v);
+  return region;
+}
+
+}  // namespace
+
+StretchRepairResult repair_stretch(const TriMesh& mesh, const std::vector<char>& is_boundary,
+                                   const std::vector<double>& rho, std::vector<Eigen::Vector2d>& uv,
+                                   const StretchRepairOptions& options) {
+  const size_t n = static_cast<size_t>(mesh.num_vertices());
+  if (uv.size() != n || rho.size() != n || is_boundary.size() != n)
+    throw InputError("repair-size", "repair_stretch: need one uv, rho and boundary flag per vertex (" +
+                                        std::to_string(n) + " vertices; got " + std::to_string(uv.size()) + ", " +
+                                        std::to_string(rho.size()) + ", " + std::to_string(is_boundary.size()) + ")");
+  if (!(options.max_distortion > 1) || options.rings < 0 || options.sweeps < 0)
+    throw InputError("bad-options", "repair_stretch: need max_distortion > 1, rings >= 0, sweeps >= 0");
+  StretchRepairResult result;
+  const TargetShapes shapes = target_shapes(mesh, rho, uv);
+  auto distorted = [&](double* worst) {
+    std::vector<int> bad;
+    *worst = 0;
+    for (int t = 0; t < mesh.num_faces(); ++t) {
+      const double d = triangle_distortion(shapes, t, uv_edges(mesh.faces[t], uv));
+      *worst = std::max(*worst, d);
+      if (!(d <= options.max_distortion)) bad.push_back(t);
+    }
+    return bad;
+  };
+
+  const std::vector<int> bad = distorted(&result.worst_before);
+  result.distorted_before = result.distorted_after = static_cast<int>(bad.size());
+  result.worst_after = result.worst_before;
+  if (bad.empty()) return result;
+
+  const VertexFaces incident(mesh);
+  const std::vector<int> region = repair_region(mesh, incident, is_boundary, bad, options.rings);
+  const std::vector<Eigen::Vector2d> original = uv;
+  StretchSolver solver(mesh, incident, shapes, uv);
+  // Active set: a vertex is visited again only while it, or a vertex of its ring, still gains
+  // more than kMinRelativeGain of its ring energy; most of a region sits in a shear of the OT map
+  // that no local move improves, and revisiting it would be most of the cost.
+  std::vector<char> in_region(n, 0), active(n, 0), next(n, 0);
+  for (int v : region) in_region[v] = active[v] = 1;
+  for (int sweep = 0; sweep < options.sweeps; ++sweep) {
+    int improved = 0;
+    std::fill(next.begin(), next.end(), 0);
+    for (int v : region) {
+      if (!active[v]) continue;
+      const double before = solver.ring_energy(v);
+      if (!(solver.relax(v) > kMinRelativeGain * before)) continue;
+      ++improved;
+      for (int k = incident.offsets[v]; k < incident.offsets[v + 1]; ++k)
+        for (int w : mesh.faces[incident.faces[k]])
+          if (in_region[w]) next[w] = 1;
+    }
+    if (improved == 0) break;
+    std::swap(active, next);
+  }
+  if (!non_positive_faces(mesh.faces, uv).empty()) {
+    uv = original;
+    return result;
+  }
+  for (int v : region) result.vertices_moved += uv[v] != original[v];
+  result.distorted_after = static_cast<int>(distorted(&result.worst_after).size());
   return result;
 }
 

@@ -34,4 +34,33 @@ struct UntangleResult {
 UntangleResult untangle(const TriMesh& mesh, const std::vector<char>& is_boundary,
                         std::vector<Eigen::Vector2d>& uv, int max_rounds = 100);
 
+struct StretchRepairOptions {
+  // A triangle is repaired when its symmetric Dirichlet distortion against its target shape (the
+  // surface triangle scaled to the uv area rho asks for), normalised to 1 at an exact match, is
+  // above this.
+  double max_distortion = 8;
+  int rings = 2;     // vertex rings around the distorted triangles that may move
+  int sweeps = 30;   // at most this many Gauss-Seidel sweeps of per-vertex Newton steps
+};
+
+struct StretchRepairResult {
+  int distorted_before = 0;  // triangles above max_distortion
+  int distorted_after = 0;
+  int vertices_moved = 0;
+  double worst_before = 0;   // largest distortion (inf for a non-positive triangle)
+  double worst_after = 0;
+};
+
+// Locally injective repair of an untangled parameterisation where it is nearly degenerate (uv
+// triangles of almost no area, or stretched thin, under which one grid cell spans a long surface
+// stretch and its quad folds): interior vertices near such triangles minimise the symmetric
+// Dirichlet energy of their triangles against their target shapes, each step line-searched to
+// keep every triangle strictly positive, so the map stays injective and its stretch drops.
+// Boundary vertices stay. `rho` per vertex: the target uv area of a triangle is its surface area
+// times its mean rho, scaled so the targets sum to the uv area. If rounding leaves a triangle
+// not strictly positive (exact check), uv is left unchanged.
+StretchRepairResult repair_stretch(const TriMesh& mesh, const std::vector<char>& is_boundary,
+                                   const std::vector<double>& rho, std::vector<Eigen::Vector2d>& uv,
+                                   const StretchRepairOptions& options = {});
+
 }  // namespace otquad

@@ -202,6 +202,8 @@ void transport_and_pull_back(const LayoutStages& stages, const PipelineSpec& spe
     stages.snap_boundary(uv);
     const UntangleResult u = untangle(mesh, stages.on_boundary, uv);
     if (untangled) *untangled = u;
+    // Only an injective map can be repaired; an inverted one is refused below.
+    if (u.inverted_after == 0) repair_stretch(mesh, stages.on_boundary, stages.rho, uv);
     return uv;
   };
   TransportHook hook;

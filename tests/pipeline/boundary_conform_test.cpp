@@ -3,9 +3,14 @@
 #include <cmath>
 #include <numbers>
 
+#include "core/common/errors.h"
+#include "core/mesh/mesh_io.h"
 #include "core/mesh/parameterization_check.h"
 #include "core/pipeline/boundary_conform.h"
+#include "core/pipeline/pipeline.h"
+#include "tests/pipeline/pipeline_checks.h"
 #include "tests/support/procedural_meshes.h"
+#include "tests/support/test_data.h"
 
 using namespace otquad;
 
@@ -90,4 +95,108 @@ TEST_CASE("untangle: a folded interior vertex is moved back and nothing stays in
   CHECK(non_positive_faces(mesh.faces, uv).empty());
   for (int v = 0; v < mesh.num_vertices(); ++v)
     if (boundary[v]) CHECK(uv[v] == Eigen::Vector2d(mesh.positions[v].x(), mesh.positions[v].y()));
+}
+
+namespace {
+std::vector<char> grid_boundary(const TriMesh& mesh, int nx, int ny) {
+  std::vector<char> boundary(mesh.num_vertices(), 0);
+  for (const auto& side : grid_sides(nx, ny))
+    for (int v : side) boundary[v] = 1;
+  return boundary;
+}
+double min_signed_area(const TriMesh& mesh, const std::vector<Eigen::Vector2d>& uv) {
+  double lo = 1e300;
+  for (const auto& f : mesh.faces) {
+    const Eigen::Vector2d a = uv[f[1]] - uv[f[0]], b = uv[f[2]] - uv[f[0]];
+    lo = std::min(lo, 0.5 * (a.x() * b.y() - a.y() * b.x()));
+  }
+  return lo;
+}
+}  // namespace
+
+TEST_CASE("repair_stretch: an interior vertex pushed almost onto its ring's edge goes back, injective") {
+  const TriMesh mesh = testing::grid_mesh(6, 6, 6.0, 6.0);
+  auto uv = flat_uv(mesh);
+  const auto boundary = grid_boundary(mesh, 6, 6);
+  const std::vector<double> rho(mesh.num_vertices(), 1.0);
+  const int v = 3 * 7 + 3;  // vertex (3, 3) at (3, 3)
+  const Eigen::Vector2d home = uv[v];
+  // Towards a neighbour edge until some triangle has ~1e-9 of its area: still positive, so the
+  // untangle step leaves it, but the grid cell over it would span a whole cell of surface.
+  const auto original = uv;
+  uv[v] = Eigen::Vector2d(3.999999999, 3.5);
+  REQUIRE(non_positive_faces(mesh.faces, uv).empty());
+  REQUIRE(min_signed_area(mesh, uv) < 1e-8);
+  const StretchRepairResult r = repair_stretch(mesh, boundary, rho, uv);
+  CHECK(r.distorted_before > 0);
+  CHECK(r.worst_before > 1e6);
+  CHECK(r.distorted_after == 0);
+  CHECK(r.worst_after < 2.0);
+  CHECK(r.vertices_moved >= 1);
+  CHECK(non_positive_faces(mesh.faces, uv).empty());
+  CHECK((uv[v] - home).norm() < 0.2);  // from 1.1: the flat grid's own shape is the optimum
+  for (int w = 0; w < mesh.num_vertices(); ++w)
+    if (boundary[w]) CHECK(uv[w] == original[w]);
+}
+
+TEST_CASE("repair_stretch: a map already within the bound is left exactly as it is") {
+  const TriMesh mesh = testing::grid_mesh(5, 4, 5.0, 4.0);
+  auto uv = flat_uv(mesh);
+  // A mild shear everywhere (distortion ~1.1): below the bound, so nothing moves.
+  for (auto& p : uv) p.x() += 0.2 * p.y();
+  const auto original = uv;
+  const StretchRepairResult r =
+      repair_stretch(mesh, grid_boundary(mesh, 5, 4), std::vector<double>(mesh.num_vertices(), 1.0), uv);
+  CHECK(r.distorted_before == 0);
+  CHECK(r.vertices_moved == 0);
+  CHECK(uv == original);
+}
+
+TEST_CASE("repair_stretch: the target follows rho, so a denser half keeps its larger uv cells") {
+  const TriMesh mesh = testing::grid_mesh(8, 4, 8.0, 4.0);
+  const auto boundary = grid_boundary(mesh, 8, 4);
+  // rho 3 on the right half: the right half's uv triangles are 3x the left's per surface area.
+  std::vector<double> rho(mesh.num_vertices());
+  auto uv = flat_uv(mesh);
+  for (int v = 0; v < mesh.num_vertices(); ++v) {
+    rho[v] = mesh.positions[v].x() > 4.0 ? 3.0 : 1.0;
+    const double x = mesh.positions[v].x();
+    uv[v].x() = x <= 4.0 ? x * 0.5 : 2.0 + (x - 4.0) * 1.5;  // left cells 1/2, right 3/2 wide
+  }
+  const int v = 2 * 9 + 6;  // an interior vertex of the right half, pushed onto its ring's edge
+  const Eigen::Vector2d home = uv[v];
+  uv[v] = Eigen::Vector2d(5.7, 2.999999);  // onto the ring edge from (7, 3) to (6, 3)
+  REQUIRE(non_positive_faces(mesh.faces, uv).empty());
+  const StretchRepairResult r = repair_stretch(mesh, boundary, rho, uv);
+  CHECK(r.distorted_after == 0);
+  CHECK(non_positive_faces(mesh.faces, uv).empty());
+  CHECK((uv[v] - home).norm() < 0.2);  // from 1.2
+}
+
+TEST_CASE("repair_stretch: sizes that do not match the mesh are an InputError") {
+  const TriMesh mesh = testing::grid_mesh(3, 3, 3.0, 3.0);
+  auto uv = flat_uv(mesh);
+  const std::vector<char> boundary(mesh.num_vertices(), 0);
+  CHECK_THROWS_AS(repair_stretch(mesh, boundary, std::vector<double>(2, 1.0), uv), InputError);
+  CHECK_THROWS_AS(repair_stretch(mesh, std::vector<char>(1, 0), std::vector<double>(mesh.num_vertices(), 1.0), uv),
+                  InputError);
+  StretchRepairOptions bad;
+  bad.max_distortion = 0.5;
+  CHECK_THROWS_AS(repair_stretch(mesh, boundary, std::vector<double>(mesh.num_vertices(), 1.0), uv, bad), InputError);
+}
+
+// camelhead_11k's rectangle left 3 folded quads at 4000 quads (uniform rho) before the stretch
+// repair: its uv triangles there were stretched up to 1e4:1 against the surface. (With the 9:1
+// bump the count moves between 0 and 1 with the repair's tuning, so only the uniform run is held
+// to zero.)
+TEST_CASE("repair_stretch in the pipeline: camelhead_11k's rectangle has no folded quad at 4000 quads") {
+  const auto data = testing::shared_data_or_skip("repair_stretch camelhead");
+  if (!data) return;
+  const PolygonSoup soup = read_polygon_soup(*data + "/meshes/camelhead_11k.obj");
+  PipelineSpec spec = testing::bump_spec(soup, 0.0, 4000);
+  spec.layout = Layout::rectangle;
+  spec.solver.tolerance = 1e-3;  // bench_pipeline's, where the folds were counted
+  const PipelineResult r = run_pipeline(soup, spec);
+  CHECK(r.report.quality.non_positive_jacobian == 0);
+  CHECK(r.report.quality.scaled_jacobian.min > 0);
 }
