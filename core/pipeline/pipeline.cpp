@@ -202,15 +202,20 @@ void transport_and_pull_back(const LayoutStages& stages, const PipelineSpec& spe
     stages.snap_boundary(uv);
     const UntangleResult u = untangle(mesh, stages.on_boundary, uv);
     if (untangled) *untangled = u;
-    // Only an injective map can be repaired; an inverted one is refused below.
-    if (u.inverted_after == 0) repair_stretch(mesh, stages.on_boundary, stages.rho, uv);
+    return uv;
+  };
+  // Only an injective map can be repaired; an inverted one is refused before the pull-back.
+  auto repaired = [&](std::vector<Eigen::Vector2d> uv) {
+    repair_stretch(mesh, stages.on_boundary, stages.rho, uv);
     return uv;
   };
   TransportHook hook;
   if (snapshots.every > 0 && snapshots.write)
     hook = [&](const OtIteration& it, const std::vector<Eigen::Vector2d>& positions) {
       if (it.iteration % snapshots.every != 0) return;
-      snapshots.write(it.iteration, stages.pull_back(conform(positions, nullptr), nullptr));
+      UntangleResult u;
+      std::vector<Eigen::Vector2d> uv = conform(positions, &u);
+      snapshots.write(it.iteration, stages.pull_back(u.inverted_after == 0 ? repaired(std::move(uv)) : uv, nullptr));
     };
 
   throw_if_squeezed(stages);
@@ -242,15 +247,41 @@ void transport_and_pull_back(const LayoutStages& stages, const PipelineSpec& spe
     throw SolverError("quads", std::to_string(untangled.inverted_after) +
                                    " triangles stay inverted after moving vertices to their cell centroids "
                                    "and untangling; the grid cannot be pulled back");
-  result.quads = stages.pull_back(uv, &report.pullback);
-  if (spec.quads.smoothing) {
-    throw_if_stopped(stop);
-    report_progress(progress, {"smoothing", 0, 0});
-    const ParamLocator locator(mesh, uv);
-    QuadSmoothingOptions options;
-    options.time_limit_seconds = kSmoothingSeconds;
-    report.smoothing = smooth_quads(result.quads, locator, stages.smoothing_constraints(result.quads), options);
+  // The quads through one parameterisation, with the post-pass when asked for.
+  struct Candidate {
+    std::vector<Eigen::Vector2d> uv;
+    QuadMesh quads;
+    PullbackStats pullback;
+    std::optional<QuadSmoothingReport> smoothing;
+    long folded = 0;
+  };
+  auto quads_through = [&](std::vector<Eigen::Vector2d> param) {
+    Candidate c;
+    c.uv = std::move(param);
+    c.quads = stages.pull_back(c.uv, &c.pullback);
+    if (spec.quads.smoothing) {
+      throw_if_stopped(stop);
+      report_progress(progress, {"smoothing", 0, 0});
+      const ParamLocator locator(mesh, c.uv);
+      QuadSmoothingOptions options;
+      options.time_limit_seconds = kSmoothingSeconds;
+      c.smoothing = smooth_quads(c.quads, locator, stages.smoothing_constraints(c.quads), options);
+    }
+    c.folded = summarize_gates(c.quads).non_positive_jacobian;
+    return c;
+  };
+  // The stretch repair removes most folds, but where it moves a wide sheared patch the grid
+  // lands differently and can fold elsewhere (human_brain_48k with the bump: 10 -> 13), so when
+  // folds remain the unrepaired map gets its own pull-back and the one with fewer folds is kept.
+  Candidate chosen = quads_through(repaired(uv));
+  if (chosen.folded > 0) {
+    Candidate plain = quads_through(std::move(uv));
+    if (plain.folded < chosen.folded) chosen = std::move(plain);
   }
+  uv = std::move(chosen.uv);
+  result.quads = std::move(chosen.quads);
+  report.pullback = chosen.pullback;
+  report.smoothing = chosen.smoothing;
   report.seconds.quads = quad_timer.seconds();
 
   report.area_fidelity.after_ot = area_log_ratio(mesh, uv, stages.rho);
