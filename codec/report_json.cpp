@@ -172,7 +172,12 @@ json to_json(const PipelineReport& r) {
        {{"slope", r.density_fidelity.slope}, {"intercept", r.density_fidelity.intercept},
         {"r_squared", r.density_fidelity.r_squared}, {"quads", r.density_fidelity.quads}}},
   };
-  if (r.smoothing) out["quads"]["smoothing"] = to_json(*r.smoothing);
+  if (r.smoothing) {
+    out["quads"]["smoothing"] = to_json(*r.smoothing);
+    const EquidistributionReport& e = r.equidistribution;
+    out["quads"]["equidistribution"] = {
+        {"steps", e.steps}, {"std_before", e.std_before}, {"std_after", e.std_after}, {"seconds", e.seconds}};
+  }
   return out;
 }
 
