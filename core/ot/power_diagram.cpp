@@ -88,6 +88,7 @@ using WeightedPoint = RegularTriangulation::Weighted_point;
 struct Polygon {
   std::vector<Eigen::Vector2d> vertex;
   std::vector<int> tag;
+  std::vector<double> side;  // scratch of clip_polygon when this is its output
   void clear() {
     vertex.clear();
     tag.clear();
@@ -98,17 +99,26 @@ struct Polygon {
   }
 };
 
-// Sutherland-Hodgman against {z : a.z <= b}; the new edge along the line gets `label`.
-void clip_polygon(const Polygon& in, const Eigen::Vector2d& a, double b, int label, Polygon& out) {
-  out.clear();
+// Sutherland-Hodgman against {z : a.z <= b}; the new edge along the line gets `label`. Returns
+// false, leaving `out` untouched, when the whole polygon is inside (nothing to clip: the caller
+// keeps `in`). No modulo in the vertex loop: an integer division per vertex was a fifth of the
+// clipping's cost.
+bool clip_polygon(const Polygon& in, const Eigen::Vector2d& a, double b, int label, Polygon& out) {
   const std::size_t m = in.vertex.size();
-  if (m == 0) return;
-  double s_prev = a.dot(in.vertex[m - 1]) - b;
+  if (m == 0) return false;
+  out.side.resize(m);
+  bool all_inside = true;
   for (std::size_t k = 0; k < m; ++k) {
-    const std::size_t prev = (k + m - 1) % m;
+    out.side[k] = a.dot(in.vertex[k]) - b;
+    all_inside = all_inside && out.side[k] <= 0;
+  }
+  if (all_inside) return false;
+  out.clear();
+  std::size_t prev = m - 1;
+  for (std::size_t k = 0; k < m; prev = k++) {
     const Eigen::Vector2d& p = in.vertex[prev];
     const Eigen::Vector2d& q = in.vertex[k];
-    const double s_q = a.dot(q) - b;
+    const double s_prev = out.side[prev], s_q = out.side[k];
     const bool p_in = s_prev <= 0, q_in = s_q <= 0;
     if (p_in && q_in) {
       out.push(p, in.tag[prev]);
@@ -120,8 +130,8 @@ void clip_polygon(const Polygon& in, const Eigen::Vector2d& a, double b, int lab
       const double t = s_prev / (s_prev - s_q);
       out.push(p + t * (q - p), in.tag[prev]);
     }
-    s_prev = s_q;
   }
+  return true;
 }
 
 // True when the convex, counter-clockwise `poly` holds `c` (closed).
@@ -173,9 +183,21 @@ void clip_to_polygon(const ConvexDomain& domain, const Eigen::Vector2d& y, Polyg
     const Eigen::Vector2d& a = corner[e];
     const Eigen::Vector2d edge = corner[(e + 1) % n] - a;
     const Eigen::Vector2d outward(edge.y(), -edge.x());
-    clip_polygon(*cur, outward, outward.dot(a - y), -1, *next);
-    std::swap(cur, next);
+    if (clip_polygon(*cur, outward, outward.dot(a - y), -1, *next)) std::swap(cur, next);
   }
+}
+
+// Clips the cell `*cur` (local to its site y) to the box; the result ends up in `*cur`.
+void clip_to_box(const Box2& box, const Eigen::Vector2d& y, Polygon*& cur, Polygon*& next) {
+  const Eigen::Vector2d lo = box.lo - y, hi = box.hi - y;
+  if (std::all_of(cur->vertex.begin(), cur->vertex.end(), [&](const Eigen::Vector2d& p) {
+        return p.x() >= lo.x() && p.y() >= lo.y() && p.x() <= hi.x() && p.y() <= hi.y();
+      }))
+    return;
+  const Eigen::Vector2d normal[4] = {{1, 0}, {0, 1}, {-1, 0}, {0, -1}};
+  const double offset[4] = {hi.x(), hi.y(), -lo.x(), -lo.y()};
+  for (int side = 0; side < 4 && !cur->vertex.empty(); ++side)
+    if (clip_polygon(*cur, normal[side], offset[side], -1, *next)) std::swap(cur, next);
 }
 
 }  // namespace
@@ -311,6 +333,58 @@ void rebuild(RegularTriangulation& rt, std::vector<RegularTriangulation::Vertex_
   }
 }
 
+// Monotone in the angle of (x, y) over [0, 2 pi), without atan2.
+double pseudo_angle(double x, double y) {
+  const double p = y / (std::abs(x) + std::abs(y));
+  return x < 0 ? 2.0 - p : (y < 0 ? 4.0 + p : p);
+}
+
+// The cell of point i straight from its neighbours in the triangulation: around an interior
+// vertex the neighbours sorted by angle are consecutive corners of its triangles, so the cell's
+// corners are those triangles' power centres, each the meeting point of two consecutive
+// neighbours' bisectors, solved in coordinates local to y_i. Clipping by each bisector in turn
+// (each cut of the polygon so far) cost a sixth of all instructions of a solve; this is one 2x2
+// solve per corner, and it needs no access to the triangulation (walking it from the cells cost a
+// cache miss per triangle). The edge on neighbour j's bisector is tagged with j's adjacency slot
+// (`first_slot` + its place in the row). False (nothing usable in `cell`) when two consecutive
+// neighbours are half a turn or more apart (i is on the convex hull: its cell is unbounded) or
+// nearly so (a nearly flat triangle, whose power centre has no accurate coordinates): the caller
+// clips instead.
+bool cell_from_neighbours(int i, const std::vector<Eigen::Vector2d>& points, const std::vector<double>& weights,
+                          const int* row, int count, int first_slot,
+                          std::vector<std::pair<double, int>>& ring, Polygon& cell) {
+  if (count < 3) return false;
+  const Eigen::Vector2d yi = points[i];
+  ring.resize(count);
+  for (int k = 0; k < count; ++k) {
+    const Eigen::Vector2d d = points[row[k]] - yi;
+    ring[k] = {pseudo_angle(d.x(), d.y()), k};
+  }
+  std::sort(ring.begin(), ring.end());
+  // Neighbour j's bisector: z.d_j = h_j.
+  auto direction = [&](int k) -> Eigen::Vector2d { return points[row[ring[k].second]] - yi; };
+  auto height = [&](int k, const Eigen::Vector2d& d) {
+    return 0.5 * (d.squaredNorm() - (weights[row[ring[k].second]] - weights[i]));
+  };
+  cell.clear();
+  int prev = count - 1;
+  Eigen::Vector2d d_prev = direction(prev);
+  double h_prev = height(prev, d_prev);
+  for (int k = 0; k < count; prev = k++) {
+    const Eigen::Vector2d d = direction(k);
+    const double h = height(k, d);
+    const double det = d_prev.x() * d.y() - d_prev.y() * d.x();
+    if (!(det > 0 && det * det > 1e-24 * d_prev.squaredNorm() * d.squaredNorm())) return false;
+    // The corner between neighbours prev and k starts the edge on k's bisector.
+    const double inverse = 1.0 / det;
+    cell.push({(h_prev * d.y() - h * d_prev.y()) * inverse, (d_prev.x() * h - d.x() * h_prev) * inverse},
+              first_slot + ring[k].second);
+    d_prev = d;
+    h_prev = h;
+  }
+  return true;
+}
+
 // coefficients[k] for the slot k = (i, j) from both sides' facet lengths, so that J is exactly
 // symmetric. Rows are sorted, so visiting the rows j in order and in each the neighbours i < j
 // meets row i's slots above its diagonal in order: a cursor per row finds the back slot (j, i)
@@ -436,6 +510,7 @@ void PowerDiagramEngine::evaluate(const std::vector<double>& weights, PowerEvalu
   const ConvexDomain* polygon = s.domain.is_box() ? nullptr : &s.domain;
   tbb::parallel_for(tbb::blocked_range<int>(0, n), [&](const tbb::blocked_range<int>& range) {
     Polygon a_poly, b_poly;
+    std::vector<std::pair<double, int>> ring;
     for (int i = range.begin(); i != range.end(); ++i) {
       const int begin = out.offsets[i], end = out.offsets[i + 1];
       std::sort(out.neighbours.begin() + begin, out.neighbours.begin() + end);
@@ -443,16 +518,21 @@ void PowerDiagramEngine::evaluate(const std::vector<double>& weights, PowerEvalu
       out.centroids[i] = yi;
       if (!s.present[i]) continue;
       // Local coordinates z = x - y_i keep the precision of tiny cells far from the origin.
-      a_poly.clear();
-      for (int c = 0; c < 4; ++c) a_poly.push(box.corner(c) - yi, -1);
       Polygon* cur = &a_poly;
       Polygon* next = &b_poly;
-      for (int k = begin; k < end && !cur->vertex.empty(); ++k) {
-        const int j = out.neighbours[k];
-        const Eigen::Vector2d d = s.points[j] - yi;
-        // |z|^2 - w_i <= |z - d|^2 - w_j  <=>  2 z.d <= |d|^2 - (w_j - w_i)
-        clip_polygon(*cur, d, 0.5 * (d.squaredNorm() - (weights[j] - weights[i])), k, *next);
-        std::swap(cur, next);
+      const bool from_ring = rt.dimension() == 2 &&
+                             cell_from_neighbours(i, s.points, weights, out.neighbours.data() + begin, end - begin, begin, ring, *cur);
+      if (from_ring) {
+        clip_to_box(box, yi, cur, next);
+      } else {
+        cur->clear();
+        for (int c = 0; c < 4; ++c) cur->push(box.corner(c) - yi, -1);
+        for (int k = begin; k < end && !cur->vertex.empty(); ++k) {
+          const int j = out.neighbours[k];
+          const Eigen::Vector2d d = s.points[j] - yi;
+          // |z|^2 - w_i <= |z - d|^2 - w_j  <=>  2 z.d <= |d|^2 - (w_j - w_i)
+          if (clip_polygon(*cur, d, 0.5 * (d.squaredNorm() - (weights[j] - weights[i])), k, *next)) std::swap(cur, next);
+        }
       }
       if (polygon) clip_to_polygon(*polygon, yi, cur, next);
       const std::size_t m = cur->vertex.size();
@@ -460,7 +540,7 @@ void PowerDiagramEngine::evaluate(const std::vector<double>& weights, PowerEvalu
       Eigen::Vector2d moment = Eigen::Vector2d::Zero();
       for (std::size_t k = 0; k < m; ++k) {
         const Eigen::Vector2d& p = cur->vertex[k];
-        const Eigen::Vector2d& q = cur->vertex[(k + 1) % m];
+        const Eigen::Vector2d& q = cur->vertex[k + 1 == m ? 0 : k + 1];
         const double cross = p.x() * q.y() - p.y() * q.x();
         twice_area += cross;
         moment += cross * (p + q);

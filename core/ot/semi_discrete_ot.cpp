@@ -184,7 +184,13 @@ class NewtonLevel {
       alpha_prev = alpha;
       // Near the solution the plain residual: its PCG accuracy targets are the tuned ones, and the
       // log step measured no faster there (face103k: the same 10 iterations kept to the end).
-      if (alpha == 1.0) log_phase = false;
+      // "Near" is a full step that left every cell within kLogPhaseExitError of its target: on
+      // face103k the first full step leaves a max error of 0.97 (cells at 0.026 of their target),
+      // and the plain residual's next full step raised it to 4.0 and needed a halved step and a
+      // factorisation after it; staying with the log step there: 12 instead of 13 evaluations,
+      // 3 instead of 4 factorisations. Alex and aphrodite56k: the same iterations.
+      constexpr double kLogPhaseExitError = 0.5;
+      if (alpha == 1.0 && errors_.max_rel < kLogPhaseExitError) log_phase = false;
       weights_.swap(trial_weights);
       std::swap(current_, trial_);
 
