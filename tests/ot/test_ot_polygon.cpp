@@ -92,11 +92,14 @@ void check_against_reference(const ConvexDomain& domain, const std::vector<Eigen
   const PowerCells cells = compute_power_cells(points, weights, domain, true);
   REQUIRE(cells.areas.size() == points.size());
   CHECK(std::abs(sum(cells.areas) - domain.area()) <= 1e-12 * domain.area());
+  std::vector<Eigen::Vector2d> outline = domain.polygon_vertices();
+  if (domain.is_box())
+    for (int c = 0; c < 4; ++c) outline.push_back(domain.bounds().corner(c));
   const double scale = domain.area();
   double worst_area = 0, worst_centroid = 0;
   for (std::size_t i = 0; i < points.size(); ++i) {
     Eigen::Vector2d c = Eigen::Vector2d::Zero();
-    const double area = polygon_area(reference_cell(domain.polygon_vertices(), static_cast<int>(i), points, weights), &c);
+    const double area = polygon_area(reference_cell(outline, static_cast<int>(i), points, weights), &c);
     c += points[i];
     worst_area = std::max(worst_area, std::abs(cells.areas[i] - area) / scale);
     if (area > 1e-9 * scale) {
@@ -212,6 +215,14 @@ TEST_CASE("power cells on a polygon: match brute-force cells, tile the polygon")
     for (const auto& p : random_points(20, hexagon, 6)) points.push_back(p);
     for (const auto& p : points) REQUIRE(hexagon.contains(p));
     check_against_reference(hexagon, points, std::vector<double>(points.size(), 0.0));
+  }
+  SUBCASE("a box: interior cells built from their neighbours, some across the box's sides, hidden points") {
+    const Box2 box{{-1.0, 0.0}, {2.0, 1.0}};
+    const auto points = random_points(250, box, 9);
+    std::vector<double> w = random_weights(points.size(), 4e-3, 10);
+    w[0] += 0.05;  // a heavy cell that hides its neighbours
+    check_against_reference(box, points, w);
+    CHECK(compute_power_cells(points, w, box, false).empty_cells > 0);
   }
   SUBCASE("the unit square as a polygon gives the box's cells") {
     const Box2 box{{0, 0}, {1, 1}};
