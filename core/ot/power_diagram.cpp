@@ -210,7 +210,7 @@ struct PowerDiagramEngine::Impl {
   std::vector<std::size_t> order;  // Hilbert (spatial sort) insertion order, computed once
   std::vector<char> present;
   std::vector<int> degree;
-  std::vector<std::pair<int, int>> edges, face_edges;
+  std::vector<std::pair<int, int>> edges;
   std::vector<double> facet_lengths;  // per adjacency slot, as seen from the slot's row cell
   // Two triangulations: `tri[current]` is the last one that hid no point (for `current_weights`),
   // the start of the next flips; rebuilds go into the other one, which becomes current when it
@@ -233,7 +233,6 @@ struct PowerDiagramEngine::Impl {
   int rebuilds = 0, flip_updates = 0;
 
   const RegularTriangulation& triangulate(const std::vector<double>& weights);
-  void edges_from_faces(const RegularTriangulation& rt, const std::vector<RegularTriangulation::Face_handle>& finite_faces);
 };
 
 namespace {
@@ -484,28 +483,6 @@ const RegularTriangulation& PowerDiagramEngine::Impl::triangulate(const std::vec
   return rt;
 }
 
-// `edges` = the finite edges of `rt` (dimension 2), each once (from its finite face at the lower
-// address), by a parallel pass over `finite_faces`: walking CGAL's edge iterator serially cost
-// 10-20 ms per evaluation at 100k points, mostly cache misses on the faces and vertices.
-void PowerDiagramEngine::Impl::edges_from_faces(const RegularTriangulation& rt,
-                                                const std::vector<RegularTriangulation::Face_handle>& finite_faces) {
-  face_edges.resize(3 * finite_faces.size());
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, finite_faces.size(), 4096), [&](const tbb::blocked_range<std::size_t>& range) {
-    for (std::size_t k = range.begin(); k != range.end(); ++k) {
-      const auto f = finite_faces[k];
-      for (int i = 0; i < 3; ++i) {
-        const auto g = f->neighbor(i);
-        face_edges[3 * k + i] = rt.is_infinite(g) || std::less<const void*>()(&*f, &*g)
-                                    ? std::pair(f->vertex(RegularTriangulation::cw(i))->info(),
-                                                f->vertex(RegularTriangulation::ccw(i))->info())
-                                    : std::pair(-1, -1);
-      }
-    }
-  });
-  for (const auto& e : face_edges)
-    if (e.first >= 0) edges.push_back(e);
-}
-
 void PowerDiagramEngine::evaluate(const std::vector<double>& weights, PowerEvaluation& out, bool reject_hidden) {
   Impl& s = *impl_;
   const int n = static_cast<int>(s.points.size());
@@ -528,13 +505,7 @@ void PowerDiagramEngine::evaluate(const std::vector<double>& weights, PowerEvalu
   }
   s.degree.assign(n, 0);
   s.edges.clear();
-  if (rt.dimension() == 2) {
-    s.edges_from_faces(rt, s.faces[&rt == &s.tri[0] ? 0 : 1]);
-    for (const auto& [a, b] : s.edges) {
-      ++s.degree[a];
-      ++s.degree[b];
-    }
-  } else if (rt.dimension() == 1) {
+  if (rt.dimension() >= 1) {
     for (auto e = rt.finite_edges_begin(); e != rt.finite_edges_end(); ++e) {
       const int a = e->first->vertex(RegularTriangulation::cw(e->second))->info();
       const int b = e->first->vertex(RegularTriangulation::ccw(e->second))->info();
