@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
-#include <functional>
 #include <numbers>
 #include <utility>
 
@@ -225,10 +224,6 @@ struct PowerDiagramEngine::Impl {
   bool reusable = false;  // tri[current] is valid
   std::vector<double> current_weights;
   std::vector<RegularTriangulation::Edge> stack;
-  // The finite faces of tri[t]: flips rewire faces but neither create nor delete them, so the
-  // list made by a rebuild stays valid until the next one.
-  std::vector<RegularTriangulation::Face_handle> faces[2];
-  std::vector<char> marks;
   std::vector<std::pair<RegularTriangulation::Vertex_handle, RegularTriangulation::Vertex_handle>> flipped;
   int rebuilds = 0, flip_updates = 0;
 
@@ -248,14 +243,11 @@ namespace {
 // `flipped` records the flips (the ends of each new edge), for undo_flips.
 bool update_by_flips(RegularTriangulation& rt, const std::vector<RegularTriangulation::Vertex_handle>& handles,
                      const std::vector<Kernel::Point_2>& points, const std::vector<double>& weights,
-                     const std::vector<RegularTriangulation::Face_handle>& faces, std::vector<char>& marks,
                      std::vector<RegularTriangulation::Edge>& stack,
                      std::vector<std::pair<RegularTriangulation::Vertex_handle, RegularTriangulation::Vertex_handle>>& flipped) {
   using Face_handle = RegularTriangulation::Face_handle;
   flipped.clear();
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, handles.size(), 4096), [&](const tbb::blocked_range<std::size_t>& range) {
-    for (std::size_t i = range.begin(); i != range.end(); ++i) handles[i]->set_point(WeightedPoint(points[i], weights[i]));
-  });
+  for (std::size_t i = 0; i < handles.size(); ++i) handles[i]->set_point(WeightedPoint(points[i], weights[i]));
   const auto orientation = rt.geom_traits().orientation_2_object();
   const auto power_side = rt.geom_traits().power_side_of_oriented_power_circle_2_object();
   // Collinear points on the convex hull: the middle one must stay strictly below its neighbours'
@@ -273,25 +265,8 @@ bool update_by_flips(RegularTriangulation& rt, const std::vector<RegularTriangul
         return false;
     }
   }
-  // The Lawson loop starts from the interior edges that fail the test now, found in parallel
-  // (each from the face at the lower address): all 300k edges of face103k went through the serial
-  // loop before, 25-45 ms per evaluation even when only a handful flipped. The loop re-tests
-  // each edge when it pops it, so the order does not matter.
-  marks.assign(3 * faces.size(), 0);
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, faces.size(), 2048), [&](const tbb::blocked_range<std::size_t>& range) {
-    for (std::size_t k = range.begin(); k != range.end(); ++k) {
-      const Face_handle f = faces[k];
-      for (int i = 0; i < 3; ++i) {
-        const Face_handle g = f->neighbor(i);
-        if (rt.is_infinite(g) || std::less<const void*>()(&*g, &*f)) continue;
-        if (rt.power_test(f, g->vertex(g->index(f))->point(), true) == CGAL::ON_POSITIVE_SIDE) marks[3 * k + i] = 1;
-      }
-    }
-  });
   stack.clear();
-  for (std::size_t k = 0; k < faces.size(); ++k)
-    for (int i = 0; i < 3; ++i)
-      if (marks[3 * k + i]) stack.emplace_back(faces[k], i);
+  for (auto e = rt.finite_edges_begin(); e != rt.finite_edges_end(); ++e) stack.push_back(*e);
   const std::size_t max_flips = 20 * handles.size() + 100;
   std::size_t flips = 0;
   while (!stack.empty()) {
@@ -343,8 +318,8 @@ bool undo_flips(RegularTriangulation& rt, const std::vector<RegularTriangulation
 
 // Regular triangulation of all points from scratch, inserted in `order`.
 void rebuild(RegularTriangulation& rt, std::vector<RegularTriangulation::Vertex_handle>& handles,
-             std::vector<RegularTriangulation::Face_handle>& faces, const std::vector<Kernel::Point_2>& points,
-             const std::vector<double>& weights, const std::vector<std::size_t>& order) {
+             const std::vector<Kernel::Point_2>& points, const std::vector<double>& weights,
+             const std::vector<std::size_t>& order) {
   rt.clear();
   handles.assign(points.size(), RegularTriangulation::Vertex_handle());
   RegularTriangulation::Face_handle hint;
@@ -356,8 +331,6 @@ void rebuild(RegularTriangulation& rt, std::vector<RegularTriangulation::Vertex_
       hint = v->face();
     }
   }
-  faces.clear();
-  for (auto f = rt.finite_faces_begin(); f != rt.finite_faces_end(); ++f) faces.push_back(f);
 }
 
 // Monotone in the angle of (x, y) over [0, 2 pi), without atan2.
@@ -464,7 +437,7 @@ const RegularTriangulation& PowerDiagramEngine::Impl::triangulate(const std::vec
   const int n = static_cast<int>(s.points.size());
   if (s.reusable) {
     RegularTriangulation& rt = s.tri[s.current];
-    if (update_by_flips(rt, s.handles[s.current], s.cgal_points, weights, s.faces[s.current], s.marks, s.stack, s.flipped)) {
+    if (update_by_flips(rt, s.handles[s.current], s.cgal_points, weights, s.stack, s.flipped)) {
       ++s.flip_updates;
       s.current_weights = weights;
       return rt;
@@ -474,7 +447,7 @@ const RegularTriangulation& PowerDiagramEngine::Impl::triangulate(const std::vec
   ++s.rebuilds;
   const int other = s.reusable ? 1 - s.current : s.current;
   RegularTriangulation& rt = s.tri[other];
-  rebuild(rt, s.handles[other], s.faces[other], s.cgal_points, weights, s.order);
+  rebuild(rt, s.handles[other], s.cgal_points, weights, s.order);
   if (rt.dimension() == 2 && rt.number_of_hidden_vertices() == 0 && static_cast<int>(rt.number_of_vertices()) == n) {
     s.current = other;
     s.reusable = true;
