@@ -488,6 +488,31 @@ PipelineResult run_pipeline(const PolygonSoup& soup, const PipelineSpec& spec,
     choice.reason += "; the " + failed + ", so the " + layout_name(other) + " layout ran";
     choice.layout = other;
   }
+  // A folded quad is an invalid element: where the chosen layout leaves some, "auto" also runs the
+  // other and keeps the mesh with fewer (the first on a tie). Measured at 4000 quads, uniform rho:
+  // cowhead_15k leaves 12 folded quads on the O-grid (auto's choice) and none on the rectangle.
+  const long folded = result.report.quality.non_positive_jacobian;
+  if (folded > 0 && auto_may_switch(spec) && choice.layout == input.choice.layout) {
+    const Layout other = choice.layout == Layout::ogrid ? Layout::rectangle : Layout::ogrid;
+    const std::string left = "the " + std::string(layout_name(choice.layout)) + " layout left " +
+                             std::to_string(folded) + " folded quad(s)";
+    try {
+      PipelineResult alternative = attempt(other);
+      const long other_folded = alternative.report.quality.non_positive_jacobian;
+      if (other_folded < folded) {
+        result = std::move(alternative);
+        choice.reason += "; " + left + ", the " + layout_name(other) + " layout " + std::to_string(other_folded) +
+                         ", so its mesh is kept";
+        choice.layout = other;
+      } else {
+        choice.reason += "; " + left + ", the " + layout_name(other) + " layout " + std::to_string(other_folded) +
+                         ", so the first is kept";
+      }
+    } catch (const SolverError& e) {
+      choice.reason += "; " + left + ", the " + layout_name(other) + " layout failed (" + e.stage() + ": " +
+                       e.what() + ")";
+    }
+  }
   result.report.layout = layout_name(choice.layout);
   result.report.layout_reason = choice.reason;
   result.report.seconds.check = input.seconds;

@@ -41,9 +41,9 @@ enum class VertexPlacement { brenier, centroid };
 
 // The parameter domain: the rectangle with a structured grid, the unit disk with an O-grid, or
 // the rectangle only when the boundary has four clear corners (layout_choice.h). With
-// "automatic", when the chosen layout fails with a SolverError the other one runs (unless the
-// spec pins the rectangle), and the report's layout_reason says so; snapshots written by the
-// failed attempt are not removed.
+// "automatic", when the chosen layout fails with a SolverError or leaves folded quads, the other
+// one runs too (unless the spec pins the rectangle) and the mesh with fewer folded quads is kept;
+// the report's layout_reason says so. Snapshots written by the attempt not kept are not removed.
 enum class Layout { rectangle, ogrid, automatic };
 
 struct PipelineSpec {

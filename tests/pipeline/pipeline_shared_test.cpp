@@ -1,6 +1,7 @@
 // End-to-end runs on the shared scans (skipped when ../shared is absent). Slow: labelled "slow".
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <string>
 
 #include "core/mesh/mesh_io.h"
@@ -127,4 +128,25 @@ TEST_CASE("pipeline: layout auto falls back to the rectangle when the O-grid fai
   CHECK(r.report.layout_reason.find("so the rectangle layout ran") != std::string::npos);
   testing::check_result(r, spec, false);
   CHECK(r.report.disk_conformal == std::nullopt);  // nothing of the failed attempt is left in the report
+}
+
+// cowhead_15k: "auto" picks the O-grid (smooth boundary), which leaves folded quads at 4000 quads
+// with uniform rho; the rectangle then runs too and the mesh with fewer folds is kept.
+TEST_CASE("pipeline: layout auto keeps the layout with fewer folded quads (cowhead_15k)") {
+  const auto data = testing::shared_data_or_skip("pipeline auto fewer folds");
+  if (!data) return;
+  const PolygonSoup soup = read_polygon_soup(*data + "/meshes/cowhead_15k.obj");
+  PipelineSpec spec = testing::bump_spec(soup, 0.0, 4000);
+  long folded[2];
+  for (Layout layout : {Layout::rectangle, Layout::ogrid}) {
+    spec.layout = layout;
+    folded[layout == Layout::ogrid] = run_pipeline(soup, spec).report.quality.non_positive_jacobian;
+  }
+  spec.layout = Layout::automatic;
+  const PipelineResult r = run_pipeline(soup, spec);
+  MESSAGE("folded quads: rectangle " << folded[0] << ", ogrid " << folded[1] << "; auto ran " << r.report.layout
+                                     << ": " << r.report.layout_reason);
+  CHECK(r.report.quality.non_positive_jacobian == std::min(folded[0], folded[1]));
+  if (folded[1] > 0) CHECK(r.report.layout_reason.find("the ogrid layout left") != std::string::npos);
+  testing::check_result(r, spec, false);
 }
