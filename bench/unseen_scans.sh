@@ -4,6 +4,7 @@
 # ("rectangle" and "auto"), uniform rho and a 9:1 nose bump, and prints one markdown row per run.
 # A crash or a hang shows as its own row ("killed by signal", "timed out"): there should be none.
 #   bench/unseen_scans.sh [BUILD_DIR] [VARIANT_DIR]      (variants made from ../shared meshes if absent)
+#   OTQUAD_LAYOUTS="auto" runs only those layouts (default: "rectangle auto")
 set -uo pipefail
 cd "$(dirname "$0")/.."
 build="${1:-build}"
@@ -20,7 +21,7 @@ if ! ls "$dir"/*.obj >/dev/null 2>&1; then
 fi
 "$bin" --header
 for m in "$dir"/*.obj; do
-  for layout in rectangle auto; do
+  for layout in ${OTQUAD_LAYOUTS:-rectangle auto}; do
     for bump in 0 8; do
       timeout 600 "$bin" "$m" --layout "$layout" --bump "$bump"
       rc=$?
