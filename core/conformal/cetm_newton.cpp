@@ -15,7 +15,14 @@ namespace otquad::conformal_detail {
 namespace {
 
 constexpr double kMaxLogSpread = 4.0;  // max spread (max - min) of the log scale step
+// Relative PCG tolerances. (1e-1 rather than 1e-2 far from the solution saves aphrodite_sub_221k
+// ~5 of its ~60 solves but changes camelhead_11k's flat splits, 25 -> 27, and its fallback map.)
 constexpr double kMinLinearTolerance = 1e-9, kMaxLinearTolerance = 1e-2;
+// A linear residual whose 2-norm (a bound on each free vertex's entry) is below this share of the
+// angle tolerance is all the last step needs; a tighter solve there was wasted (aphrodite_sub_221k's
+// last step 8 -> 2 solves, alex_face_21k's 14 -> 6, final angle errors still ~1e-11). Should the
+// step fall short, the convergence test simply asks for one more.
+constexpr double kLinearShareOfTolerance = 0.5;
 constexpr int kMaxPcgIterations = 20;
 constexpr int kGrain = 8192;  // faces or vertices per parallel task
 constexpr int kMaxLineSearchTrials = 60;
@@ -166,9 +173,12 @@ CetmResult solve_cetm(const TriMesh& mesh, const EdgeTopology& topology, const s
     }
     // Inexact Newton: the step solves H d = -r by conjugate gradients preconditioned with the last
     // factorization, refactorizing only when that stops working. The forcing term follows the
-    // angle error (loose far away, tight near the end), which keeps the fast final convergence.
+    // angle error (loose far away, tight near the end), which keeps the fast final convergence,
+    // but not below what the angle tolerance needs.
     const Eigen::VectorXd rhs = -problem.free_part(ev.residual);
-    const double linear_tolerance = std::clamp(0.1 * ev.max_error, kMinLinearTolerance, kMaxLinearTolerance);
+    const double sufficient = kLinearShareOfTolerance * options.angle_tolerance / ev.norm2;
+    const double linear_tolerance =
+        std::clamp(std::max(0.1 * ev.max_error, sufficient), kMinLinearTolerance, kMaxLinearTolerance);
     Eigen::VectorXd d;
     LaplacianSystem& hessian = problem.system();
     if (!hessian.has_factorization() ||
