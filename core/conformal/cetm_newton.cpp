@@ -40,6 +40,16 @@ class CetmProblem {
       : mesh_(mesh), topology_(topology), lengths0_(lengths0), target_(target), system_(&system) {
     const auto& column = system.column();
     fixed_ = static_cast<int>(std::find(column.begin(), column.end(), -1) - column.begin());
+    // Per vertex, its corners (3 f + k) in face order.
+    const int n = mesh.num_vertices(), m = mesh.num_faces();
+    corner_start_.assign(n + 1, 0);
+    for (const auto& t : mesh.faces)
+      for (int v : t) ++corner_start_[v + 1];
+    for (int v = 0; v < n; ++v) corner_start_[v + 1] += corner_start_[v];
+    corners_.resize(3 * static_cast<size_t>(m));
+    std::vector<int> fill(corner_start_.begin(), corner_start_.end() - 1);
+    for (int f = 0; f < m; ++f)
+      for (int k = 0; k < 3; ++k) corners_[fill[mesh.faces[f][k]]++] = 3 * f + k;
   }
   int fixed_vertex() const { return fixed_; }
 
@@ -62,18 +72,20 @@ class CetmProblem {
         angles_[f] = triangle_angles(l);
       }
     });
+    // The sums gather per vertex and per edge (in parallel), adding in face order as a scatter
+    // over the faces would: the same values to the last bit, and deterministic.
     Evaluation ev;
-    ev.residual = target_;
-    if (hessian) system_->clear();
-    for (int f = 0; f < m; ++f) {
-      const auto& t = mesh_.faces[f];
-      const auto& fe = topology_.face_edges[f];
-      const TriangleAngles& a = angles_[f];
-      ev.degenerate_faces += a.degenerate;
-      for (int k = 0; k < 3; ++k) ev.residual[t[k]] -= a.angle[k];
-      if (hessian)
-        for (int k = 0; k < 3; ++k) system_->add_edge(fe[k], 0.5 * a.cot[k]);
+    ev.residual.resize(n);
+    tbb::parallel_for(tbb::blocked_range<int>(0, n, kGrain), [&](const tbb::blocked_range<int>& range) {
+      for (int v = range.begin(); v < range.end(); ++v) gather_vertex(v, hessian, ev.residual[v]);
+    });
+    if (hessian) {
+      const int num_edges = static_cast<int>(topology_.edge_faces.size());
+      tbb::parallel_for(tbb::blocked_range<int>(0, num_edges, kGrain), [&](const tbb::blocked_range<int>& range) {
+        for (int e = range.begin(); e < range.end(); ++e) system_->set_edge(e, edge_weight(e));
+      });
     }
+    for (const TriangleAngles& a : angles_) ev.degenerate_faces += a.degenerate;
     for (int v = 0; v < n; ++v) {
       ev.max_error = std::max(ev.max_error, std::abs(ev.residual[v]));
       if (v != fixed_) ev.norm2 += ev.residual[v] * ev.residual[v];
@@ -83,6 +95,34 @@ class CetmProblem {
   }
 
   LaplacianSystem& system() { return *system_; }
+
+  // Vertex v's residual from the last angles and, when asked, its Hessian diagonal (the weights of
+  // its two edges in each face, in face and then edge order).
+  void gather_vertex(int v, bool hessian, double& residual) const {
+    double r = target_[v], diagonal = 0;
+    for (int i = corner_start_[v]; i < corner_start_[v + 1]; ++i) {
+      const int f = corners_[i] / 3, j = corners_[i] % 3;
+      const TriangleAngles& a = angles_[f];
+      r -= a.angle[j];
+      if (hessian)
+        for (int k = 0; k < 3; ++k)
+          if (k != j) diagonal += 0.5 * a.cot[k];
+    }
+    residual = r;
+    if (hessian) system_->set_diagonal(v, diagonal);
+  }
+
+  // Edge e's cotangent weight from the last angles (its faces in face order).
+  double edge_weight(int e) const {
+    double w = 0;
+    for (int f : topology_.edge_faces[e]) {
+      if (f < 0) continue;
+      const auto& fe = topology_.face_edges[f];
+      const int k = fe[0] == e ? 0 : fe[1] == e ? 1 : 2;
+      w += 0.5 * angles_[f].cot[k];
+    }
+    return w;
+  }
 
   // Of the last evaluation.
   bool has_flat_triangle() const {
@@ -119,6 +159,7 @@ class CetmProblem {
   int fixed_ = -1;
   std::vector<double> scale_;
   std::vector<TriangleAngles> angles_;  // per face, of the last evaluation
+  std::vector<int> corner_start_, corners_;  // per vertex, its corners 3 f + k (compressed rows)
 };
 
 }  // namespace

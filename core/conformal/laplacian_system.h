@@ -37,6 +37,15 @@ class LaplacianSystem {
   void add_diagonal(int v, double value) {
     if (diag_[v] >= 0) matrix_.valuePtr()[diag_[v]] += value;
   }
+  // Overwrite one entry (vertex v's diagonal; edge e's off-diagonal with -w): calls for distinct v
+  // or e touch distinct values, so they may run in parallel. Setting every diagonal and edge
+  // replaces clear() and add_edge().
+  void set_diagonal(int v, double value) {
+    if (diag_[v] >= 0) matrix_.valuePtr()[diag_[v]] = value;
+  }
+  void set_edge(int e, double w) {
+    if (offdiag_[e] >= 0) matrix_.valuePtr()[offdiag_[e]] = -w;
+  }
 
   // Numeric factorization (analysis on the first call). On failure to be positive definite, retries
   // with a growing diagonal shift; returns the shift used (0 normally), or a negative value if
