@@ -5,6 +5,8 @@
 #include <limits>
 
 #include <Eigen/Dense>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
 
 namespace otquad::conformal_detail {
 
@@ -32,18 +34,21 @@ double quasi_conformal_ratio(const Eigen::Vector3d& p0, const Eigen::Vector3d& p
 MapDistortion measure_distortion(const TriMesh& mesh, const std::vector<Eigen::Vector2d>& uv) {
   const int m = mesh.num_faces();
   std::vector<double> area3(m), area2(m), qc(m);
-  double total3 = 0, total2 = 0;
-  for (int f = 0; f < m; ++f) {
-    const auto& t = mesh.faces[f];
-    const auto &p0 = mesh.positions[t[0]], &p1 = mesh.positions[t[1]], &p2 = mesh.positions[t[2]];
-    area3[f] = 0.5 * (p1 - p0).cross(p2 - p0).norm();
-    area2[f] = triangle_area_2d(uv[t[0]], uv[t[1]], uv[t[2]]);
-    qc[f] = quasi_conformal_ratio(p0, p1, p2, uv[t[0]], uv[t[1]], uv[t[2]]);
-    total3 += area3[f];
-    total2 += area2[f];
-  }
+  tbb::parallel_for(tbb::blocked_range<int>(0, m, 8192), [&](const tbb::blocked_range<int>& range) {
+    for (int f = range.begin(); f < range.end(); ++f) {
+      const auto& t = mesh.faces[f];
+      const auto &p0 = mesh.positions[t[0]], &p1 = mesh.positions[t[1]], &p2 = mesh.positions[t[2]];
+      area3[f] = 0.5 * (p1 - p0).cross(p2 - p0).norm();
+      area2[f] = triangle_area_2d(uv[t[0]], uv[t[1]], uv[t[2]]);
+      qc[f] = quasi_conformal_ratio(p0, p1, p2, uv[t[0]], uv[t[1]], uv[t[2]]);
+    }
+  });
+  double total3 = 0, total2 = 0;  // serially: the same sums on every run
+  for (int f = 0; f < m; ++f) total3 += area3[f], total2 += area2[f];
   std::vector<double> log_ratio(m);
-  for (int f = 0; f < m; ++f) log_ratio[f] = std::log((area2[f] / total2) / (area3[f] / total3));
+  tbb::parallel_for(tbb::blocked_range<int>(0, m, 8192), [&](const tbb::blocked_range<int>& range) {
+    for (int f = range.begin(); f < range.end(); ++f) log_ratio[f] = std::log((area2[f] / total2) / (area3[f] / total3));
+  });
   return {summarize(std::move(qc)), summarize(std::move(log_ratio))};
 }
 

@@ -4,6 +4,9 @@
 #include <cmath>
 #include <queue>
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
 #include "core/conformal/triangle_metric.h"
 
 namespace otquad::conformal_detail {
@@ -40,11 +43,14 @@ std::vector<Eigen::Vector2d> layout_from_lengths(const TriMesh& mesh, const Edge
   const int n = mesh.num_vertices(), m = mesh.num_faces();
   std::vector<TriangleAngles> angles(m);
   std::vector<double> quality(m);
-  for (int f = 0; f < m; ++f) {
-    const auto& fe = topology.face_edges[f];
-    angles[f] = triangle_angles({lengths[fe[0]], lengths[fe[1]], lengths[fe[2]]});
-    quality[f] = angles[f].degenerate ? -1.0 : std::min({angles[f].angle[0], angles[f].angle[1], angles[f].angle[2]});
-  }
+  tbb::parallel_for(tbb::blocked_range<int>(0, m, 8192), [&](const tbb::blocked_range<int>& range) {
+    for (int f = range.begin(); f < range.end(); ++f) {
+      const auto& fe = topology.face_edges[f];
+      angles[f] = triangle_angles({lengths[fe[0]], lengths[fe[1]], lengths[fe[2]]});
+      quality[f] =
+          angles[f].degenerate ? -1.0 : std::min({angles[f].angle[0], angles[f].angle[1], angles[f].angle[2]});
+    }
+  });
   const std::vector<int> depth = depth_from_boundary(mesh, topology);
   int start = 0;
   long best = -1;
@@ -57,7 +63,7 @@ std::vector<Eigen::Vector2d> layout_from_lengths(const TriMesh& mesh, const Edge
   }
 
   std::vector<Eigen::Vector2d> uv(n, Eigen::Vector2d::Zero());
-  std::vector<char> placed(n, 0), done(m, 0);
+  std::vector<char> placed(n, 0), done(m, 0), queued(m, 0);
   {
     const auto& t = mesh.faces[start];
     const auto& fe = topology.face_edges[start];
@@ -68,13 +74,15 @@ std::vector<Eigen::Vector2d> layout_from_lengths(const TriMesh& mesh, const Edge
     uv[t[2]] = {l02 * std::cos(a0), l02 * std::sin(a0)};
     placed[t[0]] = placed[t[1]] = placed[t[2]] = 1;
   }
+  // Entries are unique per face, so queueing a face once pops the faces in the same order as
+  // queueing it again from each neighbour would, at a third of the pushes.
   using Entry = std::pair<double, int>;  // (quality, face)
   std::priority_queue<Entry> queue;
   auto push_neighbours = [&](int f) {
     done[f] = 1;
     for (int e : topology.face_edges[f])
       for (int g : topology.edge_faces[e])
-        if (g >= 0 && !done[g]) queue.push({quality[g], g});
+        if (g >= 0 && !done[g] && !queued[g]) queued[g] = 1, queue.push({quality[g], g});
   };
   push_neighbours(start);
   while (!queue.empty()) {
