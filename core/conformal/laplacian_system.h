@@ -47,6 +47,11 @@ class LaplacianSystem {
     if (offdiag_[e] >= 0) matrix_.valuePtr()[offdiag_[e]] = -w;
   }
 
+  // The symbolic analysis now (otherwise the first factorize() does it): then ordering() is known
+  // before any values are.
+  void analyse_pattern() {
+    if (!analysed_) analyse();
+  }
   // Numeric factorization (analysis on the first call). On failure to be positive definite, retries
   // with a growing diagonal shift; returns the shift used (0 normally), or a negative value if
   // even a large shift failed.

@@ -86,10 +86,11 @@ RectangleMap map_to_rectangle(const TriMesh& input, const ConformalOptions& opti
   if (loop.empty()) throw InputError("boundary-loops", "the mesh has no boundary (a disk has one boundary loop)");
   EdgeTopology topology = build_edge_topology(input);
   const int fixed_vertex = loop[0];
-  std::unique_ptr<LaplacianSystem> system = make_cetm_system(input, topology, fixed_vertex);
+  std::unique_ptr<LaplacianSystem> system;
   std::array<int, 4> corners;
   report.corner_scale = options.corner_scale > 0 ? options.corner_scale : default_corner_scale(input);
   if (options.corners) {
+    system = make_cetm_system(input, topology, fixed_vertex);
     corners = *options.corners;
     report.corner_method = "user";
   } else {
@@ -98,7 +99,11 @@ RectangleMap map_to_rectangle(const TriMesh& input, const ConformalOptions& opti
     // serially; each takes ~0.6 s on aphrodite_sub_221k). Measured at load ~1, map wall s, serial
     // -> overlapped: aphrodite_sub_221k 6.20-6.29 -> 5.31-5.61, face_modelled_sub_103k 1.08-1.10
     // -> 0.84-1.03; the cost is a second factor's memory (face_modelled_sub_103k peak 140 -> 203
-    // MB) and wasted work when ears or chords get split before Newton.
+    // MB) and wasted work when ears or chords get split before Newton. The two systems share one
+    // pattern, so its minimum degree ordering (~0.25 s of each analysis) is computed only once.
+    const std::unique_ptr<LaplacianSystem> corner_system = make_cetm_system(input, topology, fixed_vertex);
+    corner_system->analyse_pattern();
+    system = make_cetm_system(input, topology, fixed_vertex, corner_system->ordering());
     const std::vector<double> lengths0 = scaled_lengths(input, topology, 1.0 / std::sqrt(total_area(input)));
     tbb::task_group group;
     group.run([&] {
@@ -107,7 +112,6 @@ RectangleMap map_to_rectangle(const TriMesh& input, const ConformalOptions& opti
       system->factorize();
     });
     try {
-      const std::unique_ptr<LaplacianSystem> corner_system = make_cetm_system(input, topology, fixed_vertex);
       corners = choose_corners(input, topology, *corner_system, report.corner_scale, &report.corner_method);
     } catch (...) {
       group.wait();
