@@ -1,6 +1,8 @@
 #include "core/conformal/refine.h"
 
 #include <algorithm>
+#include <span>
+#include <unordered_map>
 
 #include "core/common/errors.h"
 
@@ -9,23 +11,43 @@ namespace otquad::conformal_detail {
 namespace {
 
 // Vertex -> incident faces, kept up to date through the splits (the number of splits is small, so
-// a full topology rebuild per split would dominate on large meshes).
+// a full topology rebuild per split would dominate on large meshes). Compressed rows, with a copy
+// per vertex whose faces changed: one list per vertex cost ~0.1 s of allocations per use at 221k
+// vertices.
 class FaceIncidence {
  public:
-  explicit FaceIncidence(const TriMesh& mesh) : faces_of_(mesh.num_vertices()) {
+  explicit FaceIncidence(const TriMesh& mesh) : start_(mesh.num_vertices() + 1, 0), num_vertices_(mesh.num_vertices()) {
+    for (const auto& t : mesh.faces)
+      for (int v : t) ++start_[v + 1];
+    for (int v = 0; v < num_vertices_; ++v) start_[v + 1] += start_[v];
+    faces_.resize(start_.back());
+    std::vector<int> fill(start_.begin(), start_.end() - 1);
     for (int f = 0; f < mesh.num_faces(); ++f)
-      for (int v : mesh.faces[f]) faces_of_[v].push_back(f);
+      for (int v : mesh.faces[f]) faces_[fill[v]++] = f;
   }
-  const std::vector<int>& faces_of(int v) const { return faces_of_[v]; }
-  void add_vertex() { faces_of_.emplace_back(); }
-  void add(int v, int f) { faces_of_[v].push_back(f); }
+  std::span<const int> faces_of(int v) const {
+    if (const auto it = changed_.find(v); it != changed_.end()) return it->second;
+    if (v >= static_cast<int>(start_.size()) - 1) return {};
+    return {faces_.data() + start_[v], faces_.data() + start_[v + 1]};
+  }
+  void add_vertex() { changed_[num_vertices_++]; }
+  void add(int v, int f) { own(v).push_back(f); }
   void remove(int v, int f) {
-    auto& list = faces_of_[v];
+    auto& list = own(v);
     list.erase(std::remove(list.begin(), list.end(), f), list.end());
   }
 
  private:
-  std::vector<std::vector<int>> faces_of_;
+  std::vector<int>& own(int v) {
+    const auto it = changed_.find(v);
+    if (it != changed_.end()) return it->second;
+    const std::span<const int> base = faces_of(v);
+    return changed_.emplace(v, std::vector<int>(base.begin(), base.end())).first->second;
+  }
+
+  std::vector<int> start_, faces_;  // as built
+  std::unordered_map<int, std::vector<int>> changed_;
+  int num_vertices_ = 0;
 };
 
 // Index of v in face f, or -1.
