@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "core/common/timer.h"
+#include "core/mesh/parameterization_check.h"
 #include "core/mesh/topology.h"
 #include "core/mesh/validate.h"
 #include "core/ot/coincident_points.h"
@@ -185,6 +186,31 @@ void throw_if_squeezed(const LayoutStages& stages) {
   throw SolverError("conformal", text);
 }
 
+// The moved parameterisation could not be untangled: say how many triangles and where the first
+// one lies on the surface, in the file's vertex ids.
+[[noreturn]] void throw_inverted_after_untangle(const LayoutStages& stages, const std::vector<Eigen::Vector2d>& uv,
+                                                int count) {
+  const TriMesh& mesh = *stages.mesh;
+  const std::vector<int> bad = non_positive_faces(mesh.faces, uv);
+  std::string where;
+  if (!bad.empty()) {
+    const auto& f = mesh.faces[bad.front()];
+    const Eigen::Vector3d c = (mesh.positions[f[0]] + mesh.positions[f[1]] + mesh.positions[f[2]]) / 3.0;
+    auto id = [&](int v) {
+      return v < static_cast<int>(stages.input_vertex->size()) ? std::to_string((*stages.input_vertex)[v])
+                                                                : std::string("an added vertex");
+    };
+    char text[256];
+    std::snprintf(text, sizeof text, " (the first between vertices %s, %s and %s, near (%.6g, %.6g, %.6g))",
+                  id(f[0]).c_str(), id(f[1]).c_str(), id(f[2]).c_str(), c.x(), c.y(), c.z());
+    where = text;
+  }
+  throw SolverError("quads", std::to_string(count) + " triangles stay inverted after moving vertices to their cell "
+                                 "centroids and untangling" + where +
+                                 "; the grid cannot be pulled back (seen where a ragged boundary has narrow "
+                                 "peninsulas or spikes, and on strongly stretched surfaces)");
+}
+
 // Wall-time budget of the quality post-pass; measured 0.04-15 s on the shared scans at 2000-4000
 // quads under load (bench_smoothing), so a bad scan cannot hold a worker for long.
 constexpr double kSmoothingSeconds = 20;
@@ -244,10 +270,7 @@ void transport_and_pull_back(const LayoutStages& stages, const PipelineSpec& spe
   report.placement = spec.placement == VertexPlacement::brenier ? "brenier" : "centroid";
   report.inverted_before_repair = untangled.inverted_before;
   report.inverted_after_repair = untangled.inverted_after;
-  if (untangled.inverted_after > 0)
-    throw SolverError("quads", std::to_string(untangled.inverted_after) +
-                                   " triangles stay inverted after moving vertices to their cell centroids "
-                                   "and untangling; the grid cannot be pulled back");
+  if (untangled.inverted_after > 0) throw_inverted_after_untangle(stages, uv, untangled.inverted_after);
   // The quads through one parameterisation, with the post-passes when asked for. Smoothing off
   // keeps the plain pull-back of the OT map (the paper's result, the template's parameters), so
   // both post-passes go with it.
