@@ -163,6 +163,12 @@ void throw_unless_converged(const OtResult& ot, const PipelineSpec& spec, double
   throw SolverError("ot", msg.str());
 }
 
+// A vertex of the (refined) mesh in the user's terms: its id in the file, or that refinement added it.
+std::string file_vertex_name(const LayoutStages& stages, int v) {
+  return v < static_cast<int>(stages.input_vertex->size()) ? "vertex " + std::to_string((*stages.input_vertex)[v])
+                                                           : std::string("a vertex added by refinement");
+}
+
 // A conformal map squeezes a long thin protrusion exponentially; below double precision two
 // vertices land on (nearly) one point and no power diagram can give them their cells. Said here
 // in the surface's terms, before the OT fails with no admissible step.
@@ -171,17 +177,13 @@ void throw_if_squeezed(const LayoutStages& stages) {
   if (!pair) return;
   const TriMesh& mesh = *stages.mesh;
   const Eigen::Vector3d& p = mesh.positions[pair->a];
-  auto name = [&](int v) {
-    return v < static_cast<int>(stages.input_vertex->size()) ? "vertex " + std::to_string((*stages.input_vertex)[v])
-                                                             : std::string("a vertex added by refinement");
-  };
   const Box2& box = stages.problem.domain.bounds();
   char text[512];
   std::snprintf(text, sizeof text,
                 "the conformal map squeezes the surface near (%.6g, %.6g, %.6g) below double precision: %s and "
                 "%s land %.3g apart in a parameter domain %.3g across (a long, thin protrusion there?); trim "
                 "it or try the other layout",
-                p.x(), p.y(), p.z(), name(pair->a).c_str(), name(pair->b).c_str(), pair->distance,
+                p.x(), p.y(), p.z(), file_vertex_name(stages, pair->a).c_str(), file_vertex_name(stages, pair->b).c_str(), pair->distance,
                 std::hypot(box.width(), box.height()));
   throw SolverError("conformal", text);
 }
@@ -196,19 +198,15 @@ void throw_if_squeezed(const LayoutStages& stages) {
   if (!bad.empty()) {
     const auto& f = mesh.faces[bad.front()];
     const Eigen::Vector3d c = (mesh.positions[f[0]] + mesh.positions[f[1]] + mesh.positions[f[2]]) / 3.0;
-    auto id = [&](int v) {
-      return v < static_cast<int>(stages.input_vertex->size()) ? std::to_string((*stages.input_vertex)[v])
-                                                                : std::string("an added vertex");
-    };
-    char text[256];
-    std::snprintf(text, sizeof text, " (the first between vertices %s, %s and %s, near (%.6g, %.6g, %.6g))",
-                  id(f[0]).c_str(), id(f[1]).c_str(), id(f[2]).c_str(), c.x(), c.y(), c.z());
+    char text[320];
+    std::snprintf(text, sizeof text, " (the first between %s, %s and %s, near (%.6g, %.6g, %.6g))",
+                  file_vertex_name(stages, f[0]).c_str(), file_vertex_name(stages, f[1]).c_str(),
+                  file_vertex_name(stages, f[2]).c_str(), c.x(), c.y(), c.z());
     where = text;
   }
   throw SolverError("quads", std::to_string(count) + " triangles stay inverted after moving vertices to their cell "
                                  "centroids and untangling" + where +
-                                 "; the grid cannot be pulled back (seen where a ragged boundary has narrow "
-                                 "peninsulas or spikes, and on strongly stretched surfaces)");
+                                 "; the grid cannot be pulled back (layout \"auto\" tries the other layout)");
 }
 
 // Wall-time budget of the quality post-pass; measured 0.04-15 s on the shared scans at 2000-4000
