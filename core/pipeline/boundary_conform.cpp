@@ -138,13 +138,58 @@ bool place_in_kernel(const TriMesh& mesh, const VertexFaces& incident, int v, st
   return true;
 }
 
+// Twice the signed area of v's incident faces' smallest, with v at `at`.
+double smallest_incident_area(const TriMesh& mesh, const VertexFaces& incident, int v, const Eigen::Vector2d& at,
+                              const std::vector<Eigen::Vector2d>& uv) {
+  double smallest = std::numeric_limits<double>::infinity();
+  for (int e = incident.offsets[v]; e < incident.offsets[v + 1]; ++e) {
+    const auto& f = mesh.faces[incident.faces[e]];
+    const int k = f[0] == v ? 0 : f[1] == v ? 1 : 2;
+    const Eigen::Vector2d a = uv[f[(k + 1) % 3]] - at, b = uv[f[(k + 2) % 3]] - at;
+    smallest = std::min(smallest, a.x() * b.y() - a.y() * b.x());
+  }
+  return smallest;
+}
+
+// Moves boundary vertex v along its boundary (between its two boundary neighbours: the vertices
+// sharing exactly one incident face with it) to the sampled place whose incident faces are the
+// least inverted, when that beats where it is.
+void slide_boundary_vertex(const TriMesh& mesh, const VertexFaces& incident, int v, const BoundarySlide& slide,
+                           std::vector<Eigen::Vector2d>& uv) {
+  std::vector<std::pair<int, int>> seen;  // neighbour, faces shared with v
+  for (int e = incident.offsets[v]; e < incident.offsets[v + 1]; ++e)
+    for (int w : mesh.faces[incident.faces[e]]) {
+      if (w == v) continue;
+      auto it = std::find_if(seen.begin(), seen.end(), [&](const auto& s) { return s.first == w; });
+      if (it == seen.end()) seen.push_back({w, 1});
+      else ++it->second;
+    }
+  std::vector<int> ends;
+  for (const auto& [w, count] : seen)
+    if (count == 1) ends.push_back(w);
+  if (ends.size() != 2) return;
+  double best = smallest_incident_area(mesh, incident, v, uv[v], uv);
+  std::optional<Eigen::Vector2d> best_at;
+  constexpr int kSamples = 16;
+  for (int k = 1; k < kSamples; ++k) {
+    const double t = static_cast<double>(k) / kSamples;
+    const std::optional<Eigen::Vector2d> at = slide(v, (1 - t) * uv[ends[0]] + t * uv[ends[1]]);
+    if (!at) return;  // a vertex that must stay
+    const double area = smallest_incident_area(mesh, incident, v, *at, uv);
+    if (area > best) best = area, best_at = at;
+  }
+  if (best_at) uv[v] = *best_at;
+}
+
 }  // namespace
 
 // Untangling by moving each vertex of an inverted face into the kernel of its one-ring
 // (Gauss-Seidel sweeps, growing the region while folds remain); where a ring is itself tangled
-// the vertex falls back to the mean of its ring so the neighbours can sort out first.
+// the vertex falls back to the mean of its ring so the neighbours can sort out first. Boundary
+// vertices move only when that fails (measured: a split ear on a ragged crop of cowhead_15k left
+// 1-3 faces inverted with its boundary vertices held), so untangled inputs keep their boundary.
 UntangleResult untangle(const TriMesh& mesh, const std::vector<char>& is_boundary,
-                        std::vector<Eigen::Vector2d>& uv, int max_rounds) {
+                        std::vector<Eigen::Vector2d>& uv, int max_rounds, const BoundarySlide& slide) {
   UntangleResult result;
   std::vector<int> bad = non_positive_faces(mesh.faces, uv);
   result.inverted_before = static_cast<int>(bad.size());
@@ -154,32 +199,43 @@ UntangleResult untangle(const TriMesh& mesh, const std::vector<char>& is_boundar
   const int n = mesh.num_vertices();
   std::vector<char> marked(n, 0);
   std::vector<int> active;
-  while (!bad.empty() && result.rounds < max_rounds) {
-    ++result.rounds;
-    active.clear();
+  auto interior_rounds = [&](int rounds) {
+    for (int round = 1; !bad.empty() && round <= rounds; ++round) {
+      ++result.rounds;
+      active.clear();
+      for (int f : bad)
+        for (int v : mesh.faces[f])
+          if (!is_boundary[v] && !marked[v]) marked[v] = 1, active.push_back(v);
+      const int grow = round / 5;  // stubborn folds get a wider region to move in
+      for (int g = 0; g < grow; ++g) {
+        const size_t count = active.size();
+        for (size_t a = 0; a < count; ++a)
+          for (int e = incident.offsets[active[a]]; e < incident.offsets[active[a] + 1]; ++e)
+            for (int w : mesh.faces[incident.faces[e]])
+              if (!is_boundary[w] && !marked[w]) marked[w] = 1, active.push_back(w);
+      }
+      for (int v : active) {
+        if (!place_in_kernel(mesh, incident, v, uv)) {
+          Eigen::Vector2d sum = Eigen::Vector2d::Zero();
+          int count = 0;
+          for (int e = incident.offsets[v]; e < incident.offsets[v + 1]; ++e)
+            for (int w : mesh.faces[incident.faces[e]])
+              if (w != v) sum += uv[w], ++count;
+          uv[v] = sum / count;
+        }
+        marked[v] = 0;
+      }
+      bad = non_positive_faces(mesh.faces, uv);
+    }
+  };
+  interior_rounds(max_rounds);
+  constexpr int kSlideRounds = 10, kInteriorRoundsPerSlide = 10;
+  for (int s = 0; slide && !bad.empty() && s < kSlideRounds; ++s) {
     for (int f : bad)
       for (int v : mesh.faces[f])
-        if (!is_boundary[v] && !marked[v]) marked[v] = 1, active.push_back(v);
-    const int grow = result.rounds / 5;  // stubborn folds get a wider region to move in
-    for (int g = 0; g < grow; ++g) {
-      const size_t count = active.size();
-      for (size_t a = 0; a < count; ++a)
-        for (int e = incident.offsets[active[a]]; e < incident.offsets[active[a] + 1]; ++e)
-          for (int w : mesh.faces[incident.faces[e]])
-            if (!is_boundary[w] && !marked[w]) marked[w] = 1, active.push_back(w);
-    }
-    for (int v : active) {
-      if (!place_in_kernel(mesh, incident, v, uv)) {
-        Eigen::Vector2d sum = Eigen::Vector2d::Zero();
-        int count = 0;
-        for (int e = incident.offsets[v]; e < incident.offsets[v + 1]; ++e)
-          for (int w : mesh.faces[incident.faces[e]])
-            if (w != v) sum += uv[w], ++count;
-        uv[v] = sum / count;
-      }
-      marked[v] = 0;
-    }
+        if (is_boundary[v]) slide_boundary_vertex(mesh, incident, v, slide, uv);
     bad = non_positive_faces(mesh.faces, uv);
+    interior_rounds(kInteriorRoundsPerSlide);
   }
   result.inverted_after = static_cast<int>(bad.size());
   return result;

@@ -3,6 +3,8 @@
 // a cell inside the domain. These put the parameterisation back into a boundary-conforming,
 // untangled state before the grid is pulled back (algorithm notes B.5).
 #include <array>
+#include <functional>
+#include <optional>
 #include <vector>
 
 #include <Eigen/Core>
@@ -29,10 +31,18 @@ struct UntangleResult {
   int rounds = 0;
 };
 
+// How a boundary vertex may move when interior moves alone cannot untangle: `chord_point` lies on
+// the segment between its two boundary neighbours; the answer is that point put back on the
+// domain's boundary, or nullopt when the vertex must stay where it is (a rectangle corner).
+using BoundarySlide = std::function<std::optional<Eigen::Vector2d>(int v, const Eigen::Vector2d& chord_point)>;
+
 // Moves interior vertices of inverted faces towards the centroid of their one-ring, a few rounds,
-// re-checking exactly; boundary vertices stay. `is_boundary` per vertex.
+// re-checking exactly; boundary vertices stay. `is_boundary` per vertex. When inverted faces
+// remain and `slide` is given, their boundary vertices may then slide between their boundary
+// neighbours (through `slide`), alternating with more interior rounds.
 UntangleResult untangle(const TriMesh& mesh, const std::vector<char>& is_boundary,
-                        std::vector<Eigen::Vector2d>& uv, int max_rounds = 100);
+                        std::vector<Eigen::Vector2d>& uv, int max_rounds = 100,
+                        const BoundarySlide& slide = {});
 
 struct StretchRepairOptions {
   // A triangle is repaired when its symmetric Dirichlet distortion against its target shape (the

@@ -150,6 +150,7 @@ struct LayoutStages {
   std::vector<double> rho;
   std::vector<char> on_boundary;
   std::function<void(std::vector<Eigen::Vector2d>&)> snap_boundary;
+  BoundarySlide slide_boundary;  // for untangle: a chord point back onto the boundary
   std::function<QuadMesh(const std::vector<Eigen::Vector2d>&, PullbackStats*)> pull_back;
   std::function<NodeConstraints(const QuadMesh&)> smoothing_constraints;
 };
@@ -225,7 +226,7 @@ void transport_and_pull_back(const LayoutStages& stages, const PipelineSpec& spe
   // Moved vertices -> boundary-conforming, untangled parameterisation.
   auto conform = [&](std::vector<Eigen::Vector2d> uv, UntangleResult* untangled) {
     stages.snap_boundary(uv);
-    const UntangleResult u = untangle(mesh, stages.on_boundary, uv);
+    const UntangleResult u = untangle(mesh, stages.on_boundary, uv, 100, stages.slide_boundary);
     if (untangled) *untangled = u;
     return uv;
   };
@@ -382,6 +383,9 @@ void run_ogrid_layout(const PolygonSoup& soup, const TriMesh& mesh, const std::v
   stages.snap_boundary = [&](std::vector<Eigen::Vector2d>& uv) {
     snap_to_circle(uv, map.boundary, Eigen::Vector2d::Zero(), radius);
   };
+  stages.slide_boundary = [radius](int, const Eigen::Vector2d& p) -> std::optional<Eigen::Vector2d> {
+    return Eigen::Vector2d(p.normalized() * radius);
+  };
   stages.pull_back = [&](const std::vector<Eigen::Vector2d>& uv, PullbackStats* stats) {
     return pull_back_ogrid(map.mesh, uv, map.boundary, grid, radius, stats);
   };
@@ -419,6 +423,14 @@ void run_rectangle_layout(const PolygonSoup& soup, const TriMesh& mesh, const st
   stages.rho = std::move(prepared.rho);
   stages.on_boundary = boundary_flags(map);
   stages.snap_boundary = [&](std::vector<Eigen::Vector2d>& uv) { snap_to_domain_boundary(uv, domain, map.sides); };
+  // A side vertex's neighbours lie on its side (a corner ends two sides), so the chord is the side.
+  std::vector<char> is_corner(map.mesh.num_vertices(), 0);
+  for (const auto& side : map.sides)
+    if (!side.empty()) is_corner[side.front()] = is_corner[side.back()] = 1;
+  stages.slide_boundary = [is_corner](int v, const Eigen::Vector2d& p) -> std::optional<Eigen::Vector2d> {
+    if (is_corner[v]) return std::nullopt;
+    return p;
+  };
   stages.pull_back = [&, nx = nx, ny = ny](const std::vector<Eigen::Vector2d>& uv, PullbackStats* stats) {
     return pull_back_grid(map.mesh, uv, domain, map.sides, nx, ny, stats);
   };

@@ -97,6 +97,41 @@ TEST_CASE("untangle: a folded interior vertex is moved back and nothing stays in
     if (boundary[v]) CHECK(uv[v] == Eigen::Vector2d(mesh.positions[v].x(), mesh.positions[v].y()));
 }
 
+TEST_CASE("untangle: a boundary vertex pushed past its neighbour slides back, corners stay") {
+  // Grid 5 x 5 on [0, 5]^2; vertex (2, 0) of the bottom side is pushed past (3, 0): its faces fold
+  // and no interior move can unfold them while it stays there.
+  const TriMesh mesh = testing::grid_mesh(5, 5, 5.0, 5.0);
+  std::vector<char> boundary(mesh.num_vertices(), 0), corner(mesh.num_vertices(), 0);
+  for (const auto& side : grid_sides(5, 5)) {
+    for (int v : side) boundary[v] = 1;
+    corner[side.front()] = corner[side.back()] = 1;
+  }
+  const int pushed = 2;
+  auto folded = flat_uv(mesh);
+  folded[pushed] = Eigen::Vector2d(3.4, 0.0);
+  REQUIRE_FALSE(non_positive_faces(mesh.faces, folded).empty());
+
+  auto held = folded;
+  CHECK(untangle(mesh, boundary, held).inverted_after > 0);  // boundary vertices held: stuck
+
+  int slides_asked = 0;
+  const BoundarySlide along_side = [&](int v, const Eigen::Vector2d& p) -> std::optional<Eigen::Vector2d> {
+    ++slides_asked;
+    if (corner[v]) return std::nullopt;
+    return p;  // a side vertex's neighbours lie on its side
+  };
+  auto slid = folded;
+  const UntangleResult r = untangle(mesh, boundary, slid, 100, along_side);
+  CHECK(slides_asked > 0);
+  CHECK(r.inverted_after == 0);
+  CHECK(non_positive_faces(mesh.faces, slid).empty());
+  CHECK(slid[pushed].y() == 0.0);
+  CHECK(slid[pushed].x() > 1.0);
+  CHECK(slid[pushed].x() < 3.0);
+  for (int v = 0; v < mesh.num_vertices(); ++v)
+    if (corner[v]) CHECK(slid[v] == Eigen::Vector2d(mesh.positions[v].x(), mesh.positions[v].y()));
+}
+
 namespace {
 std::vector<char> grid_boundary(const TriMesh& mesh, int nx, int ny) {
   std::vector<char> boundary(mesh.num_vertices(), 0);
