@@ -16,14 +16,10 @@ namespace {
 // vertices.
 class FaceIncidence {
  public:
-  explicit FaceIncidence(const TriMesh& mesh) : start_(mesh.num_vertices() + 1, 0), num_vertices_(mesh.num_vertices()) {
-    for (const auto& t : mesh.faces)
-      for (int v : t) ++start_[v + 1];
-    for (int v = 0; v < num_vertices_; ++v) start_[v + 1] += start_[v];
-    faces_.resize(start_.back());
-    std::vector<int> fill(start_.begin(), start_.end() - 1);
-    for (int f = 0; f < mesh.num_faces(); ++f)
-      for (int v : mesh.faces[f]) faces_[fill[v]++] = f;
+  explicit FaceIncidence(const TriMesh& mesh) : num_vertices_(mesh.num_vertices()) {
+    VertexFaces built = vertex_faces(mesh);
+    start_ = std::move(built.offsets);
+    faces_ = std::move(built.faces);
   }
   std::span<const int> faces_of(int v) const {
     if (const auto it = changed_.find(v); it != changed_.end()) return it->second;

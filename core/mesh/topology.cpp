@@ -68,6 +68,19 @@ EdgeTopology build_edge_topology(const TriMesh& mesh) {
   return topo;
 }
 
+VertexFaces vertex_faces(const TriMesh& mesh) {
+  VertexFaces out;
+  out.offsets.assign(mesh.num_vertices() + 1, 0);
+  for (const auto& f : mesh.faces)
+    for (int v : f) ++out.offsets[v + 1];
+  for (int i = 0; i < mesh.num_vertices(); ++i) out.offsets[i + 1] += out.offsets[i];
+  out.faces.resize(out.offsets.back());
+  std::vector<int> fill(out.offsets.begin(), out.offsets.end() - 1);
+  for (int f = 0; f < mesh.num_faces(); ++f)
+    for (int v : mesh.faces[f]) out.faces[fill[v]++] = f;
+  return out;
+}
+
 std::vector<int> boundary_loop(const TriMesh& mesh) {
   const int nv = mesh.num_vertices();
   const int nf = mesh.num_faces();

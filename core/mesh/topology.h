@@ -23,6 +23,13 @@ EdgeTopology build_edge_topology(const TriMesh& mesh);
 // O(V + F) for bounded vertex degree.
 std::vector<int> boundary_loop(const TriMesh& mesh);
 
+// Incident faces per vertex in compressed rows: the faces of v are faces[offsets[v] ..
+// offsets[v + 1]), ascending.
+struct VertexFaces {
+  std::vector<int> offsets, faces;
+};
+VertexFaces vertex_faces(const TriMesh& mesh);
+
 // Per-face area and per-vertex area (one third of the incident faces' areas).
 std::vector<double> face_areas(const TriMesh& mesh);
 std::vector<double> vertex_areas(const TriMesh& mesh);

@@ -13,6 +13,7 @@
 #include "core/common/errors.h"
 
 #include "core/mesh/parameterization_check.h"
+#include "core/mesh/topology.h"
 
 namespace otquad {
 namespace {
@@ -74,20 +75,6 @@ void snap_to_circle(std::vector<Eigen::Vector2d>& uv, const std::vector<int>& bo
 }
 
 namespace {
-
-// Incident faces of every vertex (CSR), built once per untangle call.
-struct VertexFaces {
-  std::vector<int> offsets, faces;
-  VertexFaces(const TriMesh& mesh) : offsets(mesh.num_vertices() + 1, 0) {
-    for (const auto& f : mesh.faces)
-      for (int v : f) ++offsets[v + 1];
-    for (int i = 0; i < mesh.num_vertices(); ++i) offsets[i + 1] += offsets[i];
-    faces.resize(offsets.back());
-    std::vector<int> fill(offsets.begin(), offsets.end() - 1);
-    for (int f = 0; f < mesh.num_faces(); ++f)
-      for (int v : mesh.faces[f]) faces[fill[v]++] = f;
-  }
-};
 
 using Polygon = std::vector<Eigen::Vector2d>;
 
@@ -195,7 +182,7 @@ UntangleResult untangle(const TriMesh& mesh, const std::vector<char>& is_boundar
   result.inverted_before = static_cast<int>(bad.size());
   if (bad.empty()) return result;
 
-  const VertexFaces incident(mesh);
+  const VertexFaces incident = vertex_faces(mesh);
   const int n = mesh.num_vertices();
   std::vector<char> marked(n, 0);
   std::vector<int> active;
@@ -466,7 +453,7 @@ StretchRepairResult repair_stretch(const TriMesh& mesh, const std::vector<char>&
   result.worst_after = result.worst_before;
   if (bad.empty()) return result;
 
-  const VertexFaces incident(mesh);
+  const VertexFaces incident = vertex_faces(mesh);
   const std::vector<int> region = repair_region(mesh, incident, is_boundary, bad, options.rings);
   const std::vector<Eigen::Vector2d> original = uv;
   StretchSolver solver(mesh, incident, shapes, uv);
