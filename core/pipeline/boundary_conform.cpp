@@ -362,16 +362,29 @@ class StretchSolver {
     return e0 - best;
   }
 
-  // det J of triangle t and its derivative along `dir` moved by vertex v.
-  std::pair<double, double> det_along(int t, int v, const Eigen::Vector2d& dir) const {
-    if (!(shapes_.area[t] > 0)) return {1.0, 0.0};
+  // Triangle t's Jacobian J against its target and how it depends on the position of its vertex
+  // v: d(edges)/d(uv[v]) = e_v c^T, so J = J0 + uv[v] w^T with w = R^-T c.
+  struct MovedJacobian {
+    Eigen::Vector2d w;
+    Eigen::Matrix2d j;
+    Eigen::Vector2d grad_det;  // of det J in uv[v]
+  };
+  MovedJacobian moved_jacobian(int t, int v) const {
     const auto& f = mesh_.faces[t];
     const int k = f[0] == v ? 0 : f[1] == v ? 1 : 2;
     const Eigen::Vector2d c = k == 0 ? Eigen::Vector2d(-1, -1) : k == 1 ? Eigen::Vector2d(1, 0) : Eigen::Vector2d(0, 1);
-    const Eigen::Vector2d w = shapes_.inverse[t].transpose() * c;
-    const Eigen::Matrix2d j = uv_edges(f, uv_) * shapes_.inverse[t];
-    const Eigen::Vector2d grad_det(w.x() * j(1, 1) - w.y() * j(1, 0), w.y() * j(0, 0) - w.x() * j(0, 1));
-    return {j.determinant(), grad_det.dot(dir)};
+    MovedJacobian m;
+    m.w = shapes_.inverse[t].transpose() * c;
+    m.j = uv_edges(f, uv_) * shapes_.inverse[t];
+    m.grad_det = Eigen::Vector2d(m.w.x() * m.j(1, 1) - m.w.y() * m.j(1, 0), m.w.y() * m.j(0, 0) - m.w.x() * m.j(0, 1));
+    return m;
+  }
+
+  // det J of triangle t and its derivative along `dir` moved by vertex v.
+  std::pair<double, double> det_along(int t, int v, const Eigen::Vector2d& dir) const {
+    if (!(shapes_.area[t] > 0)) return {1.0, 0.0};
+    const MovedJacobian m = moved_jacobian(t, v);
+    return {m.j.determinant(), m.grad_det.dot(dir)};
   }
 
   static constexpr int kStepsPerVisit = 2;
@@ -380,15 +393,9 @@ class StretchSolver {
   // Gradient and Hessian of triangle t's energy in the position of its vertex v.
   void accumulate(int t, int v, Eigen::Vector2d& g, Eigen::Matrix2d& h) const {
     if (!(shapes_.area[t] > 0)) return;
-    const auto& f = mesh_.faces[t];
-    const int k = f[0] == v ? 0 : f[1] == v ? 1 : 2;
-    // d(edges)/d(uv[v]) = e_v c^T, so J = J0 + uv[v] w^T with w = R^-T c.
-    const Eigen::Vector2d c = k == 0 ? Eigen::Vector2d(-1, -1) : k == 1 ? Eigen::Vector2d(1, 0) : Eigen::Vector2d(0, 1);
-    const Eigen::Vector2d w = shapes_.inverse[t].transpose() * c;
-    const Eigen::Matrix2d j = uv_edges(f, uv_) * shapes_.inverse[t];
+    const auto [w, j, grad_det] = moved_jacobian(t, v);
     const double det = j.determinant(), fro = j.squaredNorm(), a = shapes_.area[t];
     const Eigen::Vector2d grad_f = 2.0 * j * w;
-    const Eigen::Vector2d grad_det(w.x() * j(1, 1) - w.y() * j(1, 0), w.y() * j(0, 0) - w.x() * j(0, 1));
     const double inv2 = 1.0 / (det * det), inv3 = inv2 / det, inv4 = inv2 * inv2;
     g += a * (grad_f * (1.0 + inv2) - 2.0 * fro * inv3 * grad_det);
     h += a * (2.0 * w.squaredNorm() * (1.0 + inv2) * Eigen::Matrix2d::Identity() -
