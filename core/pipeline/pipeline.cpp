@@ -424,11 +424,8 @@ void run_rectangle_layout(const PolygonSoup& soup, const TriMesh& mesh, const st
   stages.on_boundary = boundary_flags(map);
   stages.snap_boundary = [&](std::vector<Eigen::Vector2d>& uv) { snap_to_domain_boundary(uv, domain, map.sides); };
   // A side vertex's neighbours lie on its side (a corner ends two sides), so the chord is the side.
-  std::vector<char> is_corner(map.mesh.num_vertices(), 0);
-  for (const auto& side : map.sides)
-    if (!side.empty()) is_corner[side.front()] = is_corner[side.back()] = 1;
-  stages.slide_boundary = [is_corner](int v, const Eigen::Vector2d& p) -> std::optional<Eigen::Vector2d> {
-    if (is_corner[v]) return std::nullopt;
+  stages.slide_boundary = [corners = map.corners](int v, const Eigen::Vector2d& p) -> std::optional<Eigen::Vector2d> {
+    if (std::find(corners.begin(), corners.end(), v) != corners.end()) return std::nullopt;
     return p;
   };
   stages.pull_back = [&, nx = nx, ny = ny](const std::vector<Eigen::Vector2d>& uv, PullbackStats* stats) {
