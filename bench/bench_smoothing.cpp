@@ -64,31 +64,30 @@ struct CacheHeader {
   int ogrid;
 };
 
+// The cached arrays in file order, for save and load alike (C is Cached or const Cached).
+template <class C, class F>
+void each_array(C& c, F&& f) {
+  f(c.mesh.positions);
+  f(c.mesh.faces);
+  f(c.uv);
+  f(c.rho);
+  f(c.quads.nodes);
+  f(c.quads.params);
+  f(c.quads.node_triangle);
+  f(c.quads.quads);
+}
+
 void save(const std::string& path, const Cached& c, const CacheHeader& h) {
   std::ofstream out(path, std::ios::binary);
   out.write(reinterpret_cast<const char*>(&h), sizeof h);
-  put(out, c.mesh.positions);
-  put(out, c.mesh.faces);
-  put(out, c.uv);
-  put(out, c.rho);
-  put(out, c.quads.nodes);
-  put(out, c.quads.params);
-  put(out, c.quads.node_triangle);
-  put(out, c.quads.quads);
+  each_array(c, [&](const auto& v) { put(out, v); });
 }
 
 bool load(const std::string& path, Cached& c, CacheHeader& h) {
   std::ifstream in(path, std::ios::binary);
   if (!in) return false;
   in.read(reinterpret_cast<char*>(&h), sizeof h);
-  get(in, c.mesh.positions);
-  get(in, c.mesh.faces);
-  get(in, c.uv);
-  get(in, c.rho);
-  get(in, c.quads.nodes);
-  get(in, c.quads.params);
-  get(in, c.quads.node_triangle);
-  get(in, c.quads.quads);
+  each_array(c, [&](auto& v) { get(in, v); });
   return static_cast<bool>(in);
 }
 
