@@ -55,13 +55,17 @@ std::vector<double> rho_at_nodes(const QuadMesh& quads, const TriMesh& mesh,
   return out;
 }
 
+double quad_surface_area(const QuadMesh& quads, const std::array<int, 4>& q) {
+  const auto &a = quads.nodes[q[0]], &b = quads.nodes[q[1]], &c = quads.nodes[q[2]], &d = quads.nodes[q[3]];
+  return area3d(a, b, c) + area3d(a, c, d);
+}
+
 DensityFidelity density_fidelity(const QuadMesh& quads, const std::vector<double>& node_rho) {
   DensityFidelity fit;
   double sx = 0, sy = 0, sxx = 0, sxy = 0, syy = 0;
   long n = 0;
   for (const auto& q : quads.quads) {
-    const auto &a = quads.nodes[q[0]], &b = quads.nodes[q[1]], &c = quads.nodes[q[2]], &d = quads.nodes[q[3]];
-    const double area = area3d(a, b, c) + area3d(a, c, d);
+    const double area = quad_surface_area(quads, q);
     const double rho = 0.25 * (node_rho[q[0]] + node_rho[q[1]] + node_rho[q[2]] + node_rho[q[3]]);
     if (!(area > 0) || !(rho > 0)) continue;
     const double x = std::log(rho), y = std::log(area);

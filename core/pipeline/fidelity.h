@@ -1,5 +1,6 @@
 #pragma once
 // How well a parameterisation and a quad mesh keep the density promise.
+#include <array>
 #include <vector>
 
 #include <Eigen/Core>
@@ -22,6 +23,10 @@ Summary area_log_ratio(const TriMesh& mesh, const std::vector<Eigen::Vector2d>& 
 std::vector<double> rho_at_nodes(const QuadMesh& quads, const TriMesh& mesh,
                                  const std::vector<Eigen::Vector2d>& uv,
                                  const std::vector<double>& rho);
+
+// Area of quad q (node ids) as two triangles split along the diagonal from its first node to its third: what the density promise
+// measures and the equidistribution evens out.
+double quad_surface_area(const QuadMesh& quads, const std::array<int, 4>& q);
 
 // Least-squares line log(quad surface area) = slope * log(rho at the quad) + intercept.
 // The promise is slope -1, R^2 1. For (nearly) uniform rho the slope is undefined: slope and

@@ -10,6 +10,7 @@
 
 #include "core/common/errors.h"
 #include "core/common/timer.h"
+#include "core/pipeline/fidelity.h"
 
 namespace otquad {
 
@@ -43,11 +44,6 @@ double signed_area(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eig
   return 0.5 * cross2(b - a, c - a);
 }
 
-double chord_area(const QuadMesh& quads, const std::array<int, 4>& q) {
-  const auto &a = quads.nodes[q[0]], &b = quads.nodes[q[1]], &c = quads.nodes[q[2]], &d = quads.nodes[q[3]];
-  return 0.5 * ((b - a).cross(c - a).norm() + (c - a).cross(d - a).norm());
-}
-
 double rho_at(const ParamLocator& locator, const std::vector<double>& rho, const Eigen::Vector2d& p) {
   const ParamLocation where = locator.locate(p);
   const auto& t = locator.mesh().faces[where.triangle];
@@ -60,7 +56,7 @@ std::vector<double> log_mass(const QuadMesh& quads, const std::vector<double>& n
   for (size_t k = 0; k < quads.quads.size(); ++k) {
     const auto& q = quads.quads[k];
     const double r = 0.25 * (node_rho[q[0]] + node_rho[q[1]] + node_rho[q[2]] + node_rho[q[3]]);
-    const double m = chord_area(quads, q) * r;
+    const double m = quad_surface_area(quads, q) * r;
     out[k] = m > 0 ? std::log(m) : NAN;
   }
   return out;
