@@ -1,10 +1,8 @@
 #include "core/ot/coincident_points.h"
 
 #include <algorithm>
-#include <array>
 #include <cmath>
 #include <cstdint>
-#include <numeric>
 
 namespace otquad {
 
@@ -28,33 +26,39 @@ std::optional<CoincidentPair> find_coincident_points(const std::vector<Eigen::Ve
   if (n < 2) return std::nullopt;
   Eigen::Vector2d lo = points[0];
   for (const auto& p : points) lo = lo.cwiseMin(p);
-  // Cell keys relative to the lower corner keep them small enough for int64 at any offset.
-  using Key = std::array<std::int64_t, 2>;
-  std::vector<Key> key(n);
+  // Cell keys relative to the lower corner keep them small enough for int64 at any offset. The
+  // keys are sorted with their points inline (not an index sort) for locality: at 222k points
+  // this check runs on every pipeline call and the indirect version took 0.4 s.
+  struct Cell {
+    std::int64_t x, y;
+    int point;
+    bool operator<(const Cell& o) const { return x != o.x ? x < o.x : (y != o.y ? y < o.y : point < o.point); }
+  };
+  std::vector<Cell> cells(n);
   for (int i = 0; i < n; ++i)
-    key[i] = {static_cast<std::int64_t>(std::floor((points[i].x() - lo.x()) / min_distance)),
-              static_cast<std::int64_t>(std::floor((points[i].y() - lo.y()) / min_distance))};
-  std::vector<int> order(n);
-  std::iota(order.begin(), order.end(), 0);
-  std::sort(order.begin(), order.end(), [&](int a, int b) { return key[a] < key[b] || (key[a] == key[b] && a < b); });
-  std::vector<Key> sorted(n);
-  for (int k = 0; k < n; ++k) sorted[k] = key[order[k]];
+    cells[i] = {static_cast<std::int64_t>(std::floor((points[i].x() - lo.x()) / min_distance)),
+                static_cast<std::int64_t>(std::floor((points[i].y() - lo.y()) / min_distance)), i};
+  std::sort(cells.begin(), cells.end());
 
   std::optional<CoincidentPair> best;
-  for (int i = 0; i < n; ++i) {
-    // Any point closer than one cell lies in the 3 x 3 block of cells around i's.
-    for (std::int64_t dx = -1; dx <= 1; ++dx) {
-      const Key first = {key[i][0] + dx, key[i][1] - 1}, last = {key[i][0] + dx, key[i][1] + 1};
-      auto it = std::lower_bound(sorted.begin(), sorted.end(), first);
-      for (; it != sorted.end() && *it <= last; ++it) {
-        const int j = order[it - sorted.begin()];
-        if (j == i) continue;
-        const double d = (points[i] - points[j]).norm();
-        if (d >= min_distance) continue;
-        const CoincidentPair pair{std::min(i, j), std::max(i, j), d};
-        if (!best || pair.a < best->a || (pair.a == best->a && pair.b < best->b)) best = pair;
-      }
-    }
+  auto consider = [&](int i, int j) {
+    const double d = (points[i] - points[j]).norm();
+    if (d >= min_distance) return;
+    const CoincidentPair pair{std::min(i, j), std::max(i, j), d};
+    if (!best || pair.a < best->a || (pair.a == best->a && pair.b < best->b)) best = pair;
+  };
+  // Any point closer than one cell lies in the 3 x 3 block of cells around a point's own. Each
+  // pair is met once, from its lexicographically smaller cell: the rest of its own column up to
+  // one row above, and the next column's three rows. The next column's start only moves forward
+  // as the sweep does, so the whole sweep is linear after the sort.
+  auto before = [](const Cell& c, std::int64_t x, std::int64_t y) { return c.x < x || (c.x == x && c.y < y); };
+  int next_column = 0;
+  for (int s = 0; s < n; ++s) {
+    const Cell& c = cells[s];
+    for (int t = s + 1; t < n && cells[t].x == c.x && cells[t].y <= c.y + 1; ++t) consider(c.point, cells[t].point);
+    while (next_column < n && before(cells[next_column], c.x + 1, c.y - 1)) ++next_column;
+    for (int t = next_column; t < n && cells[t].x == c.x + 1 && cells[t].y <= c.y + 1; ++t)
+      consider(c.point, cells[t].point);
   }
   return best;
 }

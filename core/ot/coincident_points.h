@@ -22,7 +22,7 @@ struct CoincidentPair {
 double coincidence_distance(const ConvexDomain& domain);
 
 // A pair of `points` closer than `min_distance` (> 0), if any; the one with the smallest first
-// index. Expected O(n log n): points are bucketed in a grid of cell size min_distance.
+// index. O(n log n): points are sorted by their cell in a grid of cell size min_distance.
 std::optional<CoincidentPair> find_coincident_points(const std::vector<Eigen::Vector2d>& points,
                                                      double min_distance);
 

@@ -52,6 +52,23 @@ TEST_CASE("find_coincident_points: agrees with brute force, at any offset") {
   }
 }
 
+TEST_CASE("find_coincident_points: crowded points, pairs across every neighbouring cell") {
+  // 400 points in a 20 x 20 block of threshold-sized cells: close pairs in all eight directions;
+  // each cut of the list must give brute force's pair.
+  for (unsigned seed = 1; seed <= 20; ++seed) {
+    const std::vector<Eigen::Vector2d> points = random_points(400, Eigen::Vector2d(-7.25, 3.5), 20.0, seed);
+    for (const int n : {2, 10, 40, 400}) {
+      const std::vector<Eigen::Vector2d> head(points.begin(), points.begin() + n);
+      const auto found = find_coincident_points(head, 1.0);
+      const auto expected = brute_force(head, 1.0);
+      REQUIRE(found.has_value() == expected.has_value());
+      if (!found) continue;
+      CHECK(found->a == expected->a);
+      CHECK(found->b == expected->b);
+    }
+  }
+}
+
 TEST_CASE("solve_semi_discrete_ot: refuses sites closer than the power diagram separates") {
   const ConvexDomain domain = Box2{{0, 0}, {1, 1}};
   OtProblem problem{domain, random_points(200, {0.05, 0.05}, 0.9, 11), std::vector<double>(200, 1.0)};
