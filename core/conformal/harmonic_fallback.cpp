@@ -155,4 +155,31 @@ void floater_interior(const TriMesh& mesh, const EdgeTopology& topology, const D
   solve_mean_value_interior(mesh, lengths, fixed, uv, "Floater fallback");
 }
 
+std::vector<Eigen::Vector2d> arc_length_floater_rectangle(const TriMesh& mesh,
+                                                          const std::array<std::vector<int>, 4>& sides,
+                                                          double width, double height) {
+  const int n = mesh.num_vertices();
+  const std::array<Eigen::Vector2d, 4> corner{Eigen::Vector2d(0, 0), Eigen::Vector2d(width, 0),
+                                              Eigen::Vector2d(width, height), Eigen::Vector2d(0, height)};
+  std::vector<Eigen::Vector2d> uv(n, Eigen::Vector2d(0.5 * width, 0.5 * height));
+  std::vector<char> fixed(n, 0);
+  for (int k = 0; k < 4; ++k) {
+    const auto& side = sides[k];
+    std::vector<double> arc(side.size(), 0.0);
+    for (size_t i = 1; i < side.size(); ++i)
+      arc[i] = arc[i - 1] + (mesh.positions[side[i]] - mesh.positions[side[i - 1]]).norm();
+    const Eigen::Vector2d from = corner[k], to = corner[(k + 1) % 4];
+    for (size_t i = 0; i < side.size(); ++i) {
+      // A side of zero length (coincident vertices) still needs its vertices in order.
+      const double t = arc.back() > 0 ? arc[i] / arc.back() : static_cast<double>(i) / (side.size() - 1);
+      uv[side[i]] = from + t * (to - from);
+      fixed[side[i]] = 1;
+    }
+  }
+  std::vector<std::array<double, 3>> lengths(mesh.num_faces());
+  for (int f = 0; f < mesh.num_faces(); ++f) lengths[f] = face_lengths(mesh, f);
+  solve_mean_value_interior(mesh, lengths, fixed, uv, "arc-length Floater map");
+  return uv;
+}
+
 }  // namespace otquad::conformal_detail

@@ -7,6 +7,8 @@
 #include <sstream>
 
 #include "core/common/timer.h"
+#include "core/conformal/distortion.h"
+#include "core/conformal/harmonic_fallback.h"
 #include "core/mesh/parameterization_check.h"
 #include "core/mesh/topology.h"
 #include "core/mesh/validate.h"
@@ -99,6 +101,40 @@ struct RectanglePrepared {
   StageSeconds seconds;      // conformal, density
 };
 
+// A vertex of the (refined) mesh in the user's terms: its id in the file, or that refinement added it.
+std::string file_vertex_name(const std::vector<int>& input_vertex, int v) {
+  return v < static_cast<int>(input_vertex.size()) ? "vertex " + std::to_string(input_vertex[v])
+                                                   : std::string("a vertex added by refinement");
+}
+
+// A conformal map squeezes a long, thin protrusion exponentially in its length over its width: on
+// a ragged scan boundary two vertices can land closer than double precision separates (measured
+// 1e-14 apart on ragged crops of cowhead_15k), and no power diagram can give them their cells.
+// There the map is replaced by the arc-length Floater map of the same refined mesh, which does not
+// squeeze; its area distortion is what the OT corrects anyway, its angle distortion the grid
+// inherits. Said in the report's path and fallback reason, with the place that squeezed.
+// `min_distance`: the OT's coincidence distance in its domain.
+void unsqueeze_rectangle_map(RectangleMap& map, const std::vector<int>& input_vertex, double min_distance) {
+  const auto pair = find_coincident_points(map.uv, min_distance);
+  if (!pair) return;
+  const Eigen::Vector3d& p = map.mesh.positions[pair->a];
+  char text[400];
+  std::snprintf(text, sizeof text,
+                "the %s map squeezes the surface near (%.6g, %.6g, %.6g) below double precision (%s and %s land "
+                "%.3g apart), so the boundary is placed by arc length and the interior by mean-value weights",
+                map.report.path.c_str(), p.x(), p.y(), p.z(), file_vertex_name(input_vertex, pair->a).c_str(),
+                file_vertex_name(input_vertex, pair->b).c_str(), pair->distance);
+  map.uv = conformal_detail::arc_length_floater_rectangle(map.mesh, map.sides, map.width, map.height);
+  ConformalReport& report = map.report;
+  report.fallback_reason = report.fallback_reason.empty() ? text : report.fallback_reason + "; " + text;
+  report.path = "floater-arclength";
+  const conformal_detail::MapDistortion d = conformal_detail::measure_distortion(map.mesh, map.uv);
+  report.quasi_conformal = d.quasi_conformal;
+  report.log_area_ratio = d.log_area_ratio;
+  report.log_scale_spread = conformal_detail::area_scale_spread(map.mesh, map.uv);
+  report.max_angle_error = 0;  // no angle target: the map is not conformal
+}
+
 RectanglePrepared prepare_rectangle_problem(const PolygonSoup& soup, const TriMesh& mesh,
                                             const std::vector<int>& input_vertex, const PipelineSpec& spec,
                                             const ProgressSink& progress, std::stop_token stop) {
@@ -125,13 +161,14 @@ RectanglePrepared prepare_rectangle_problem(const PolygonSoup& soup, const TriMe
   report_progress(progress, {"conformal", 0, 0});
   out.map = map_to_rectangle(mesh, conformal, progress, stop);
   for (int k = 0; k < 4; ++k) out.map.report.corners[k] = input_vertex[out.map.corners[k]];  // file numbering
+  const Box2 rectangle{Eigen::Vector2d::Zero(), Eigen::Vector2d(out.map.width, out.map.height)};
+  out.problem.domain = rectangle.scaled(spec.domain_scale);
+  unsqueeze_rectangle_map(out.map, input_vertex, coincidence_distance(out.problem.domain));
   out.seconds.conformal = conformal_timer.seconds();
 
   Timer density_timer;
   const DensityField field = field_on_refined_mesh(spec.density, soup, input_vertex, out.map);
   out.rho = evaluate_density(field, out.map.mesh.positions);
-  const Box2 rectangle{Eigen::Vector2d::Zero(), Eigen::Vector2d(out.map.width, out.map.height)};
-  out.problem.domain = rectangle.scaled(spec.domain_scale);
   out.problem.points = out.map.uv;
   out.problem.masses = target_masses(out.rho, vertex_areas(out.map.mesh), out.problem.domain.area());
   out.seconds.density = density_timer.seconds();
@@ -164,11 +201,7 @@ void throw_unless_converged(const OtResult& ot, const PipelineSpec& spec, double
   throw SolverError("ot", msg.str());
 }
 
-// A vertex of the (refined) mesh in the user's terms: its id in the file, or that refinement added it.
-std::string file_vertex_name(const LayoutStages& stages, int v) {
-  return v < static_cast<int>(stages.input_vertex->size()) ? "vertex " + std::to_string((*stages.input_vertex)[v])
-                                                           : std::string("a vertex added by refinement");
-}
+std::string file_vertex_name(const LayoutStages& stages, int v) { return file_vertex_name(*stages.input_vertex, v); }
 
 // A conformal map squeezes a long thin protrusion exponentially; below double precision two
 // vertices land on (nearly) one point and no power diagram can give them their cells. Said here
