@@ -130,15 +130,21 @@ void floater_interior(const TriMesh& mesh, const EdgeTopology& topology, const D
                       std::vector<Eigen::Vector2d>& uv) {
   (void)topology;
   const int n = mesh.num_vertices();
-  // Boundary: keep the free coordinate along each side unless it is out of order; then use the
-  // side's arc length between its two corners.
+  // Boundary: keep the free coordinate along each side unless it is out of order or squeezed;
+  // then use the side's arc length between its two corners. Squeezed: a gap below
+  // kSqueezedGap x the side's mean gap, as a harmonic map leaves along a narrow peninsula (the
+  // gaps shrink exponentially along it, and at ~1e-15 the interior's mean-value solve lays
+  // triangles flat: 4 of them on a grid with a 1 x 14 strip on one side).
+  constexpr double kSqueezedGap = 1e-6;
   for (int k = 0; k < 4; ++k) {
     const auto& side = sides.sides[k];
     const int coordinate = k % 2 == 0 ? 0 : 1;
     const double sign = k < 2 ? 1.0 : -1.0;
+    const double mean_gap = sign * (uv[side.back()][coordinate] - uv[side.front()][coordinate]) /
+                            std::max<double>(1.0, static_cast<double>(side.size()) - 1);
     bool ordered = true;
     for (size_t i = 1; i < side.size(); ++i)
-      ordered = ordered && sign * uv[side[i]][coordinate] > sign * uv[side[i - 1]][coordinate];
+      ordered = ordered && sign * (uv[side[i]][coordinate] - uv[side[i - 1]][coordinate]) > kSqueezedGap * mean_gap;
     if (ordered) continue;
     std::vector<double> arc(side.size(), 0.0);
     for (size_t i = 1; i < side.size(); ++i)

@@ -3,5 +3,6 @@ otquad_stage(otquad_mesh
   validate.cpp
   topology.cpp
   parameterization_check.cpp
+  boundary_ears.cpp
 )
 target_link_libraries(otquad_mesh PUBLIC otquad_common PRIVATE OpenMeshCore ZLIB::ZLIB CGAL::CGAL)

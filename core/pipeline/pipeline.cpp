@@ -9,6 +9,7 @@
 #include "core/common/timer.h"
 #include "core/conformal/distortion.h"
 #include "core/conformal/harmonic_fallback.h"
+#include "core/mesh/boundary_ears.h"
 #include "core/mesh/parameterization_check.h"
 #include "core/mesh/topology.h"
 #include "core/mesh/validate.h"
@@ -95,10 +96,11 @@ TriMesh checked_mesh(const PolygonSoup& soup, const PipelineSpec& spec, std::vec
 }
 
 struct RectanglePrepared {
-  RectangleMap map;          // the refined mesh and its conformal rectangle
-  std::vector<double> rho;   // per vertex of map.mesh
-  OtProblem problem;         // domain = the rectangle scaled by domain_scale
-  StageSeconds seconds;      // conformal, density
+  RectangleMap map;               // the refined mesh and its conformal rectangle
+  std::vector<int> input_vertex;  // map's input vertices -> the file's (fewer when ears were trimmed)
+  std::vector<double> rho;        // per vertex of map.mesh
+  OtProblem problem;              // domain = the rectangle scaled by domain_scale
+  StageSeconds seconds;           // conformal, density
 };
 
 // A vertex of the (refined) mesh in the user's terms: its id in the file, or that refinement added it.
@@ -107,41 +109,11 @@ std::string file_vertex_name(const std::vector<int>& input_vertex, int v) {
                                                    : std::string("a vertex added by refinement");
 }
 
-// A conformal map squeezes a long, thin protrusion exponentially in its length over its width: on
-// a ragged scan boundary two vertices can land closer than double precision separates (measured
-// 1e-14 apart on ragged crops of cowhead_15k), and no power diagram can give them their cells.
-// There the map is replaced by the arc-length Floater map of the same refined mesh, which does not
-// squeeze; its area distortion is what the OT corrects anyway, its angle distortion the grid
-// inherits. Said in the report's path and fallback reason, with the place that squeezed.
-// `min_distance`: the OT's coincidence distance in its domain.
-void unsqueeze_rectangle_map(RectangleMap& map, const std::vector<int>& input_vertex, double min_distance) {
-  const auto pair = find_coincident_points(map.uv, min_distance);
-  if (!pair) return;
-  const Eigen::Vector3d& p = map.mesh.positions[pair->a];
-  char text[400];
-  std::snprintf(text, sizeof text,
-                "the %s map squeezes the surface near (%.6g, %.6g, %.6g) below double precision (%s and %s land "
-                "%.3g apart), so the boundary is placed by arc length and the interior by mean-value weights",
-                map.report.path.c_str(), p.x(), p.y(), p.z(), file_vertex_name(input_vertex, pair->a).c_str(),
-                file_vertex_name(input_vertex, pair->b).c_str(), pair->distance);
-  map.uv = conformal_detail::arc_length_floater_rectangle(map.mesh, map.sides, map.width, map.height);
-  ConformalReport& report = map.report;
-  report.fallback_reason = report.fallback_reason.empty() ? text : report.fallback_reason + "; " + text;
-  report.path = "floater-arclength";
-  const conformal_detail::MapDistortion d = conformal_detail::measure_distortion(map.mesh, map.uv);
-  report.quasi_conformal = d.quasi_conformal;
-  report.log_area_ratio = d.log_area_ratio;
-  report.log_scale_spread = conformal_detail::area_scale_spread(map.mesh, map.uv);
-  report.max_angle_error = 0;  // no angle target: the map is not conformal
-}
-
-RectanglePrepared prepare_rectangle_problem(const PolygonSoup& soup, const TriMesh& mesh,
-                                            const std::vector<int>& input_vertex, const PipelineSpec& spec,
-                                            const ProgressSink& progress, std::stop_token stop) {
-  RectanglePrepared out;
-  Timer conformal_timer;
+// The rectangle map of `mesh` with the spec's corners (file ids, renumbered through input_vertex)
+// or automatic ones judged at the size of the quads asked for; report.corners in file ids.
+RectangleMap map_mesh_to_rectangle(const PolygonSoup& soup, const TriMesh& mesh, const std::vector<int>& input_vertex,
+                                   const PipelineSpec& spec, const ProgressSink& progress, std::stop_token stop) {
   ConformalOptions conformal;
-  // Judge candidate corners at the size of the quads asked for (about one grid edge).
   const int quad_count = requested_quad_count(spec.quads);
   double surface_area = 0;
   for (double a : face_areas(mesh)) surface_area += a;
@@ -159,23 +131,119 @@ RectanglePrepared prepare_rectangle_problem(const PolygonSoup& soup, const TriMe
     conformal.corners = corners;
   }
   report_progress(progress, {"conformal", 0, 0});
-  out.map = map_to_rectangle(mesh, conformal, progress, stop);
-  for (int k = 0; k < 4; ++k) out.map.report.corners[k] = input_vertex[out.map.corners[k]];  // file numbering
-  const Box2 rectangle{Eigen::Vector2d::Zero(), Eigen::Vector2d(out.map.width, out.map.height)};
-  out.problem.domain = rectangle.scaled(spec.domain_scale);
-  unsqueeze_rectangle_map(out.map, input_vertex, coincidence_distance(out.problem.domain));
+  RectangleMap map = map_to_rectangle(mesh, conformal, progress, stop);
+  for (int k = 0; k < 4; ++k) map.report.corners[k] = input_vertex[map.corners[k]];  // file numbering
+  return map;
+}
+
+// Two vertices of the map closer than the OT can separate in the rectangle scaled by
+// domain_scale, said in the surface's terms; empty when there are none.
+std::string squeeze_description(const RectangleMap& map, const std::vector<int>& input_vertex, double domain_scale) {
+  const Box2 rectangle{Eigen::Vector2d::Zero(), Eigen::Vector2d(map.width, map.height)};
+  const auto pair = find_coincident_points(map.uv, coincidence_distance(rectangle.scaled(domain_scale)));
+  if (!pair) return {};
+  const Eigen::Vector3d& p = map.mesh.positions[pair->a];
+  char text[400];
+  std::snprintf(text, sizeof text,
+                "the %s map squeezes the surface near (%.6g, %.6g, %.6g) below double precision (%s and %s land "
+                "%.3g apart)",
+                map.report.path.c_str(), p.x(), p.y(), p.z(), file_vertex_name(input_vertex, pair->a).c_str(),
+                file_vertex_name(input_vertex, pair->b).c_str(), pair->distance);
+  return text;
+}
+
+void append_reason(ConformalReport& report, const std::string& text) {
+  report.fallback_reason = report.fallback_reason.empty() ? text : report.fallback_reason + "; " + text;
+}
+
+// The map's uv replaced by the arc-length Floater map of the same refined mesh, which does not
+// squeeze along the boundary; its area distortion is what the OT corrects anyway, its angle
+// distortion the grid inherits.
+void use_arc_length_floater(RectangleMap& map) {
+  map.uv = conformal_detail::arc_length_floater_rectangle(map.mesh, map.sides, map.width, map.height);
+  ConformalReport& report = map.report;
+  report.path = "floater-arclength";
+  const conformal_detail::MapDistortion d = conformal_detail::measure_distortion(map.mesh, map.uv);
+  report.quasi_conformal = d.quasi_conformal;
+  report.log_area_ratio = d.log_area_ratio;
+  report.log_scale_spread = conformal_detail::area_scale_spread(map.mesh, map.uv);
+  report.max_angle_error = 0;  // no angle target: the map is not conformal
+}
+
+// A conformal map squeezes a long, thin protrusion exponentially in its length over its width: on
+// a ragged scan boundary two vertices can land closer than double precision separates (1e-14
+// apart on ragged crops of cowhead_15k), and no power diagram can give them their cells. The
+// strips one triangle wide (chains of boundary ears, all of whose vertices land on one side) are
+// trimmed and the mesh mapped again; if that still squeezes, the arc-length Floater map takes
+// over. Both said in the report's fallback reason (with the count and area trimmed) and path.
+// The spec's corners are never trimmed.
+// When the map itself fails (its fallbacks lay squeezed triangles flat), `failure` says why and
+// the trimmed mesh is mapped the same way; `out.map` is then not yet set.
+void unsqueeze_rectangle_map(const PolygonSoup& soup, const TriMesh& mesh, const PipelineSpec& spec,
+                             const ProgressSink& progress, std::stop_token stop, RectanglePrepared& out,
+                             const SolverError* failure = nullptr) {
+  std::string squeezed = failure ? std::string("the rectangle map failed (") + failure->what() + ")"
+                                 : squeeze_description(out.map, out.input_vertex, spec.domain_scale);
+  if (squeezed.empty()) return;
+  std::vector<int> keep;
+  if (spec.corners)
+    for (int v = 0; v < mesh.num_vertices(); ++v)
+      if (std::find(spec.corners->begin(), spec.corners->end(), out.input_vertex[v]) != spec.corners->end())
+        keep.push_back(v);
+  EarTrim trim = trim_boundary_ears(mesh, keep);
+  if (trim.faces_removed > 0) {
+    std::vector<int> trimmed_input(trim.old_vertex.size());
+    for (size_t v = 0; v < trim.old_vertex.size(); ++v) trimmed_input[v] = out.input_vertex[trim.old_vertex[v]];
+    char text[200];
+    std::snprintf(text, sizeof text, "so %d triangle(s) in strips one triangle wide along the boundary (%.3g %% of "
+                  "the surface area) were trimmed and the rest mapped again", trim.faces_removed,
+                  100.0 * trim.area_fraction);
+    const std::string before = failure ? std::string() : out.map.report.fallback_reason;
+    out.input_vertex = std::move(trimmed_input);
+    try {
+      out.map = map_mesh_to_rectangle(soup, trim.mesh, out.input_vertex, spec, progress, stop);
+    } catch (const SolverError& again) {
+      throw SolverError(again.stage(), squeezed + ", " + text + ", which failed too: " + again.what());
+    }
+    const std::string again = out.map.report.fallback_reason;
+    out.map.report.fallback_reason = before;
+    append_reason(out.map.report, squeezed + ", " + text);
+    if (!again.empty()) append_reason(out.map.report, again);
+    squeezed = squeeze_description(out.map, out.input_vertex, spec.domain_scale);
+    if (squeezed.empty()) return;
+  } else if (failure) {
+    throw *failure;
+  }
+  append_reason(out.map.report, squeezed + ", so the boundary is placed by arc length and the interior by "
+                                           "mean-value weights");
+  use_arc_length_floater(out.map);
+}
+
+RectanglePrepared prepare_rectangle_problem(const PolygonSoup& soup, const TriMesh& mesh,
+                                            const std::vector<int>& input_vertex, const PipelineSpec& spec,
+                                            const ProgressSink& progress, std::stop_token stop) {
+  RectanglePrepared out;
+  Timer conformal_timer;
+  out.input_vertex = input_vertex;
+  try {
+    out.map = map_mesh_to_rectangle(soup, mesh, input_vertex, spec, progress, stop);
+    unsqueeze_rectangle_map(soup, mesh, spec, progress, stop, out);
+  } catch (const SolverError& failure) {
+    if (failure.stage() != std::string("conformal") || out.input_vertex.size() != input_vertex.size()) throw;
+    unsqueeze_rectangle_map(soup, mesh, spec, progress, stop, out, &failure);
+  }
   out.seconds.conformal = conformal_timer.seconds();
 
   Timer density_timer;
-  const DensityField field = field_on_refined_mesh(spec.density, soup, input_vertex, out.map);
+  const DensityField field = field_on_refined_mesh(spec.density, soup, out.input_vertex, out.map);
   out.rho = evaluate_density(field, out.map.mesh.positions);
+  const Box2 rectangle{Eigen::Vector2d::Zero(), Eigen::Vector2d(out.map.width, out.map.height)};
+  out.problem.domain = rectangle.scaled(spec.domain_scale);
   out.problem.points = out.map.uv;
   out.problem.masses = target_masses(out.rho, vertex_areas(out.map.mesh), out.problem.domain.area());
   out.seconds.density = density_timer.seconds();
   return out;
 }
-
-
 
 // What differs between the layouts, behind one shape: the refined mesh with its conformal map and
 // OT problem, how a moved parameterisation is made boundary-conforming again, and how the quad
@@ -451,7 +519,7 @@ void run_rectangle_layout(const PolygonSoup& soup, const TriMesh& mesh, const st
 
   LayoutStages stages;
   stages.mesh = &map.mesh;
-  stages.input_vertex = &input_vertex;
+  stages.input_vertex = &prepared.input_vertex;
   stages.problem = std::move(prepared.problem);
   stages.rho = std::move(prepared.rho);
   stages.on_boundary = boundary_flags(map);

@@ -4,7 +4,9 @@
 
 #include <cmath>
 #include <string>
+#include <vector>
 
+#include "core/mesh/boundary_ears.h"
 #include "core/mesh/topology.h"
 #include "core/mesh/validate.h"
 #include "core/pipeline/pipeline.h"
@@ -14,15 +16,14 @@ using namespace otquad;
 
 namespace {
 
-// An n x n grid of squares on [0, 1]^2 with a strip one square wide and `length` squares long
-// standing on its top edge (a peninsula of length / width = `length`), each square split into two
-// counter-clockwise triangles; z is a gentle bump so the surface is not flat.
-PolygonSoup grid_with_peninsula(int n, int length) {
+// An n x n grid of squares on [0, 1]^2 with a strip `width` squares wide and `length` long
+// standing on the middle of its top edge, each square split into two counter-clockwise
+// triangles; z is a gentle wave so the surface is not flat.
+PolygonSoup grid_with_peninsula(int n, int width, int length) {
   PolygonSoup soup;
   const double h = 1.0 / n;
-  auto z = [](double x, double y) { return 0.1 * std::sin(2.0 * x) * std::cos(1.5 * y); };
   auto add = [&](double x, double y) {
-    soup.positions.emplace_back(x, y, z(x, y));
+    soup.positions.emplace_back(x, y, 0.1 * std::sin(2.0 * x) * std::cos(1.5 * y));
     return soup.num_vertices() - 1;
   };
   auto triangle = [&](int a, int b, int c) {
@@ -35,37 +36,48 @@ PolygonSoup grid_with_peninsula(int n, int length) {
   auto id = [n](int i, int j) { return j * (n + 1) + i; };
   for (int j = 0; j < n; ++j)
     for (int i = 0; i < n; ++i) square(id(i, j), id(i + 1, j), id(i + 1, j + 1), id(i, j + 1));
-  const int column = n / 2;
-  int left = id(column, n), right = id(column + 1, n);
+  std::vector<int> row;
+  for (int i = 0; i <= width; ++i) row.push_back(id(n / 2 + i, n));
   for (int k = 1; k <= length; ++k) {
-    const int next_left = add(column * h, 1 + k * h), next_right = add((column + 1) * h, 1 + k * h);
-    square(left, right, next_right, next_left);
-    left = next_left, right = next_right;
+    std::vector<int> next;
+    for (int i = 0; i <= width; ++i) next.push_back(add((n / 2 + i) * h, 1 + k * h));
+    for (int i = 0; i < width; ++i) square(row[i], row[i + 1], next[i + 1], next[i]);
+    row = std::move(next);
   }
   return soup;
 }
 
-}  // namespace
-
-TEST_CASE("ragged boundary: the test mesh is a disk whose peninsula is long and narrow") {
-  const PolygonSoup soup = grid_with_peninsula(12, 14);
-  CHECK(soup.num_faces() == 2 * (12 * 12 + 14));
-  CHECK(boundary_loop(to_tri_mesh(soup)).size() == 4 * 12 + 2 * 14);
+// The square's corners, so the peninsula stands on one side of the rectangle (automatic corners
+// put one on its tip, and the map does not squeeze).
+PipelineSpec rectangle_spec(int n, double amplitude) {
+  PipelineSpec spec;
+  spec.layout = Layout::rectangle;
+  spec.corners = std::array<int, 4>{0, n, (n + 1) * (n + 1) - 1, n * (n + 1)};
+  spec.quads.target_count = 400;
+  if (amplitude > 0) spec.density.bumps.push_back({Eigen::Vector3d(0.5, 0.5, 0), std::nullopt, 0.15, amplitude});
+  return spec;
 }
 
-TEST_CASE("ragged boundary: a peninsula the conformal map squeezes below precision still meshes") {
-  const PolygonSoup soup = grid_with_peninsula(12, 14);
+}  // namespace
+
+TEST_CASE("ragged boundary: the test meshes are disks with a long, narrow peninsula") {
+  const PolygonSoup soup = grid_with_peninsula(12, 1, 14);
+  CHECK(soup.num_faces() == 2 * (12 * 12 + 14));
+  CHECK(boundary_loop(to_tri_mesh(soup)).size() == 4 * 12 + 2 * 14);
+  CHECK(grid_with_peninsula(12, 2, 24).num_faces() == 2 * (12 * 12 + 2 * 24));
+}
+
+TEST_CASE("ragged boundary: a strip one triangle wide the map squeezes below precision is trimmed, and the rest meshes") {
+  const PolygonSoup soup = grid_with_peninsula(12, 1, 14);
   for (const double amplitude : {0.0, 8.0}) {
     CAPTURE(amplitude);
-    PipelineSpec spec;
-    spec.layout = Layout::rectangle;
-    spec.quads.target_count = 400;
-    if (amplitude > 0) spec.density.bumps.push_back({Eigen::Vector3d(0.5, 0.5, 0), std::nullopt, 0.15, amplitude});
+    const PipelineSpec spec = rectangle_spec(12, amplitude);
     const PipelineResult r = run_pipeline(soup, spec);
-    // The conformal map put two peninsula vertices closer than double precision separates; the
-    // report says the map was replaced and where.
-    CHECK(r.report.conformal.path == "floater-arclength");
-    CHECK(r.report.conformal.fallback_reason.find("squeezes the surface near") != std::string::npos);
+    const std::string& reason = r.report.conformal.fallback_reason;
+    CAPTURE(reason);
+    CHECK(reason.find("28 triangle(s) in strips one triangle wide") != std::string::npos);
+    CHECK(r.report.conformal.path == "cetm-newton");  // the square that remains maps conformally
+    for (const auto& p : r.mesh.positions) CHECK(p.y() <= 1 + 1e-12);
     testing::check_result(r, spec, true);
     CHECK(r.report.quality.non_positive_jacobian == 0);
     if (amplitude > 0) {
@@ -73,4 +85,44 @@ TEST_CASE("ragged boundary: a peninsula the conformal map squeezes below precisi
       CHECK(r.report.density_fidelity.r_squared >= 0.9);
     }
   }
+}
+
+TEST_CASE("ragged boundary: a wider peninsula that still squeezes gets the arc-length Floater map") {
+  const PolygonSoup soup = grid_with_peninsula(12, 2, 24);
+  for (const double amplitude : {0.0, 8.0}) {
+    CAPTURE(amplitude);
+    const PipelineSpec spec = rectangle_spec(12, amplitude);
+    const PipelineResult r = run_pipeline(soup, spec);
+    CAPTURE(r.report.conformal.fallback_reason);
+    CHECK(r.report.conformal.path == "floater-arclength");
+    CHECK(r.report.conformal.fallback_reason.find("squeezes the surface near") != std::string::npos);
+    // The peninsula is narrower than a quad: the grid cannot follow its boundary without a few
+    // degenerate quads there (so no orientation check), but the rest must be valid.
+    testing::check_result(r, spec, false);
+    CHECK(r.report.quality.non_positive_jacobian <= 4);
+    if (amplitude > 0) CHECK(r.report.density_fidelity.slope == doctest::Approx(-1.0).epsilon(0.1));
+  }
+}
+
+TEST_CASE("ragged boundary: trimming ears peels a strip one triangle wide, keeps what is asked, leaves a disk") {
+  const TriMesh mesh = to_tri_mesh(grid_with_peninsula(12, 1, 14));
+  // Two of the square's corners are ears too (their square's diagonal misses them).
+  CHECK(trim_boundary_ears(mesh).faces_removed == 30);
+  const std::vector<int> corners{0, 12, 13 * 13 - 1, 12 * 13};
+  const EarTrim trim = trim_boundary_ears(mesh, corners);
+  CHECK(trim.faces_removed == 28);
+  CHECK(trim.mesh.num_faces() == 288);
+  CHECK(trim.mesh.num_vertices() == 13 * 13);
+  CHECK(trim.area_fraction == doctest::Approx(28.0 / (288 + 28)).epsilon(0.05));
+  CHECK(boundary_loop(trim.mesh).size() == 4 * 12);
+  for (int v = 0; v < trim.mesh.num_vertices(); ++v) CHECK(trim.mesh.positions[v] == mesh.positions[trim.old_vertex[v]]);
+  // Keeping the tip's corner keeps the strip: its other tip vertex then has two triangles.
+  const int tip = mesh.num_vertices() - 2;  // the tip's left vertex, the ear (its right has two)
+  std::vector<int> keep = corners;
+  keep.push_back(tip);
+  CHECK(trim_boundary_ears(mesh, keep).faces_removed == 0);
+  // A mesh without ears is returned as it is.
+  const EarTrim none = trim_boundary_ears(trim.mesh, corners);
+  CHECK(none.faces_removed == 0);
+  CHECK(none.mesh.faces == trim.mesh.faces);
 }
