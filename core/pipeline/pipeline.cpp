@@ -136,11 +136,12 @@ RectangleMap map_mesh_to_rectangle(const PolygonSoup& soup, const TriMesh& mesh,
   return map;
 }
 
-// Two vertices of the map closer than the OT can separate in the rectangle scaled by
-// domain_scale, said in the surface's terms; empty when there are none.
-std::string squeeze_description(const RectangleMap& map, const std::vector<int>& input_vertex, double domain_scale) {
+// Two vertices of the map closer than `margin` x the distance the OT can separate in the
+// rectangle scaled by domain_scale, said in the surface's terms; empty when there are none.
+std::string squeeze_description(const RectangleMap& map, const std::vector<int>& input_vertex, double domain_scale,
+                                double margin = 1) {
   const Box2 rectangle{Eigen::Vector2d::Zero(), Eigen::Vector2d(map.width, map.height)};
-  const auto pair = find_coincident_points(map.uv, coincidence_distance(rectangle.scaled(domain_scale)));
+  const auto pair = find_coincident_points(map.uv, margin * coincidence_distance(rectangle.scaled(domain_scale)));
   if (!pair) return {};
   const Eigen::Vector3d& p = map.mesh.positions[pair->a];
   char text[400];
@@ -177,6 +178,12 @@ void use_arc_length_floater(RectangleMap& map) {
 // trimmed and the mesh mapped again; if that still squeezes, the arc-length Floater map takes
 // over. Both said in the report's fallback reason (with the count and area trimmed) and path.
 // The spec's corners are never trimmed.
+//
+// The trimmed mesh's map must keep its vertices this many times further apart than the OT's
+// coincidence distance: on the ragged crop of chinese_lion_17k it squeezed less than that but
+// enough to stall the OT (max cell-area error 143 after 200 Newton iterations).
+constexpr double kTrimmedSqueezeMargin = 1e4;
+
 // When the map itself fails (its fallbacks lay squeezed triangles flat), `failure` says why and
 // the trimmed mesh is mapped the same way; `out.map` is then not yet set.
 void unsqueeze_rectangle_map(const PolygonSoup& soup, const TriMesh& mesh, const PipelineSpec& spec,
@@ -209,7 +216,7 @@ void unsqueeze_rectangle_map(const PolygonSoup& soup, const TriMesh& mesh, const
     out.map.report.fallback_reason = before;
     append_reason(out.map.report, squeezed + ", " + text);
     if (!again.empty()) append_reason(out.map.report, again);
-    squeezed = squeeze_description(out.map, out.input_vertex, spec.domain_scale);
+    squeezed = squeeze_description(out.map, out.input_vertex, spec.domain_scale, kTrimmedSqueezeMargin);
     if (squeezed.empty()) return;
   } else if (failure) {
     throw *failure;
