@@ -185,12 +185,15 @@ void use_arc_length_floater(RectangleMap& map) {
 constexpr double kTrimmedSqueezeMargin = 1e4;
 
 // When the map itself fails (its fallbacks lay squeezed triangles flat), `failure` says why and
-// the trimmed mesh is mapped the same way; `out.map` is then not yet set.
+// the trimmed mesh is mapped the same way; `out.map` is then not yet set. When the OT's moved
+// conformal map could not be untangled, `tangled` says so, and the (trimmed) mesh gets the
+// arc-length Floater map whether or not its conformal map squeezes.
 void unsqueeze_rectangle_map(const PolygonSoup& soup, const TriMesh& mesh, const PipelineSpec& spec,
                              const ProgressSink& progress, std::stop_token stop, RectanglePrepared& out,
-                             const SolverError* failure = nullptr) {
-  std::string squeezed = failure ? std::string("the rectangle map failed (") + failure->what() + ")"
-                                 : squeeze_description(out.map, out.input_vertex, spec.domain_scale);
+                             const SolverError* failure = nullptr, const std::string* tangled = nullptr) {
+  std::string squeezed = failure   ? std::string("the rectangle map failed (") + failure->what() + ")"
+                         : tangled ? *tangled
+                                   : squeeze_description(out.map, out.input_vertex, spec.domain_scale);
   if (squeezed.empty()) return;
   std::vector<int> keep;
   if (spec.corners)
@@ -216,8 +219,10 @@ void unsqueeze_rectangle_map(const PolygonSoup& soup, const TriMesh& mesh, const
     out.map.report.fallback_reason = before;
     append_reason(out.map.report, squeezed + ", " + text);
     if (!again.empty()) append_reason(out.map.report, again);
-    squeezed = squeeze_description(out.map, out.input_vertex, spec.domain_scale, kTrimmedSqueezeMargin);
-    if (squeezed.empty()) return;
+    if (!tangled) {
+      squeezed = squeeze_description(out.map, out.input_vertex, spec.domain_scale, kTrimmedSqueezeMargin);
+      if (squeezed.empty()) return;
+    }
   } else if (failure) {
     throw *failure;
   }
@@ -226,15 +231,17 @@ void unsqueeze_rectangle_map(const PolygonSoup& soup, const TriMesh& mesh, const
   use_arc_length_floater(out.map);
 }
 
+// `tangled`: see unsqueeze_rectangle_map.
 RectanglePrepared prepare_rectangle_problem(const PolygonSoup& soup, const TriMesh& mesh,
                                             const std::vector<int>& input_vertex, const PipelineSpec& spec,
-                                            const ProgressSink& progress, std::stop_token stop) {
+                                            const ProgressSink& progress, std::stop_token stop,
+                                            const std::string* tangled = nullptr) {
   RectanglePrepared out;
   Timer conformal_timer;
   out.input_vertex = input_vertex;
   try {
     out.map = map_mesh_to_rectangle(soup, mesh, input_vertex, spec, progress, stop);
-    unsqueeze_rectangle_map(soup, mesh, spec, progress, stop, out);
+    unsqueeze_rectangle_map(soup, mesh, spec, progress, stop, out, nullptr, tangled);
   } catch (const SolverError& failure) {
     if (failure.stage() != std::string("conformal") || out.input_vertex.size() != input_vertex.size()) throw;
     unsqueeze_rectangle_map(soup, mesh, spec, progress, stop, out, &failure);
@@ -506,13 +513,11 @@ void run_ogrid_layout(const PolygonSoup& soup, const TriMesh& mesh, const std::v
   result.disk_radius = radius;
 }
 
-// The rectangle layout: conformal map onto a rectangle with four boundary corners, OT from the
-// rectangle scaled by domain_scale, the regular nx x ny grid pulled back.
-void run_rectangle_layout(const PolygonSoup& soup, const TriMesh& mesh, const std::vector<int>& input_vertex,
-                          const PipelineSpec& spec, const ProgressSink& progress, std::stop_token stop,
-                          const SnapshotRequest& snapshots, PipelineResult& result) {
+// The rectangle layout's stages through one prepared map: OT from the rectangle scaled by
+// domain_scale, the regular nx x ny grid pulled back.
+void run_rectangle_stages(RectanglePrepared& prepared, const PipelineSpec& spec, const ProgressSink& progress,
+                          std::stop_token stop, const SnapshotRequest& snapshots, PipelineResult& result) {
   PipelineReport& report = result.report;
-  RectanglePrepared prepared = prepare_rectangle_problem(soup, mesh, input_vertex, spec, progress, stop);
   report.seconds = prepared.seconds;
   const RectangleMap& map = prepared.map;
   const Box2 domain = prepared.problem.domain.bounds();
@@ -527,8 +532,8 @@ void run_rectangle_layout(const PolygonSoup& soup, const TriMesh& mesh, const st
   LayoutStages stages;
   stages.mesh = &map.mesh;
   stages.input_vertex = &prepared.input_vertex;
-  stages.problem = std::move(prepared.problem);
-  stages.rho = std::move(prepared.rho);
+  stages.problem = prepared.problem;
+  stages.rho = prepared.rho;
   stages.on_boundary = boundary_flags(map);
   stages.snap_boundary = [&](std::vector<Eigen::Vector2d>& uv) { snap_to_domain_boundary(uv, domain, map.sides); };
   // A side vertex's neighbours lie on its side (a corner ends two sides), so the chord is the side.
@@ -541,6 +546,27 @@ void run_rectangle_layout(const PolygonSoup& soup, const TriMesh& mesh, const st
   };
   stages.smoothing_constraints = [&](const QuadMesh& quads) { return rectangle_constraints(quads, domain); };
   transport_and_pull_back(stages, spec, progress, stop, snapshots, result);
+}
+
+// The rectangle layout: conformal map onto a rectangle with four boundary corners, then its stages.
+// Where the OT moves a conformal map of a ragged boundary into a tangle untangling cannot undo
+// (ragged crop of alex_face_21k with the bump: 3 triangles), the stages run once more on the
+// arc-length Floater map of the mesh trimmed of its one-triangle strips, and the report says why.
+void run_rectangle_layout(const PolygonSoup& soup, const TriMesh& mesh, const std::vector<int>& input_vertex,
+                          const PipelineSpec& spec, const ProgressSink& progress, std::stop_token stop,
+                          const SnapshotRequest& snapshots, PipelineResult& result) {
+  const PipelineResult start = result;
+  RectanglePrepared prepared = prepare_rectangle_problem(soup, mesh, input_vertex, spec, progress, stop);
+  try {
+    run_rectangle_stages(prepared, spec, progress, stop, snapshots, result);
+  } catch (const SolverError& e) {
+    if (e.stage() != std::string("quads") || prepared.map.report.path == "floater-arclength") throw;
+    const std::string tangled = std::string("on the ") + prepared.map.report.path + " map " + e.what();
+    RectanglePrepared fallback = prepare_rectangle_problem(soup, mesh, input_vertex, spec, progress, stop, &tangled);
+    fallback.seconds.conformal += prepared.seconds.conformal;
+    result = start;
+    run_rectangle_stages(fallback, spec, progress, stop, snapshots, result);
+  }
 }
 
 // Layout "auto" may switch to the other layout when its choice fails, unless the spec pins the
