@@ -54,6 +54,7 @@ constexpr int kFoldStepsPerNode = 5;
 // Fold repair's neighbourhoods grow to this many quad rings whatever max_ring is: folds are few,
 // so wide neighbourhoods are cheap there.
 constexpr int kFoldMaxRing = 4;
+constexpr int kFoldWideRing = 8;  // for the quads still folded after kFoldMaxRing
 constexpr int kFoldRounds = 40;
 // Gate-score gain per round below which a quad stops drawing its nodes into the rounds.
 constexpr double kMinQuadProgress = 0.03;
@@ -716,25 +717,38 @@ NodeConstraints disk_constraints(const QuadMesh& quads, const Eigen::Vector2d& c
   return c;
 }
 
-// After the rounds: the quads still folded or nearly so get their own rounds, growing the
-// neighbourhood while the folds' total deficit stalls.
-void repair_folds(Smoother& smoother, const QuadSmoothingOptions& options, const Timer& timer) {
+// Rounds of fold repair on the nodes near quads whose fold scaled Jacobian is below `threshold`,
+// from `ring` quad rings, growing the neighbourhood to `max_ring` while the folds' total deficit
+// stalls. Returns the fold scaled Jacobians after.
+std::vector<double> fold_rounds(Smoother& smoother, const QuadSmoothingOptions& options, const Timer& timer,
+                                double threshold, int ring, int max_ring) {
   std::vector<double> fold_sj = smoother.all_fold_sj();
   double deficit = Smoother::fold_deficit(fold_sj);
-  int ring = 1;
   for (int round = 0; round < kFoldRounds && deficit > 0; ++round) {
     if (timer.seconds() > options.time_limit_seconds) break;
-    for (int node : smoother.active_nodes(fold_sj, ring, kFoldMargin))
+    for (int node : smoother.active_nodes(fold_sj, ring, threshold))
       for (int step = 0; step < kFoldStepsPerNode && smoother.untangle_step(node); ++step) {
       }
     fold_sj = smoother.all_fold_sj();
     const double now = Smoother::fold_deficit(fold_sj);
     if (now > deficit * 0.99) {
-      if (ring >= kFoldMaxRing) break;
+      if (ring >= max_ring) break;
       ++ring;
     }
     deficit = now;
   }
+  return fold_sj;
+}
+
+// After the rounds: the quads still folded or nearly so get their own rounds; the quads still
+// folded after those (a quad across a thin ridge, whose corners' normals are 130-179 degrees
+// apart) get wider neighbourhoods, which only they pay for. Rectangle, 9:1 bump, 4000 quads
+// (bench_pipeline): human_brain_48k 2 folded quads -> 0, aphrodite_56k 1 -> 1 (bench_smoothing,
+// without the pipeline's equidistribution: 5 -> 3).
+void repair_folds(Smoother& smoother, const QuadSmoothingOptions& options, const Timer& timer) {
+  const std::vector<double> fold_sj = fold_rounds(smoother, options, timer, kFoldMargin, 1, kFoldMaxRing);
+  if (std::none_of(fold_sj.begin(), fold_sj.end(), [](double sj) { return sj <= 0; })) return;
+  fold_rounds(smoother, options, timer, std::numeric_limits<double>::min(), kFoldMaxRing + 1, kFoldWideRing);
 }
 
 QuadSmoothingReport smooth_quads(QuadMesh& quads, const ParamLocator& locator,
