@@ -150,3 +150,19 @@ TEST_CASE("pipeline: layout auto keeps the layout with fewer folded quads (cowhe
   if (folded[1] > 0) CHECK(r.report.layout_reason.find("the ogrid layout left") != std::string::npos);
   testing::check_result(r, spec, false);
 }
+
+TEST_CASE("pipeline: human_brain_48k rectangle, 9:1 bump, 4000 quads: no folded quad on its thin ridges") {
+  const auto data = testing::shared_data_or_skip("pipeline human_brain ridges");
+  if (!data) return;
+  const PolygonSoup soup = read_polygon_soup(*data + "/meshes/human_brain_48k.obj");
+  PipelineSpec spec = testing::bump_spec(soup, 8.0, 4000);
+  spec.layout = Layout::rectangle;
+  const PipelineResult r = run_pipeline(soup, spec);
+  testing::check_result(r, spec, false);
+  MESSAGE("folded quads " << r.report.quality.non_positive_jacobian << ", min scaled Jacobian "
+                          << r.report.quality.scaled_jacobian.min);
+  // Two quads across ridges stayed folded before fold repair's wide neighbourhoods.
+  CHECK(r.report.quality.non_positive_jacobian == 0);
+  CHECK(r.report.density_fidelity.slope == doctest::Approx(-1.0).epsilon(0.1));
+  CHECK(r.report.density_fidelity.r_squared >= 0.9);
+}
