@@ -740,15 +740,28 @@ std::vector<double> fold_rounds(Smoother& smoother, const QuadSmoothingOptions& 
   return fold_sj;
 }
 
-// After the rounds: the quads still folded or nearly so get their own rounds; the quads still
-// folded after those (a quad across a thin ridge, whose corners' normals are 130-179 degrees
-// apart) get wider neighbourhoods, which only they pay for. Rectangle, 9:1 bump, 4000 quads
-// (bench_pipeline): human_brain_48k 2 folded quads -> 0, aphrodite_56k 1 -> 1 (bench_smoothing,
-// without the pipeline's equidistribution: 5 -> 3).
+// After the rounds: the quads still folded or nearly so get their own rounds.
 void repair_folds(Smoother& smoother, const QuadSmoothingOptions& options, const Timer& timer) {
-  const std::vector<double> fold_sj = fold_rounds(smoother, options, timer, kFoldMargin, 1, kFoldMaxRing);
-  if (std::none_of(fold_sj.begin(), fold_sj.end(), [](double sj) { return sj <= 0; })) return;
+  fold_rounds(smoother, options, timer, kFoldMargin, 1, kFoldMaxRing);
+}
+
+// The quads still folded after repair_folds (a quad across a thin ridge, whose corners' normals
+// are 130-179 degrees apart) get rounds with wider neighbourhoods, kept only when they leave
+// fewer folded quads: moves that unfold nothing only cost other quads their gates (aphrodite_56k
+// O-grid, uniform: 750 -> 766 quads outside the gates for the same one fold). Rectangle, 9:1
+// bump, 4000 quads (bench_pipeline): human_brain_48k 2 folded quads -> 0, aphrodite_56k 1 -> 1.
+void repair_remaining_folds(QuadMesh& quads, Smoother& smoother, const QuadSmoothingOptions& options,
+                            const Timer& timer) {
+  const long folded = summarize_gates(quads).non_positive_jacobian;
+  if (folded == 0) return;
+  const std::vector<Eigen::Vector3d> nodes = quads.nodes;
+  const std::vector<Eigen::Vector2d> params = quads.params;
+  const std::vector<int> node_triangle = quads.node_triangle;
   fold_rounds(smoother, options, timer, std::numeric_limits<double>::min(), kFoldMaxRing + 1, kFoldWideRing);
+  if (summarize_gates(quads).non_positive_jacobian < folded) return;
+  quads.nodes = nodes;
+  quads.params = params;
+  quads.node_triangle = node_triangle;
 }
 
 QuadSmoothingReport smooth_quads(QuadMesh& quads, const ParamLocator& locator,
@@ -787,6 +800,7 @@ QuadSmoothingReport smooth_quads(QuadMesh& quads, const ParamLocator& locator,
   }
 
   repair_folds(smoother, options, timer);
+  repair_remaining_folds(quads, smoother, options, timer);
   report.after = summarize_gates(quads);
   smoother.movement(report.nodes_moved, report.max_param_shift);
   report.max_area_change = smoother.max_area_change();
