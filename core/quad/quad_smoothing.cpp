@@ -54,6 +54,7 @@ constexpr int kFoldStepsPerNode = 5;
 // Fold repair's neighbourhoods grow to this many quad rings whatever max_ring is: folds are few,
 // so wide neighbourhoods are cheap there.
 constexpr int kFoldMaxRing = 4;
+constexpr int kFoldWideRing = 8;  // for the quads still folded after kFoldMaxRing
 constexpr int kFoldRounds = 40;
 // Gate-score gain per round below which a quad stops drawing its nodes into the rounds.
 constexpr double kMinQuadProgress = 0.03;
@@ -716,25 +717,51 @@ NodeConstraints disk_constraints(const QuadMesh& quads, const Eigen::Vector2d& c
   return c;
 }
 
-// After the rounds: the quads still folded or nearly so get their own rounds, growing the
-// neighbourhood while the folds' total deficit stalls.
-void repair_folds(Smoother& smoother, const QuadSmoothingOptions& options, const Timer& timer) {
+// Rounds of fold repair on the nodes near quads whose fold scaled Jacobian is below `threshold`,
+// from `ring` quad rings, growing the neighbourhood to `max_ring` while the folds' total deficit
+// stalls. Returns the fold scaled Jacobians after.
+std::vector<double> fold_rounds(Smoother& smoother, const QuadSmoothingOptions& options, const Timer& timer,
+                                double threshold, int ring, int max_ring) {
   std::vector<double> fold_sj = smoother.all_fold_sj();
   double deficit = Smoother::fold_deficit(fold_sj);
-  int ring = 1;
   for (int round = 0; round < kFoldRounds && deficit > 0; ++round) {
     if (timer.seconds() > options.time_limit_seconds) break;
-    for (int node : smoother.active_nodes(fold_sj, ring, kFoldMargin))
+    for (int node : smoother.active_nodes(fold_sj, ring, threshold))
       for (int step = 0; step < kFoldStepsPerNode && smoother.untangle_step(node); ++step) {
       }
     fold_sj = smoother.all_fold_sj();
     const double now = Smoother::fold_deficit(fold_sj);
     if (now > deficit * 0.99) {
-      if (ring >= kFoldMaxRing) break;
+      if (ring >= max_ring) break;
       ++ring;
     }
     deficit = now;
   }
+  return fold_sj;
+}
+
+// After the rounds: the quads still folded or nearly so get their own rounds.
+void repair_folds(Smoother& smoother, const QuadSmoothingOptions& options, const Timer& timer) {
+  fold_rounds(smoother, options, timer, kFoldMargin, 1, kFoldMaxRing);
+}
+
+// The quads still folded after repair_folds (a quad across a thin ridge, whose corners' normals
+// are 130-179 degrees apart) get rounds with wider neighbourhoods, kept only when they leave
+// fewer folded quads: moves that unfold nothing only cost other quads their gates (aphrodite_56k
+// O-grid, uniform: 750 -> 766 quads outside the gates for the same one fold). Rectangle, 9:1
+// bump, 4000 quads (bench_pipeline): human_brain_48k 2 folded quads -> 0, aphrodite_56k 1 -> 1.
+void repair_remaining_folds(QuadMesh& quads, Smoother& smoother, const QuadSmoothingOptions& options,
+                            const Timer& timer) {
+  const long folded = summarize_gates(quads).non_positive_jacobian;
+  if (folded == 0) return;
+  const std::vector<Eigen::Vector3d> nodes = quads.nodes;
+  const std::vector<Eigen::Vector2d> params = quads.params;
+  const std::vector<int> node_triangle = quads.node_triangle;
+  fold_rounds(smoother, options, timer, std::numeric_limits<double>::min(), kFoldMaxRing + 1, kFoldWideRing);
+  if (summarize_gates(quads).non_positive_jacobian < folded) return;
+  quads.nodes = nodes;
+  quads.params = params;
+  quads.node_triangle = node_triangle;
 }
 
 QuadSmoothingReport smooth_quads(QuadMesh& quads, const ParamLocator& locator,
@@ -773,6 +800,7 @@ QuadSmoothingReport smooth_quads(QuadMesh& quads, const ParamLocator& locator,
   }
 
   repair_folds(smoother, options, timer);
+  repair_remaining_folds(quads, smoother, options, timer);
   report.after = summarize_gates(quads);
   smoother.movement(report.nodes_moved, report.max_param_shift);
   report.max_area_change = smoother.max_area_change();
