@@ -4,13 +4,9 @@
 #include <numbers>
 
 #include "core/common/errors.h"
-#include "core/mesh/mesh_io.h"
 #include "core/mesh/parameterization_check.h"
 #include "core/pipeline/boundary_conform.h"
-#include "core/pipeline/pipeline.h"
-#include "tests/pipeline/pipeline_checks.h"
 #include "tests/support/procedural_meshes.h"
-#include "tests/support/test_data.h"
 
 using namespace otquad;
 
@@ -218,20 +214,4 @@ TEST_CASE("repair_stretch: sizes that do not match the mesh are an InputError") 
   StretchRepairOptions bad;
   bad.max_distortion = 0.5;
   CHECK_THROWS_AS(repair_stretch(mesh, boundary, std::vector<double>(mesh.num_vertices(), 1.0), uv, bad), InputError);
-}
-
-// camelhead_11k's rectangle left 3 folded quads at 4000 quads (uniform rho) before the stretch
-// repair: its uv triangles there were stretched up to 1e4:1 against the surface. (With the 9:1
-// bump the count moves between 0 and 1 with the repair's tuning, so only the uniform run is held
-// to zero.)
-TEST_CASE("repair_stretch in the pipeline: camelhead_11k's rectangle has no folded quad at 4000 quads") {
-  const auto data = testing::shared_data_or_skip("repair_stretch camelhead");
-  if (!data) return;
-  const PolygonSoup soup = read_polygon_soup(*data + "/meshes/camelhead_11k.obj");
-  PipelineSpec spec = testing::bump_spec(soup, 0.0, 4000);
-  spec.layout = Layout::rectangle;
-  spec.solver.tolerance = 1e-3;  // bench_pipeline's, where the folds were counted
-  const PipelineResult r = run_pipeline(soup, spec);
-  CHECK(r.report.quality.non_positive_jacobian == 0);
-  CHECK(r.report.quality.scaled_jacobian.min > 0);
 }

@@ -166,3 +166,19 @@ TEST_CASE("pipeline: human_brain_48k rectangle, 9:1 bump, 4000 quads: no folded 
   CHECK(r.report.density_fidelity.slope == doctest::Approx(-1.0).epsilon(0.1));
   CHECK(r.report.density_fidelity.r_squared >= 0.9);
 }
+
+// camelhead_11k's rectangle left 3 folded quads at 4000 quads (uniform rho) before the stretch
+// repair: its uv triangles there were stretched up to 1e4:1 against the surface. (With the 9:1
+// bump the count moves between 0 and 1 with the repair's tuning, so only the uniform run is held
+// to zero.)
+TEST_CASE("repair_stretch in the pipeline: camelhead_11k's rectangle has no folded quad at 4000 quads") {
+  const auto data = testing::shared_data_or_skip("repair_stretch camelhead");
+  if (!data) return;
+  const PolygonSoup soup = read_polygon_soup(*data + "/meshes/camelhead_11k.obj");
+  PipelineSpec spec = testing::bump_spec(soup, 0.0, 4000);
+  spec.layout = Layout::rectangle;
+  spec.solver.tolerance = 1e-3;  // bench_pipeline's, where the folds were counted
+  const PipelineResult r = run_pipeline(soup, spec);
+  CHECK(r.report.quality.non_positive_jacobian == 0);
+  CHECK(r.report.quality.scaled_jacobian.min > 0);
+}
