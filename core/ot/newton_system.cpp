@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 
 #include <sys/mman.h>
 
@@ -110,6 +111,120 @@ class HugePageBuffer {
   std::size_t bytes_ = 0;
 };
 
+// One supernode of a CHOLMOD supernodal factor, its values rounded to float.
+struct FloatSupernode {
+  int first_column, columns, rows;
+  const int* row;  // rows[0..columns) are the supernode's own columns
+  const float* x;  // rows x columns, column-major
+};
+
+// sum_{i in [begin, end)} col[i] t[i], in four interleaved sums: one running sum is a chain of
+// dependent additions (4 cycles each) that the compiler may not reorder: the backward sweep was
+// latency-bound at 2.5x the forward sweep's time.
+inline double dot_below(const float* col, const double* t, int begin, int end) {
+  double s0 = 0, s1 = 0, s2 = 0, s3 = 0;
+  int i = begin;
+  for (; i + 4 <= end; i += 4) {
+    s0 += static_cast<double>(col[i]) * t[i];
+    s1 += static_cast<double>(col[i + 1]) * t[i + 1];
+    s2 += static_cast<double>(col[i + 2]) * t[i + 2];
+    s3 += static_cast<double>(col[i + 3]) * t[i + 3];
+  }
+  for (; i < end; ++i) s0 += static_cast<double>(col[i]) * t[i];
+  return (s0 + s1) + (s2 + s3);
+}
+
+// The sweeps are compiled for AVX2 too (selected at load time): the float -> double conversions
+// and products run 4 wide instead of SSE2's 2. FP contraction is off (ISO C++ mode), so both
+// versions round alike.
+// L~ y = work in place: per supernode, the dense triangular solve on its diagonal block and the
+// update of the rows below, gathered in `t` and scattered once.
+__attribute__((target_clones("avx2", "default")))
+void forward_sweep(const FloatSupernode* nodes, int count, double* work, double* t) {
+  for (int s = 0; s < count; ++s) {
+    const FloatSupernode& sn = nodes[s];
+    for (int i = 0; i < sn.columns; ++i) t[i] = work[sn.first_column + i];
+    for (int i = sn.columns; i < sn.rows; ++i) t[i] = 0.0;
+    for (int j = 0; j < sn.columns; ++j) {
+      const float* col = sn.x + static_cast<std::size_t>(j) * sn.rows;
+      const double yj = t[j] / col[j];
+      t[j] = yj;
+      for (int i = j + 1; i < sn.rows; ++i) t[i] -= static_cast<double>(col[i]) * yj;
+    }
+    for (int i = 0; i < sn.columns; ++i) work[sn.first_column + i] = t[i];
+    for (int i = sn.columns; i < sn.rows; ++i) work[sn.row[i]] += t[i];
+  }
+}
+
+// L~^T x = work in place, supernodes in reverse.
+__attribute__((target_clones("avx2", "default")))
+void backward_sweep(const FloatSupernode* nodes, int count, double* work, double* t) {
+  for (int s = count - 1; s >= 0; --s) {
+    const FloatSupernode& sn = nodes[s];
+    for (int i = sn.columns; i < sn.rows; ++i) t[i] = work[sn.row[i]];
+    for (int j = sn.columns - 1; j >= 0; --j) {
+      const float* col = sn.x + static_cast<std::size_t>(j) * sn.rows;
+      t[j] = (work[sn.first_column + j] - dot_below(col, t, j + 1, sn.rows)) / col[j];
+    }
+    for (int i = 0; i < sn.columns; ++i) work[sn.first_column + i] = t[i];
+  }
+}
+
+// The frozen factor as PCG's preconditioner: CHOLMOD's supernodal L with its values rounded to
+// float in place, applied by our own supernodal triangular solves (in double). A PCG iteration
+// is two sweeps over L, bound by memory bandwidth, and the relaxed supernodes hold many explicit
+// zeros (13M values at 103k points): float halves the bytes read. The preconditioner is
+// M = L~ L~^T for the rounded L~, a fixed SPD operator, so PCG's theory holds; only the Newton
+// step right after a factorisation needs L itself (CHOLMOD's solve, in double, before the
+// rounding). The sweeps also skip the two BLAS calls per supernode that CHOLMOD's solve makes.
+// Measured (one solve pair, wall, load ~5): Alex 3.1-3.5 ms -> 1.7-1.8 ms, face103k 17-26 ms ->
+// 12-18 ms. A float copy beside the doubles cost 13k page faults (0.17-0.35 s) at 103k points.
+class FloatSupernodalFactor {
+ public:
+  // Rounds the values of `factor` (numeric, supernodal LL^T) to float, packed into the front of
+  // its own value array: `factor` then no longer holds a usable double factor. Its integer
+  // arrays are read in place: `factor` must outlive every apply until the next assign.
+  void assign(cholmod_factor& factor) {
+    // Each float is written below the double it comes from, so a forward pass never overwrites a
+    // double not yet read; memcpy keeps the compiler from reordering the overlapping accesses.
+    unsigned char* bytes = static_cast<unsigned char*>(factor.x);
+    for (std::size_t k = 0; k < factor.xsize; ++k) {
+      double value;
+      std::memcpy(&value, bytes + k * sizeof(double), sizeof value);
+      const float rounded = static_cast<float>(value);
+      std::memcpy(bytes + k * sizeof(float), &rounded, sizeof rounded);
+    }
+    const float* v = static_cast<const float*>(factor.x);
+    perm_ = static_cast<const int*>(factor.Perm);
+    const int* super = static_cast<const int*>(factor.super);
+    const int* pi = static_cast<const int*>(factor.pi);
+    const int* px = static_cast<const int*>(factor.px);
+    const int* rows = static_cast<const int*>(factor.s);
+    nodes_.resize(factor.nsuper);
+    int widest = 1;
+    for (std::size_t s = 0; s < factor.nsuper; ++s) {
+      nodes_[s] = {super[s], super[s + 1] - super[s], pi[s + 1] - pi[s], rows + pi[s], v + px[s]};
+      widest = std::max(widest, nodes_[s].rows);
+    }
+    work_.resize(factor.n);
+    local_.resize(widest);
+  }
+  // out = P^T L~^-T L~^-1 P r (first n entries).
+  void apply(const double* r, double* out) {
+    const int n = static_cast<int>(work_.size());
+    for (int k = 0; k < n; ++k) work_[k] = r[perm_[k]];
+    const int count = static_cast<int>(nodes_.size());
+    forward_sweep(nodes_.data(), count, work_.data(), local_.data());
+    backward_sweep(nodes_.data(), count, work_.data(), local_.data());
+    for (int k = 0; k < n; ++k) out[perm_[k]] = work_[k];
+  }
+
+ private:
+  std::vector<FloatSupernode> nodes_;
+  const int* perm_ = nullptr;
+  std::vector<double> work_, local_;
+};
+
 }  // namespace
 
 struct NewtonSystem::Impl {
@@ -151,8 +266,11 @@ struct NewtonSystem::Impl {
   void merge_with_analysed(int m);
   void analyze(bool keep_order);
   bool factorize_current(const PowerEvaluation& evaluation);
-  // z = L^-T L^-1 r (first m entries; z[n-1] = 0).
+  // z = L^-T L^-1 r (first m entries; z[n-1] = 0), by CHOLMOD: only between the factorisation
+  // and the preconditioner's rounding of the factor.
   void apply_factor(const std::vector<double>& r, std::vector<double>& z);
+  // The same with the float copy of L (PCG's preconditioner).
+  void apply_preconditioner(const std::vector<double>& r, std::vector<double>& z);
   // PCG from d = 0; true when the residual target was met within `max_iterations`.
   bool pcg(const PowerEvaluation& evaluation, const std::vector<double>& rhs, const std::vector<double>& nu,
            Accuracy accuracy, int max_iterations, std::vector<double>& d, std::stop_token stop);
@@ -162,6 +280,7 @@ struct NewtonSystem::Impl {
   cholmod_factor* factor = nullptr;
   // The numeric values of `factor` (see lend_values_buffer); CHOLMOD never frees it.
   HugePageBuffer factor_values;
+  FloatSupernodalFactor preconditioner;  // of `factor` while factor_valid
   bool factor_valid = false;   // holds a numeric factorisation of some earlier Jacobian
   bool factor_stale = false;   // PCG with it needed many iterations: refactorise next time
   bool last_was_pcg = false;
@@ -339,6 +458,12 @@ void NewtonSystem::Impl::apply_factor(const std::vector<double>& rhs, std::vecto
   out[m] = 0;
 }
 
+void NewtonSystem::Impl::apply_preconditioner(const std::vector<double>& rhs, std::vector<double>& out) {
+  out.resize(m + 1);
+  preconditioner.apply(rhs.data(), out.data());
+  out[m] = 0;
+}
+
 // Preconditioned conjugate gradients on the Laplacian restricted to the first m unknowns (SPD:
 // the graph is connected), preconditioned by the frozen factor of an earlier Jacobian.
 bool NewtonSystem::Impl::pcg(const PowerEvaluation& evaluation, const std::vector<double>& rhs,
@@ -350,7 +475,7 @@ bool NewtonSystem::Impl::pcg(const PowerEvaluation& evaluation, const std::vecto
   r[n - 1] = 0;
   const double l2_target = accuracy.l2_relative * std::sqrt(dot(r, r));
   const double max_target = accuracy.max_relative > 0 ? accuracy.max_relative : HUGE_VAL;
-  apply_factor(r, z);
+  apply_preconditioner(r, z);
   p = z;
   double rz = dot(r, z);
   for (int k = 1; k <= max_iterations; ++k) {
@@ -370,7 +495,7 @@ bool NewtonSystem::Impl::pcg(const PowerEvaluation& evaluation, const std::vecto
       factor_stale = k > max_iterations / 2;
       return true;
     }
-    apply_factor(r, z);
+    apply_preconditioner(r, z);
     const double rz_next = dot(r, z);
     const double beta = rz_next / rz;
     rz = rz_next;
@@ -410,6 +535,7 @@ bool NewtonSystem::solve(const PowerEvaluation& evaluation, const std::vector<do
   if (!s.factorize_current(evaluation)) return false;
   Timer timer;
   s.apply_factor(rhs, d);
+  if (s.frozen_factor) s.preconditioner.assign(*s.factor);  // the last use of the double factor
   s.stats.solve_seconds += timer.seconds();
   return std::all_of(d.begin(), d.end(), [](double v) { return std::isfinite(v); });
 }

@@ -2,9 +2,10 @@
 // Private to core/ot: the linear system of one Newton step of the OT solve, J d = nu - area with
 // the last weight fixed (the energy is invariant under adding a constant to all weights), J the
 // area Jacobian (a weighted graph Laplacian). Solved by CHOLMOD's supernodal Cholesky, or, when
-// an earlier factor exists, by conjugate gradients preconditioned with that (frozen) factor: near
-// the solution the Jacobian changes little between iterations and a few triangular solves cost
-// far less than a new factorisation.
+// an earlier factor exists, by conjugate gradients preconditioned with that (frozen) factor, its
+// values rounded to float once its own Newton step is solved: near the solution the Jacobian
+// changes little between iterations and a few triangular solves cost far less than a new
+// factorisation.
 #include <memory>
 #include <stop_token>
 #include <vector>

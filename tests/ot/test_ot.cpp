@@ -473,6 +473,35 @@ TEST_CASE("newton system: PCG with a frozen factor meets the requested accuracy,
   CHECK(direct.stats().pcg_solves == 0);
 }
 
+TEST_CASE("newton system: the float-rounded factor preconditions its own Jacobian to float accuracy") {
+  // PCG's preconditioner is the factor with its values rounded to float and applied by our own
+  // supernodal sweeps: on the matrix it was factorised from, it is the inverse up to float
+  // rounding, so PCG meets a 1e-6 residual in one or two iterations; a wrong sweep (order,
+  // permutation, a supernode's rows) would need many or fail.
+  const auto points = random_points(5000, kDomain, 23);
+  const std::vector<double> nu(points.size(), kDomain.area() / static_cast<double>(points.size()));
+  detail::PowerDiagramEngine engine(points, kDomain);
+  detail::PowerEvaluation evaluation;
+  std::vector<double> w(points.size());
+  for (std::size_t i = 0; i < w.size(); ++i) w[i] = 0.01 * points[i].y() * points[i].y();
+  engine.evaluate(w, evaluation);
+  REQUIRE(evaluation.empty_cells == 0);
+  std::vector<double> rhs(points.size());
+  for (std::size_t i = 0; i < rhs.size(); ++i) rhs[i] = nu[i] - evaluation.areas[i];
+  detail::NewtonSystem system(/*frozen_factor=*/true);
+  std::vector<double> d;
+  REQUIRE(system.solve(evaluation, rhs, nu, {}, d));
+  CHECK(max_relative_residual(evaluation, d, rhs, nu) <= 1e-9);
+  detail::NewtonSystem::Accuracy accuracy;
+  accuracy.max_relative = 1e-6;
+  for (std::size_t i = 0; i < rhs.size(); ++i) rhs[i] = std::sin(0.1 * static_cast<double>(i)) * nu[i];
+  REQUIRE(system.solve(evaluation, rhs, nu, accuracy, d));
+  CHECK(system.last_was_pcg());
+  CHECK(system.stats().factorizations == 1);
+  CHECK(system.stats().pcg_iterations <= 2);
+  CHECK(max_relative_residual(evaluation, d, rhs, nu) <= 1e-6);
+}
+
 TEST_CASE("solve_semi_discrete_ot: the frozen-factor PCG path gives the direct path's solution") {
   OtProblem problem{kDomain, random_points(3000, kDomain, 22), {}};
   problem.masses = bump_masses(problem.points, kDomain, 300.0);
