@@ -263,8 +263,7 @@ struct NewtonSystem::Impl {
   void lend_values_buffer();
   void assemble_upper(const PowerEvaluation& evaluation);
   bool scatter_into_analysed(int m);
-  void merge_with_analysed(int m);
-  void analyze(bool keep_order);
+  void analyze();
   bool factorize_current(const PowerEvaluation& evaluation);
   // z = L^-T L^-1 r (first m entries; z[n-1] = 0), by CHOLMOD: only between the factorisation
   // and the preconditioner's rounding of the factor.
@@ -288,9 +287,7 @@ struct NewtonSystem::Impl {
   int m = 0;
   std::vector<int> outer, inner, analysed_outer, analysed_inner;
   std::vector<double> values, analysed_values;
-  std::size_t new_entries = 0;  // of the last merge: entries not in the analysed pattern
   bool analysed = false;
-  double amd_lnz = 0, amd_nnz = 1;
   std::vector<double> r, z, p, q, b;
   NewtonSolveStats stats;
 };
@@ -355,67 +352,21 @@ bool NewtonSystem::Impl::scatter_into_analysed(int size) {
   return true;
 }
 
-// outer/inner/values become the union of the new and the analysed pattern (old-only entries as
-// zeros), unless that is more than 25% larger than the new pattern: CHOLMOD's analysis is kept
-// while the graph's pattern stays inside the analysed one, so re-analyses become rare once the
-// diagram settles.
-void NewtonSystem::Impl::merge_with_analysed(int size) {
-  new_entries = 0;
-  std::vector<int> u_outer(size + 1, 0), u_inner;
-  std::vector<double> u_values;
-  u_inner.reserve(inner.size() + inner.size() / 4);
-  u_values.reserve(inner.size() + inner.size() / 4);
-  for (int col = 0; col < size; ++col) {
-    int a = analysed_outer[col], k = outer[col];
-    const int a_end = analysed_outer[col + 1], k_end = outer[col + 1];
-    while (a < a_end || k < k_end) {
-      if (k < k_end && (a == a_end || inner[k] <= analysed_inner[a])) {
-        if (a < a_end && analysed_inner[a] == inner[k])
-          ++a;
-        else
-          ++new_entries;
-        u_inner.push_back(inner[k]);
-        u_values.push_back(values[k++]);
-      } else {
-        u_inner.push_back(analysed_inner[a++]);
-        u_values.push_back(0.0);
-      }
-    }
-    u_outer[col + 1] = static_cast<int>(u_inner.size());
-  }
-  if (u_inner.size() * 4 > inner.size() * 5) return;
-  outer.swap(u_outer);
-  inner.swap(u_inner);
-  values.swap(u_values);
-}
-
-// A changed pattern is analysed with the fill-reducing order of the previous analysis when the
-// pattern changed little (the graph changes by a few flipped edges between Newton iterations, so
-// the old AMD order stays good and the analysis skips AMD, about half of its cost); a fresh AMD
-// runs when the predicted fill has grown by more than 20% over the last AMD analysis.
-void NewtonSystem::Impl::analyze(bool keep_order) {
-  std::vector<int> order;
-  if (keep_order && factor && static_cast<int>(factor->n) == m && amd_lnz > 0)
-    order.assign(static_cast<const int*>(factor->Perm), static_cast<const int*>(factor->Perm) + m);
+// A fresh AMD analysis of the current pattern whenever it is not inside the analysed one. Two
+// ways of keeping analyses were measured and dropped: the union of the old and new patterns (so
+// that later patterns would fall inside it) never served a later factorisation on the three
+// pipeline problems nor the random 20k/134k series, while it grew the analysed pattern by up to
+// 24% and the fill by up to 57% (random 134k with a 1e4 bump: nnz 536k -> 664k, lnz 3.8M ->
+// 6.0M) before a restart; and the previous AMD order for a pattern with under 2% new entries
+// (skipping AMD) gave 1.3-6x the fill in 14 of 15 tries (Alex: 1.6% new entries, lnz 0.64M ->
+// 2.08M), so AMD ran after it anyway: the new edges of flipped quads cross the old order's
+// separators. Measured (process CPU, load ~6): random 134k bump at 1e-3 14.8 -> 13.9 s (analysis
+// 7.8 -> 6.6 s wall), Alex and face103k within noise.
+void NewtonSystem::Impl::analyze() {
   free_factor();
   factor_valid = false;
   cholmod_sparse a = sparse_view(m, analysed_outer, analysed_inner, analysed_values);
-  bool fresh = order.empty();
-  if (!fresh) {
-    common.method[0].ordering = CHOLMOD_GIVEN;
-    factor = cholmod_analyze_p(&a, order.data(), nullptr, 0, &common);
-    common.method[0].ordering = CHOLMOD_AMD;
-    if (!factor || common.lnz > 1.2 * amd_lnz * static_cast<double>(a.nzmax) / amd_nnz) {
-      free_factor();
-      fresh = true;
-    }
-  }
-  if (fresh) {
-    factor = cholmod_analyze(&a, &common);
-    amd_lnz = common.lnz;
-    amd_nnz = static_cast<double>(a.nzmax);
-    ++stats.orderings;
-  }
+  factor = cholmod_analyze(&a, &common);
   analysed = factor != nullptr;
   ++stats.analyses;
 }
@@ -424,16 +375,10 @@ bool NewtonSystem::Impl::factorize_current(const PowerEvaluation& evaluation) {
   assemble_upper(evaluation);
   if (!analysed || !scatter_into_analysed(m)) {
     Timer timer;
-    // Union, or restart when it has grown too much. The old order is kept only for a pattern
-    // that changed little: early (damped) iterations move the cells so far that the old AMD order
-    // gave 2-4x the fill (Alex), near the solution it stays within 10%.
-    new_entries = inner.size();
-    if (analysed) merge_with_analysed(m);
-    const bool keep_order = new_entries * 50 < inner.size();
-    analysed_outer = outer;
-    analysed_inner = inner;
-    analysed_values = values;
-    analyze(keep_order);
+    analysed_outer.swap(outer);
+    analysed_inner.swap(inner);
+    analysed_values.swap(values);
+    analyze();
     stats.analysis_seconds += timer.seconds();
     if (!analysed) return false;
   }

@@ -16,7 +16,6 @@ namespace otquad::detail {
 
 struct NewtonSolveStats {
   int analyses = 0;        // symbolic analyses (pattern changes)
-  int orderings = 0;       // of those, with a fresh AMD ordering
   int factorizations = 0;  // numeric factorisations
   int pcg_solves = 0;      // steps answered by PCG with an older factor
   int pcg_iterations = 0;  // all PCG iterations, including those of PCG attempts that gave up
