@@ -118,20 +118,18 @@ struct FloatSupernode {
   const float* x;  // rows x columns, column-major
 };
 
-// sum_{i in [begin, end)} col[i] t[i], in four interleaved sums: one running sum is a chain of
-// dependent additions (4 cycles each) that the compiler may not reorder: the backward sweep was
-// latency-bound at 2.5x the forward sweep's time.
+// sum_{i in [begin, end)} col[i] t[i], in eight interleaved sums: one running sum is a chain of
+// dependent additions (4 cycles each) that the compiler may not reorder. The backward sweep took
+// 2.5x the forward sweep's time with one sum, 1.9x with four, 1.3x with eight and the prefetch
+// below (a synthetic 12M-value factor).
 inline double dot_below(const float* col, const double* t, int begin, int end) {
-  double s0 = 0, s1 = 0, s2 = 0, s3 = 0;
+  double sums[8] = {0, 0, 0, 0, 0, 0, 0, 0};
   int i = begin;
-  for (; i + 4 <= end; i += 4) {
-    s0 += static_cast<double>(col[i]) * t[i];
-    s1 += static_cast<double>(col[i + 1]) * t[i + 1];
-    s2 += static_cast<double>(col[i + 2]) * t[i + 2];
-    s3 += static_cast<double>(col[i + 3]) * t[i + 3];
-  }
-  for (; i < end; ++i) s0 += static_cast<double>(col[i]) * t[i];
-  return (s0 + s1) + (s2 + s3);
+  for (; i + 8 <= end; i += 8)
+    for (int l = 0; l < 8; ++l) sums[l] += static_cast<double>(col[i + l]) * t[i + l];
+  double rest = 0;
+  for (; i < end; ++i) rest += static_cast<double>(col[i]) * t[i];
+  return (((sums[0] + sums[4]) + (sums[1] + sums[5])) + ((sums[2] + sums[6]) + (sums[3] + sums[7]))) + rest;
 }
 
 // The sweeps are compiled for AVX2 too (selected at load time): the float -> double conversions
@@ -156,15 +154,27 @@ void forward_sweep(const FloatSupernode* nodes, int count, double* work, double*
   }
 }
 
-// L~^T x = work in place, supernodes in reverse.
+// L~^T x = work in place, supernodes in reverse. Per supernode, first the dots of its columns
+// with the rows below the diagonal block (independent: in memory order), then the triangular
+// solve on the block. The hardware prefetcher follows a descending walk over the supernodes
+// poorly: the next one's values are prefetched by hand (backward sweep 21-26 -> 14-16 ms, forward
+// 9-14 ms, on a synthetic 12M-value factor).
 __attribute__((target_clones("avx2", "default")))
-void backward_sweep(const FloatSupernode* nodes, int count, double* work, double* t) {
+void backward_sweep(const FloatSupernode* nodes, int count, double* work, double* t, double* below) {
   for (int s = count - 1; s >= 0; --s) {
     const FloatSupernode& sn = nodes[s];
+    if (s > 0) {
+      const FloatSupernode& next = nodes[s - 1];
+      const char* bytes = reinterpret_cast<const char*>(next.x);
+      const std::size_t size = static_cast<std::size_t>(next.rows) * next.columns * sizeof(float);
+      for (std::size_t b = 0; b < size; b += 64) __builtin_prefetch(bytes + b);
+    }
     for (int i = sn.columns; i < sn.rows; ++i) t[i] = work[sn.row[i]];
+    for (int j = 0; j < sn.columns; ++j)
+      below[j] = dot_below(sn.x + static_cast<std::size_t>(j) * sn.rows, t, sn.columns, sn.rows);
     for (int j = sn.columns - 1; j >= 0; --j) {
       const float* col = sn.x + static_cast<std::size_t>(j) * sn.rows;
-      t[j] = (work[sn.first_column + j] - dot_below(col, t, j + 1, sn.rows)) / col[j];
+      t[j] = (work[sn.first_column + j] - below[j] - dot_below(col, t, j + 1, sn.columns)) / col[j];
     }
     for (int i = 0; i < sn.columns; ++i) work[sn.first_column + i] = t[i];
   }
@@ -208,6 +218,7 @@ class FloatSupernodalFactor {
     }
     work_.resize(factor.n);
     local_.resize(widest);
+    below_.resize(widest);
   }
   // out = P^T L~^-T L~^-1 P r (first n entries).
   void apply(const double* r, double* out) {
@@ -215,14 +226,14 @@ class FloatSupernodalFactor {
     for (int k = 0; k < n; ++k) work_[k] = r[perm_[k]];
     const int count = static_cast<int>(nodes_.size());
     forward_sweep(nodes_.data(), count, work_.data(), local_.data());
-    backward_sweep(nodes_.data(), count, work_.data(), local_.data());
+    backward_sweep(nodes_.data(), count, work_.data(), local_.data(), below_.data());
     for (int k = 0; k < n; ++k) out[perm_[k]] = work_[k];
   }
 
  private:
   std::vector<FloatSupernode> nodes_;
   const int* perm_ = nullptr;
-  std::vector<double> work_, local_;
+  std::vector<double> work_, local_, below_;
 };
 
 }  // namespace
