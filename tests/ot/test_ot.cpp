@@ -464,6 +464,12 @@ TEST_CASE("newton system: PCG with a frozen factor meets the requested accuracy,
   REQUIRE(system.solve(second, rhs, nu, accuracy, d));
   CHECK_FALSE(system.last_was_pcg());
   CHECK(system.stats().factorizations == 2);
+  // The flipped edges changed the pattern: one analysis per pattern.
+  CHECK(system.stats().analyses == 2);
+  system.refactorize_next();
+  REQUIRE(system.solve(second, rhs, nu, accuracy, d));
+  CHECK(system.stats().factorizations == 3);
+  CHECK(system.stats().analyses == 2);  // the same pattern keeps its analysis
   CHECK(max_relative_residual(second, d, rhs, nu) <= 1e-9);
 
   detail::NewtonSystem direct(/*frozen_factor=*/false);
