@@ -276,8 +276,7 @@ struct NewtonSystem::Impl {
   bool scatter_into_analysed(int m);
   void analyze();
   bool factorize_current(const PowerEvaluation& evaluation);
-  // z = L^-T L^-1 r (first m entries; z[n-1] = 0), by CHOLMOD: only between the factorisation
-  // and the preconditioner's rounding of the factor.
+  // z = L^-T L^-1 r (first m entries; z[n-1] = 0), by CHOLMOD: only while !factor_rounded.
   void apply_factor(const std::vector<double>& r, std::vector<double>& z);
   // The same with the float copy of L (PCG's preconditioner).
   void apply_preconditioner(const std::vector<double>& r, std::vector<double>& z);
@@ -290,7 +289,12 @@ struct NewtonSystem::Impl {
   cholmod_factor* factor = nullptr;
   // The numeric values of `factor` (see lend_values_buffer); CHOLMOD never frees it.
   HugePageBuffer factor_values;
-  FloatSupernodalFactor preconditioner;  // of `factor` while factor_valid
+  FloatSupernodalFactor preconditioner;  // of `factor` while factor_valid and factor_rounded
+  // `factor` holds the float values of `preconditioner`, no longer a double factor. Rounded at
+  // the first PCG that uses the factor, not after each factorisation: the damped phase of the
+  // random series' mass bump factorises at nearly every step (20 factorisations, 4 PCG solves at
+  // 134k points) and a rounding pass over 14M values there would be spent for nothing.
+  bool factor_rounded = false;
   bool factor_valid = false;   // holds a numeric factorisation of some earlier Jacobian
   bool factor_stale = false;   // PCG with it needed many iterations: refactorise next time
   bool last_was_pcg = false;
@@ -401,6 +405,7 @@ bool NewtonSystem::Impl::factorize_current(const PowerEvaluation& evaluation) {
   ++stats.factorizations;
   factor_valid = ok && factor->minor == factor->n;
   factor_stale = false;
+  factor_rounded = false;
   return factor_valid;
 }
 
@@ -479,6 +484,8 @@ bool NewtonSystem::solve(const PowerEvaluation& evaluation, const std::vector<do
   const bool wanted = accuracy.max_relative > 0 || accuracy.l2_relative > 0;
   if (wanted && s.frozen_factor && s.factor_valid && !s.factor_stale && s.m == n - 1) {
     Timer timer;
+    if (!s.factor_rounded) s.preconditioner.assign(*s.factor);
+    s.factor_rounded = true;
     const bool ok = s.pcg(evaluation, rhs, nu, accuracy, kMaxPcgIterations, d, stop);
     s.stats.solve_seconds += timer.seconds();
     if (ok) {
@@ -491,7 +498,6 @@ bool NewtonSystem::solve(const PowerEvaluation& evaluation, const std::vector<do
   if (!s.factorize_current(evaluation)) return false;
   Timer timer;
   s.apply_factor(rhs, d);
-  if (s.frozen_factor) s.preconditioner.assign(*s.factor);  // the last use of the double factor
   s.stats.solve_seconds += timer.seconds();
   return std::all_of(d.begin(), d.end(), [](double v) { return std::isfinite(v); });
 }
