@@ -470,6 +470,15 @@ TEST_CASE("newton system: PCG with a frozen factor meets the requested accuracy,
   REQUIRE(system.solve(second, rhs, nu, accuracy, d));
   CHECK(system.stats().factorizations == 3);
   CHECK(system.stats().analyses == 2);  // the same pattern keeps its analysis
+  // A PCG solve rounds the factor's values to float in place; the next factorisation on the same
+  // analysis must compute exact double values again.
+  REQUIRE(system.solve(second, rhs, nu, accuracy, d));
+  CHECK(system.last_was_pcg());
+  system.refactorize_next();
+  REQUIRE(system.solve(second, rhs, nu, accuracy, d));
+  CHECK_FALSE(system.last_was_pcg());
+  CHECK(system.stats().analyses == 2);
+  CHECK(max_relative_residual(second, d, rhs, nu) <= 1e-9);
   CHECK(max_relative_residual(second, d, rhs, nu) <= 1e-9);
 
   detail::NewtonSystem direct(/*frozen_factor=*/false);
