@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 
 #include <sys/mman.h>
 
@@ -110,6 +111,131 @@ class HugePageBuffer {
   std::size_t bytes_ = 0;
 };
 
+// One supernode of a CHOLMOD supernodal factor, its values rounded to float.
+struct FloatSupernode {
+  int first_column, columns, rows;
+  const int* row;  // rows[0..columns) are the supernode's own columns
+  const float* x;  // rows x columns, column-major
+};
+
+// sum_{i in [begin, end)} col[i] t[i], in eight interleaved sums: one running sum is a chain of
+// dependent additions (4 cycles each) that the compiler may not reorder. The backward sweep took
+// 2.5x the forward sweep's time with one sum, 1.9x with four, 1.3x with eight and the prefetch
+// below (a synthetic 12M-value factor).
+inline double dot_below(const float* col, const double* t, int begin, int end) {
+  double sums[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+  int i = begin;
+  for (; i + 8 <= end; i += 8)
+    for (int l = 0; l < 8; ++l) sums[l] += static_cast<double>(col[i + l]) * t[i + l];
+  double rest = 0;
+  for (; i < end; ++i) rest += static_cast<double>(col[i]) * t[i];
+  return (((sums[0] + sums[4]) + (sums[1] + sums[5])) + ((sums[2] + sums[6]) + (sums[3] + sums[7]))) + rest;
+}
+
+// The sweeps are compiled for AVX2 too (selected at load time): the float -> double conversions
+// and products run 4 wide instead of SSE2's 2. FP contraction is off (ISO C++ mode), so both
+// versions round alike.
+// L~ y = work in place: per supernode, the dense triangular solve on its diagonal block and the
+// update of the rows below, gathered in `t` and scattered once.
+__attribute__((target_clones("avx2", "default")))
+void forward_sweep(const FloatSupernode* nodes, int count, double* work, double* t) {
+  for (int s = 0; s < count; ++s) {
+    const FloatSupernode& sn = nodes[s];
+    for (int i = 0; i < sn.columns; ++i) t[i] = work[sn.first_column + i];
+    for (int i = sn.columns; i < sn.rows; ++i) t[i] = 0.0;
+    for (int j = 0; j < sn.columns; ++j) {
+      const float* col = sn.x + static_cast<std::size_t>(j) * sn.rows;
+      const double yj = t[j] / col[j];
+      t[j] = yj;
+      for (int i = j + 1; i < sn.rows; ++i) t[i] -= static_cast<double>(col[i]) * yj;
+    }
+    for (int i = 0; i < sn.columns; ++i) work[sn.first_column + i] = t[i];
+    for (int i = sn.columns; i < sn.rows; ++i) work[sn.row[i]] += t[i];
+  }
+}
+
+// L~^T x = work in place, supernodes in reverse. Per supernode, first the dots of its columns
+// with the rows below the diagonal block (independent: in memory order), then the triangular
+// solve on the block. The hardware prefetcher follows a descending walk over the supernodes
+// poorly: the next one's values are prefetched by hand (backward sweep 21-26 -> 14-16 ms, forward
+// 9-14 ms, on a synthetic 12M-value factor).
+__attribute__((target_clones("avx2", "default")))
+void backward_sweep(const FloatSupernode* nodes, int count, double* work, double* t, double* below) {
+  for (int s = count - 1; s >= 0; --s) {
+    const FloatSupernode& sn = nodes[s];
+    if (s > 0) {
+      const FloatSupernode& next = nodes[s - 1];
+      const char* bytes = reinterpret_cast<const char*>(next.x);
+      const std::size_t size = static_cast<std::size_t>(next.rows) * next.columns * sizeof(float);
+      for (std::size_t b = 0; b < size; b += 64) __builtin_prefetch(bytes + b);
+    }
+    for (int i = sn.columns; i < sn.rows; ++i) t[i] = work[sn.row[i]];
+    for (int j = 0; j < sn.columns; ++j)
+      below[j] = dot_below(sn.x + static_cast<std::size_t>(j) * sn.rows, t, sn.columns, sn.rows);
+    for (int j = sn.columns - 1; j >= 0; --j) {
+      const float* col = sn.x + static_cast<std::size_t>(j) * sn.rows;
+      t[j] = (work[sn.first_column + j] - below[j] - dot_below(col, t, j + 1, sn.columns)) / col[j];
+    }
+    for (int i = 0; i < sn.columns; ++i) work[sn.first_column + i] = t[i];
+  }
+}
+
+// The frozen factor as PCG's preconditioner: CHOLMOD's supernodal L with its values rounded to
+// float in place, applied by our own supernodal triangular solves (in double). A PCG iteration
+// is two sweeps over L, bound by memory bandwidth, and the relaxed supernodes hold many explicit
+// zeros (13M values at 103k points): float halves the bytes read. The preconditioner is
+// M = L~ L~^T for the rounded L~, a fixed SPD operator, so PCG's theory holds; only the Newton
+// step right after a factorisation needs L itself (CHOLMOD's solve, in double, before the
+// rounding). The sweeps also skip the two BLAS calls per supernode that CHOLMOD's solve makes.
+// Measured (one solve pair, wall, load ~5): Alex 3.1-3.5 ms -> 1.7-1.8 ms, face103k 17-26 ms ->
+// 12-18 ms. A float copy beside the doubles cost 13k page faults (0.17-0.35 s) at 103k points.
+class FloatSupernodalFactor {
+ public:
+  // Rounds the values of `factor` (numeric, supernodal LL^T) to float, packed into the front of
+  // its own value array: `factor` then no longer holds a usable double factor. Its integer
+  // arrays are read in place: `factor` must outlive every apply until the next assign.
+  void assign(cholmod_factor& factor) {
+    // Each float is written below the double it comes from, so a forward pass never overwrites a
+    // double not yet read; memcpy keeps the compiler from reordering the overlapping accesses.
+    unsigned char* bytes = static_cast<unsigned char*>(factor.x);
+    for (std::size_t k = 0; k < factor.xsize; ++k) {
+      double value;
+      std::memcpy(&value, bytes + k * sizeof(double), sizeof value);
+      const float rounded = static_cast<float>(value);
+      std::memcpy(bytes + k * sizeof(float), &rounded, sizeof rounded);
+    }
+    const float* v = static_cast<const float*>(factor.x);
+    perm_ = static_cast<const int*>(factor.Perm);
+    const int* super = static_cast<const int*>(factor.super);
+    const int* pi = static_cast<const int*>(factor.pi);
+    const int* px = static_cast<const int*>(factor.px);
+    const int* rows = static_cast<const int*>(factor.s);
+    nodes_.resize(factor.nsuper);
+    int widest = 1;
+    for (std::size_t s = 0; s < factor.nsuper; ++s) {
+      nodes_[s] = {super[s], super[s + 1] - super[s], pi[s + 1] - pi[s], rows + pi[s], v + px[s]};
+      widest = std::max(widest, nodes_[s].rows);
+    }
+    work_.resize(factor.n);
+    local_.resize(widest);
+    below_.resize(widest);
+  }
+  // out = P^T L~^-T L~^-1 P r (first n entries).
+  void apply(const double* r, double* out) {
+    const int n = static_cast<int>(work_.size());
+    for (int k = 0; k < n; ++k) work_[k] = r[perm_[k]];
+    const int count = static_cast<int>(nodes_.size());
+    forward_sweep(nodes_.data(), count, work_.data(), local_.data());
+    backward_sweep(nodes_.data(), count, work_.data(), local_.data(), below_.data());
+    for (int k = 0; k < n; ++k) out[perm_[k]] = work_[k];
+  }
+
+ private:
+  std::vector<FloatSupernode> nodes_;
+  const int* perm_ = nullptr;
+  std::vector<double> work_, local_, below_;
+};
+
 }  // namespace
 
 struct NewtonSystem::Impl {
@@ -148,11 +274,12 @@ struct NewtonSystem::Impl {
   void lend_values_buffer();
   void assemble_upper(const PowerEvaluation& evaluation);
   bool scatter_into_analysed(int m);
-  void merge_with_analysed(int m);
-  void analyze(bool keep_order);
+  void analyze();
   bool factorize_current(const PowerEvaluation& evaluation);
-  // z = L^-T L^-1 r (first m entries; z[n-1] = 0).
+  // z = L^-T L^-1 r (first m entries; z[n-1] = 0), by CHOLMOD: only while !factor_rounded.
   void apply_factor(const std::vector<double>& r, std::vector<double>& z);
+  // The same with the float copy of L (PCG's preconditioner).
+  void apply_preconditioner(const std::vector<double>& r, std::vector<double>& z);
   // PCG from d = 0; true when the residual target was met within `max_iterations`.
   bool pcg(const PowerEvaluation& evaluation, const std::vector<double>& rhs, const std::vector<double>& nu,
            Accuracy accuracy, int max_iterations, std::vector<double>& d, std::stop_token stop);
@@ -162,6 +289,12 @@ struct NewtonSystem::Impl {
   cholmod_factor* factor = nullptr;
   // The numeric values of `factor` (see lend_values_buffer); CHOLMOD never frees it.
   HugePageBuffer factor_values;
+  FloatSupernodalFactor preconditioner;  // of `factor` while factor_valid and factor_rounded
+  // `factor` holds the float values of `preconditioner`, no longer a double factor. Rounded at
+  // the first PCG that uses the factor, not after each factorisation: the damped phase of the
+  // random series' mass bump factorises at nearly every step (20 factorisations, 4 PCG solves at
+  // 134k points) and a rounding pass over 14M values there would be spent for nothing.
+  bool factor_rounded = false;
   bool factor_valid = false;   // holds a numeric factorisation of some earlier Jacobian
   bool factor_stale = false;   // PCG with it needed many iterations: refactorise next time
   bool last_was_pcg = false;
@@ -169,9 +302,7 @@ struct NewtonSystem::Impl {
   int m = 0;
   std::vector<int> outer, inner, analysed_outer, analysed_inner;
   std::vector<double> values, analysed_values;
-  std::size_t new_entries = 0;  // of the last merge: entries not in the analysed pattern
   bool analysed = false;
-  double amd_lnz = 0, amd_nnz = 1;
   std::vector<double> r, z, p, q, b;
   NewtonSolveStats stats;
 };
@@ -236,67 +367,21 @@ bool NewtonSystem::Impl::scatter_into_analysed(int size) {
   return true;
 }
 
-// outer/inner/values become the union of the new and the analysed pattern (old-only entries as
-// zeros), unless that is more than 25% larger than the new pattern: CHOLMOD's analysis is kept
-// while the graph's pattern stays inside the analysed one, so re-analyses become rare once the
-// diagram settles.
-void NewtonSystem::Impl::merge_with_analysed(int size) {
-  new_entries = 0;
-  std::vector<int> u_outer(size + 1, 0), u_inner;
-  std::vector<double> u_values;
-  u_inner.reserve(inner.size() + inner.size() / 4);
-  u_values.reserve(inner.size() + inner.size() / 4);
-  for (int col = 0; col < size; ++col) {
-    int a = analysed_outer[col], k = outer[col];
-    const int a_end = analysed_outer[col + 1], k_end = outer[col + 1];
-    while (a < a_end || k < k_end) {
-      if (k < k_end && (a == a_end || inner[k] <= analysed_inner[a])) {
-        if (a < a_end && analysed_inner[a] == inner[k])
-          ++a;
-        else
-          ++new_entries;
-        u_inner.push_back(inner[k]);
-        u_values.push_back(values[k++]);
-      } else {
-        u_inner.push_back(analysed_inner[a++]);
-        u_values.push_back(0.0);
-      }
-    }
-    u_outer[col + 1] = static_cast<int>(u_inner.size());
-  }
-  if (u_inner.size() * 4 > inner.size() * 5) return;
-  outer.swap(u_outer);
-  inner.swap(u_inner);
-  values.swap(u_values);
-}
-
-// A changed pattern is analysed with the fill-reducing order of the previous analysis when the
-// pattern changed little (the graph changes by a few flipped edges between Newton iterations, so
-// the old AMD order stays good and the analysis skips AMD, about half of its cost); a fresh AMD
-// runs when the predicted fill has grown by more than 20% over the last AMD analysis.
-void NewtonSystem::Impl::analyze(bool keep_order) {
-  std::vector<int> order;
-  if (keep_order && factor && static_cast<int>(factor->n) == m && amd_lnz > 0)
-    order.assign(static_cast<const int*>(factor->Perm), static_cast<const int*>(factor->Perm) + m);
+// A fresh AMD analysis of the current pattern whenever it is not inside the analysed one. Two
+// ways of keeping analyses were measured and dropped: the union of the old and new patterns (so
+// that later patterns would fall inside it) never served a later factorisation on the three
+// pipeline problems nor the random 20k/134k series, while it grew the analysed pattern by up to
+// 24% and the fill by up to 57% (random 134k with a 1e4 bump: nnz 536k -> 664k, lnz 3.8M ->
+// 6.0M) before a restart; and the previous AMD order for a pattern with under 2% new entries
+// (skipping AMD) gave 1.3-6x the fill in 14 of 15 tries (Alex: 1.6% new entries, lnz 0.64M ->
+// 2.08M), so AMD ran after it anyway: the new edges of flipped quads cross the old order's
+// separators. Measured (process CPU, load ~6): random 134k bump at 1e-3 14.8 -> 13.9 s (analysis
+// 7.8 -> 6.6 s wall), Alex and face103k within noise.
+void NewtonSystem::Impl::analyze() {
   free_factor();
   factor_valid = false;
   cholmod_sparse a = sparse_view(m, analysed_outer, analysed_inner, analysed_values);
-  bool fresh = order.empty();
-  if (!fresh) {
-    common.method[0].ordering = CHOLMOD_GIVEN;
-    factor = cholmod_analyze_p(&a, order.data(), nullptr, 0, &common);
-    common.method[0].ordering = CHOLMOD_AMD;
-    if (!factor || common.lnz > 1.2 * amd_lnz * static_cast<double>(a.nzmax) / amd_nnz) {
-      free_factor();
-      fresh = true;
-    }
-  }
-  if (fresh) {
-    factor = cholmod_analyze(&a, &common);
-    amd_lnz = common.lnz;
-    amd_nnz = static_cast<double>(a.nzmax);
-    ++stats.orderings;
-  }
+  factor = cholmod_analyze(&a, &common);
   analysed = factor != nullptr;
   ++stats.analyses;
 }
@@ -305,16 +390,10 @@ bool NewtonSystem::Impl::factorize_current(const PowerEvaluation& evaluation) {
   assemble_upper(evaluation);
   if (!analysed || !scatter_into_analysed(m)) {
     Timer timer;
-    // Union, or restart when it has grown too much. The old order is kept only for a pattern
-    // that changed little: early (damped) iterations move the cells so far that the old AMD order
-    // gave 2-4x the fill (Alex), near the solution it stays within 10%.
-    new_entries = inner.size();
-    if (analysed) merge_with_analysed(m);
-    const bool keep_order = new_entries * 50 < inner.size();
-    analysed_outer = outer;
-    analysed_inner = inner;
-    analysed_values = values;
-    analyze(keep_order);
+    analysed_outer.swap(outer);
+    analysed_inner.swap(inner);
+    analysed_values.swap(values);
+    analyze();
     stats.analysis_seconds += timer.seconds();
     if (!analysed) return false;
   }
@@ -326,6 +405,7 @@ bool NewtonSystem::Impl::factorize_current(const PowerEvaluation& evaluation) {
   ++stats.factorizations;
   factor_valid = ok && factor->minor == factor->n;
   factor_stale = false;
+  factor_rounded = false;
   return factor_valid;
 }
 
@@ -336,6 +416,12 @@ void NewtonSystem::Impl::apply_factor(const std::vector<double>& rhs, std::vecto
   const double* x = static_cast<const double*>(x_dense->x);
   out.resize(m + 1);
   std::copy(x, x + m, out.begin());
+  out[m] = 0;
+}
+
+void NewtonSystem::Impl::apply_preconditioner(const std::vector<double>& rhs, std::vector<double>& out) {
+  out.resize(m + 1);
+  preconditioner.apply(rhs.data(), out.data());
   out[m] = 0;
 }
 
@@ -350,7 +436,7 @@ bool NewtonSystem::Impl::pcg(const PowerEvaluation& evaluation, const std::vecto
   r[n - 1] = 0;
   const double l2_target = accuracy.l2_relative * std::sqrt(dot(r, r));
   const double max_target = accuracy.max_relative > 0 ? accuracy.max_relative : HUGE_VAL;
-  apply_factor(r, z);
+  apply_preconditioner(r, z);
   p = z;
   double rz = dot(r, z);
   for (int k = 1; k <= max_iterations; ++k) {
@@ -370,7 +456,7 @@ bool NewtonSystem::Impl::pcg(const PowerEvaluation& evaluation, const std::vecto
       factor_stale = k > max_iterations / 2;
       return true;
     }
-    apply_factor(r, z);
+    apply_preconditioner(r, z);
     const double rz_next = dot(r, z);
     const double beta = rz_next / rz;
     rz = rz_next;
@@ -398,6 +484,8 @@ bool NewtonSystem::solve(const PowerEvaluation& evaluation, const std::vector<do
   const bool wanted = accuracy.max_relative > 0 || accuracy.l2_relative > 0;
   if (wanted && s.frozen_factor && s.factor_valid && !s.factor_stale && s.m == n - 1) {
     Timer timer;
+    if (!s.factor_rounded) s.preconditioner.assign(*s.factor);
+    s.factor_rounded = true;
     const bool ok = s.pcg(evaluation, rhs, nu, accuracy, kMaxPcgIterations, d, stop);
     s.stats.solve_seconds += timer.seconds();
     if (ok) {

@@ -464,6 +464,21 @@ TEST_CASE("newton system: PCG with a frozen factor meets the requested accuracy,
   REQUIRE(system.solve(second, rhs, nu, accuracy, d));
   CHECK_FALSE(system.last_was_pcg());
   CHECK(system.stats().factorizations == 2);
+  // The flipped edges changed the pattern: one analysis per pattern.
+  CHECK(system.stats().analyses == 2);
+  system.refactorize_next();
+  REQUIRE(system.solve(second, rhs, nu, accuracy, d));
+  CHECK(system.stats().factorizations == 3);
+  CHECK(system.stats().analyses == 2);  // the same pattern keeps its analysis
+  // A PCG solve rounds the factor's values to float in place; the next factorisation on the same
+  // analysis must compute exact double values again.
+  REQUIRE(system.solve(second, rhs, nu, accuracy, d));
+  CHECK(system.last_was_pcg());
+  system.refactorize_next();
+  REQUIRE(system.solve(second, rhs, nu, accuracy, d));
+  CHECK_FALSE(system.last_was_pcg());
+  CHECK(system.stats().analyses == 2);
+  CHECK(max_relative_residual(second, d, rhs, nu) <= 1e-9);
   CHECK(max_relative_residual(second, d, rhs, nu) <= 1e-9);
 
   detail::NewtonSystem direct(/*frozen_factor=*/false);
@@ -471,6 +486,35 @@ TEST_CASE("newton system: PCG with a frozen factor meets the requested accuracy,
   REQUIRE(direct.solve(second, rhs, nu, accuracy, d));
   CHECK_FALSE(direct.last_was_pcg());
   CHECK(direct.stats().pcg_solves == 0);
+}
+
+TEST_CASE("newton system: the float-rounded factor preconditions its own Jacobian to float accuracy") {
+  // PCG's preconditioner is the factor with its values rounded to float and applied by our own
+  // supernodal sweeps: on the matrix it was factorised from, it is the inverse up to float
+  // rounding, so PCG meets a 1e-6 residual in one or two iterations; a wrong sweep (order,
+  // permutation, a supernode's rows) would need many or fail.
+  const auto points = random_points(5000, kDomain, 23);
+  const std::vector<double> nu(points.size(), kDomain.area() / static_cast<double>(points.size()));
+  detail::PowerDiagramEngine engine(points, kDomain);
+  detail::PowerEvaluation evaluation;
+  std::vector<double> w(points.size());
+  for (std::size_t i = 0; i < w.size(); ++i) w[i] = 0.01 * points[i].y() * points[i].y();
+  engine.evaluate(w, evaluation);
+  REQUIRE(evaluation.empty_cells == 0);
+  std::vector<double> rhs(points.size());
+  for (std::size_t i = 0; i < rhs.size(); ++i) rhs[i] = nu[i] - evaluation.areas[i];
+  detail::NewtonSystem system(/*frozen_factor=*/true);
+  std::vector<double> d;
+  REQUIRE(system.solve(evaluation, rhs, nu, {}, d));
+  CHECK(max_relative_residual(evaluation, d, rhs, nu) <= 1e-9);
+  detail::NewtonSystem::Accuracy accuracy;
+  accuracy.max_relative = 1e-6;
+  for (std::size_t i = 0; i < rhs.size(); ++i) rhs[i] = std::sin(0.1 * static_cast<double>(i)) * nu[i];
+  REQUIRE(system.solve(evaluation, rhs, nu, accuracy, d));
+  CHECK(system.last_was_pcg());
+  CHECK(system.stats().factorizations == 1);
+  CHECK(system.stats().pcg_iterations <= 2);
+  CHECK(max_relative_residual(evaluation, d, rhs, nu) <= 1e-6);
 }
 
 TEST_CASE("solve_semi_discrete_ot: the frozen-factor PCG path gives the direct path's solution") {
