@@ -395,6 +395,11 @@ void transport_and_pull_back(const LayoutStages& stages, const PipelineSpec& spe
     EquidistributionReport equidistribution;
     std::optional<QuadSmoothingReport> smoothing;
     long folded = 0;
+    double min_scaled_jacobian = 0;
+    // Fewer folded quads, then (on a tie) the less inverted worst quad.
+    bool better_than(const Candidate& other) const {
+      return folded != other.folded ? folded < other.folded : min_scaled_jacobian > other.min_scaled_jacobian;
+    }
   };
   auto quads_through = [&](std::vector<Eigen::Vector2d> param) {
     Candidate c;
@@ -409,16 +414,18 @@ void transport_and_pull_back(const LayoutStages& stages, const PipelineSpec& spe
       options.time_limit_seconds = kSmoothingSeconds;
       c.smoothing = smooth_quads(c.quads, locator, stages.smoothing_constraints(c.quads), options);
     }
-    c.folded = summarize_gates(c.quads).non_positive_jacobian;
+    const QuadGateSummary gates = summarize_gates(c.quads);
+    c.folded = gates.non_positive_jacobian;
+    c.min_scaled_jacobian = gates.min_scaled_jacobian;
     return c;
   };
   // The stretch repair removes most folds, but where it moves a wide sheared patch the grid
   // lands differently and can fold elsewhere (human_brain_48k with the bump: 10 -> 13), so when
-  // folds remain the unrepaired map gets its own pull-back and the one with fewer folds is kept.
+  // folds remain the unrepaired map gets its own pull-back and the better one is kept.
   Candidate chosen = quads_through(repaired(uv));
   if (chosen.folded > 0) {
     Candidate plain = quads_through(std::move(uv));
-    if (plain.folded < chosen.folded) chosen = std::move(plain);
+    if (plain.better_than(chosen)) chosen = std::move(plain);
   }
   uv = std::move(chosen.uv);
   result.quads = std::move(chosen.quads);
