@@ -7,6 +7,7 @@
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
+#include "core/common/timer.h"
 #include "core/conformal/laplacian_system.h"
 #include "core/conformal/triangle_metric.h"
 
@@ -124,13 +125,21 @@ class CetmProblem {
     return w;
   }
 
-  // Of the last evaluation.
-  bool has_flat_triangle() const {
-    for (const TriangleAngles& a : angles_)
-      if (a.angle[0] > std::numbers::pi - kNearFlatAngle || a.angle[1] > std::numbers::pi - kNearFlatAngle ||
-          a.angle[2] > std::numbers::pi - kNearFlatAngle)
-        return true;
-    return false;
+  // Of the last evaluation, which must be of an accepted iterate: the number of flat triangles,
+  // and the longest run of consecutive iterates any one of them has stayed flat.
+  std::array<int, 2> update_flat_runs() {
+    const int m = static_cast<int>(angles_.size());
+    flat_run_.resize(m, 0);
+    int count = 0, longest = 0;
+    for (int f = 0; f < m; ++f) {
+      const TriangleAngles& a = angles_[f];
+      const bool flat = a.angle[0] > std::numbers::pi - kNearFlatAngle || a.angle[1] > std::numbers::pi - kNearFlatAngle ||
+                        a.angle[2] > std::numbers::pi - kNearFlatAngle;
+      flat_run_[f] = flat ? flat_run_[f] + 1 : 0;
+      count += flat;
+      longest = std::max(longest, flat_run_[f]);
+    }
+    return {count, longest};
   }
 
   Eigen::VectorXd free_part(const std::vector<double>& per_vertex) const {
@@ -159,6 +168,7 @@ class CetmProblem {
   int fixed_ = -1;
   std::vector<double> scale_;
   std::vector<TriangleAngles> angles_;  // per face, of the last evaluation
+  std::vector<int> flat_run_;           // per face, consecutive accepted iterates it was flat in
   std::vector<int> corner_start_, corners_;  // per vertex, its corners 3 f + k (compressed rows)
 };
 
@@ -192,6 +202,7 @@ CetmResult solve_cetm(const TriMesh& mesh, const EdgeTopology& topology, const s
   const auto& column = problem.system().column();
 
   for (int it = 0;; ++it) {
+    const Timer step_timer;
     result.iterations = it;
     report_progress(progress, {"conformal", it, ev.max_error});
     throw_if_stopped(stop);
@@ -203,7 +214,9 @@ CetmResult solve_cetm(const TriMesh& mesh, const EdgeTopology& topology, const s
       result.converged = true;
       break;
     }
-    if (options.stop_at_flat && ev.max_error < kFlatCheckError && problem.has_flat_triangle()) {
+    const auto [flat, flat_run] = problem.update_flat_runs();
+    const bool persistent = flat_run >= kPersistentFlatIterates && ev.max_error < kPersistentFlatError;
+    if (options.stop_at_flat && flat > 0 && (ev.max_error < kFlatCheckError || persistent)) {
       result.stopped_at_flat = true;
       break;
     }
@@ -222,8 +235,14 @@ CetmResult solve_cetm(const TriMesh& mesh, const EdgeTopology& topology, const s
         std::clamp(std::max(0.1 * ev.max_error, sufficient), kMinLinearTolerance, kMaxLinearTolerance);
     Eigen::VectorXd d;
     LaplacianSystem& hessian = problem.system();
+    NewtonStep record;
+    record.max_error = ev.max_error;
+    record.flat_faces = flat;
+    record.degenerate_faces = ev.degenerate_faces;
+    if (hessian.has_factorization()) record.pcg_iterations = 0;
     if (!hessian.has_factorization() ||
-        !hessian.solve_preconditioned(rhs, d, linear_tolerance, kMaxPcgIterations)) {
+        !hessian.solve_preconditioned(rhs, d, linear_tolerance, kMaxPcgIterations, &record.pcg_iterations)) {
+      record.refactorized = true;
       if (hessian.factorize() < 0) {
         result.failure = "Hessian not positive definite even with a diagonal shift";
         break;
@@ -245,12 +264,14 @@ CetmResult solve_cetm(const TriMesh& mesh, const EdgeTopology& topology, const s
     // spread (the fixed vertex moves by 0), so it does not depend on which vertex is fixed.
     const double spread = std::max(d.maxCoeff(), 0.0) - std::min(d.minCoeff(), 0.0);
     double step = spread > kMaxLogSpread ? kMaxLogSpread / spread : 1.0;
+    record.capped = spread > kMaxLogSpread;
     double slope0 = 0;
     for (int v = 0; v < n; ++v)
       if (column[v] >= 0) slope0 += ev.residual[v] * d[column[v]];
     bool accepted = false;
     Evaluation next;
     for (int trial_count = 0; trial_count < kMaxLineSearchTrials && step > 1e-14; ++trial_count) {
+      record.trials = trial_count + 1;
       for (int v = 0; v < n; ++v) trial[v] = column[v] >= 0 ? u[v] + step * d[column[v]] : u[v];
       next = problem.evaluate(trial, true);  // the accepted trial leaves its Hessian in place
       if (!std::isfinite(next.norm2)) {
@@ -273,6 +294,9 @@ CetmResult solve_cetm(const TriMesh& mesh, const EdgeTopology& topology, const s
     }
     u.swap(trial);
     ev = std::move(next);
+    record.step = step;
+    record.seconds = step_timer.seconds();
+    result.trace.push_back(record);
   }
   result.max_angle_error = ev.max_error;
   result.degenerate_faces = ev.degenerate_faces;

@@ -10,6 +10,7 @@
 
 #include "core/common/progress.h"
 #include "core/conformal/laplacian_system.h"
+#include "core/conformal/newton_trace.h"
 #include "core/mesh/topology.h"
 #include "core/mesh/tri_mesh.h"
 
@@ -19,7 +20,7 @@ struct CetmOptions {
   double angle_tolerance = 1e-10;  // max |Theta_i - angle sum_i|, radians
   int max_iterations = 60;
   // Return (stopped_at_flat) once the angle error is below kFlatCheckError while some triangle is
-  // flat: the caller splits it and re-solves, so converging further here would be wasted (and
+  // flat, or earlier for a persistently flat one (kPersistentFlatIterates): the caller splits it and re-solves, so converging further here would be wasted (and
   // Newton is slow with degenerate triangles).
   bool stop_at_flat = false;
 };
@@ -28,6 +29,15 @@ struct CetmOptions {
 // same split and map statistics, as on the other shared meshes mapped by Newton (0.05 split
 // human_face_5k's triangles twice more and changed its quasi-conformal mean).
 inline constexpr double kFlatCheckError = 1e-2;
+// Also return (stopped_at_flat) once one triangle has been flat in this many consecutive iterates
+// while the angle error is below kPersistentFlatError: such a triangle stays flat at the solution,
+// and the line search crawls past it (aphrodite_sub_221k spent 4 of its 7 first-round iterations
+// there). Measured, Newton iterations on the shared meshes: aphrodite_sub_221k 12 -> 10,
+// aphrodite_56k 12 -> 9, human_face_5k 21 -> 18 (3 flat splits instead of 1), the others
+// unchanged. Without the error bound human_face_5k split at error 2.2 and fell back to the
+// harmonic map.
+inline constexpr int kPersistentFlatIterates = 3;
+inline constexpr double kPersistentFlatError = 0.5;  // radians
 
 struct CetmResult {
   bool converged = false;
@@ -41,6 +51,7 @@ struct CetmResult {
   // Faces that are flat or nearly so (an angle above pi - kNearFlatAngle) under `lengths`, with the
   // corner holding that angle: the edge opposite is where a split helps.
   std::vector<std::array<int, 2>> flat_corners;  // (face, corner)
+  std::vector<NewtonStep> trace;                 // per iteration taken
 };
 
 inline constexpr double kNearFlatAngle = 1e-6;  // radians

@@ -118,7 +118,9 @@ RectangleMap map_to_rectangle(const TriMesh& input, const ConformalOptions& opti
       throw;
     }
     group.wait();
+    report.factorizations = 1;
   }
+  report.seconds_corners = timer.seconds();
   DiskSides sides = make_disk_sides(input.num_vertices(), loop, corners);
   report.corner_angles_deg = corner_angles_deg(input, corners, report.corner_scale);
   throw_if_stopped(stop);
@@ -164,6 +166,7 @@ RectangleMap map_to_rectangle(const TriMesh& input, const ConformalOptions& opti
     cetm_options.angle_tolerance = options.angle_tolerance;
     cetm_options.max_iterations = options.max_iterations;
     CetmResult cetm;
+    const Timer newton_timer;
     for (int round = 0;; ++round) {
       const std::vector<double> lengths0 = scaled_lengths(mesh, topology, scale);
       // Refinement changes the pattern. (Preconditioning the re-solve with the old factor, extended
@@ -180,6 +183,11 @@ RectangleMap map_to_rectangle(const TriMesh& input, const ConformalOptions& opti
       cetm_options.stop_at_flat = round < kMaxFlatRounds;
       cetm = solve_cetm(mesh, topology, lengths0, target, u0, *system, cetm_options, progress, stop);
       report.iterations += cetm.iterations;
+      for (NewtonStep step : cetm.trace) {
+        step.round = round;
+        report.factorizations += step.refactorized;
+        report.newton_trace.push_back(step);
+      }
       if (!(cetm.converged || cetm.stopped_at_flat) || cetm.flat_corners.empty() || round >= kMaxFlatRounds) break;
       // A triangle (nearly) flat in the conformal metric cannot be laid out: split it, then re-solve
       // from the old u.
@@ -193,6 +201,8 @@ RectangleMap map_to_rectangle(const TriMesh& input, const ConformalOptions& opti
       split_elements();
       rebuild();
     }
+    report.seconds_newton = newton_timer.seconds();
+    const Timer layout_timer;
     report.max_angle_error = cetm.max_angle_error;
     if (!cetm.converged) {
       report.fallback_reason = "Newton: " + cetm.failure;
@@ -213,6 +223,7 @@ RectangleMap map_to_rectangle(const TriMesh& input, const ConformalOptions& opti
         report.log_scale_spread = *hi - *lo;
       }
     }
+    report.seconds_layout = layout_timer.seconds();
   }
 
   if (!mapped) {

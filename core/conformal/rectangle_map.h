@@ -13,6 +13,7 @@
 
 #include "core/common/progress.h"
 #include "core/common/stats.h"
+#include "core/conformal/newton_trace.h"
 #include "core/mesh/tri_mesh.h"
 
 namespace otquad {
@@ -46,6 +47,11 @@ struct ConformalReport {
   int split_flat = 0;                    // edges split because a triangle became flat in the metric
   int inverted_triangles = 0;      // after the final layout, checked exactly (0 on success)
   double seconds = 0;
+  // Where the time went (wall): corner choice (with the first Hessian factorised alongside), the
+  // Newton rounds with their splits, and the layout with the rectangle fit.
+  double seconds_corners = 0, seconds_newton = 0, seconds_layout = 0;
+  int factorizations = 0;          // numeric factorisations of Newton's Hessian, the first included
+  std::vector<NewtonStep> newton_trace;  // every Newton iteration of every round
 };
 
 struct RectangleMap {

@@ -179,6 +179,19 @@ TEST_CASE("map_to_rectangle: a curved height field") {
   CHECK(map.report.max_angle_error < 1e-10);
   CHECK(map.report.quasi_conformal.mean < 1.05);
   CHECK(map.report.log_area_ratio.std > 0);
+
+  // The trace: one entry per iteration, errors ending below Newton's quadratic threshold, and the
+  // factorisations counted (the first is made during the corner choice, so its step has none).
+  const auto& trace = map.report.newton_trace;
+  REQUIRE(static_cast<int>(trace.size()) == map.report.iterations);
+  CHECK(trace.front().max_error > trace.back().max_error);
+  CHECK(trace.back().step == 1.0);
+  CHECK(!trace.front().refactorized);
+  int refactorized = 0;
+  for (const NewtonStep& step : trace) refactorized += step.refactorized;
+  CHECK(map.report.factorizations == 1 + refactorized);
+  CHECK(map.report.seconds_newton > 0);
+  CHECK(map.report.seconds_corners + map.report.seconds_newton + map.report.seconds_layout <= map.report.seconds);
 }
 
 TEST_CASE("map_to_rectangle: the forced fallback is still bijective") {
