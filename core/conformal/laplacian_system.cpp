@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include <Eigen/CholmodSupport>
+#include <Eigen/LU>
 
 #include "core/common/errors.h"
 
@@ -67,6 +68,99 @@ struct LaplacianSystem::Solver {
   }
 };
 
+// The coarse factor F preconditions the refined system through M = [[G, B], [B^T, C]] with
+// G = F + U D U^T: U selects the coarse columns next to added ones, D their block's change
+// (refined minus coarse values), B and C the refined couplings to and among the added columns.
+// G^-1 y = F^-1 y - W K^-1 D U^T F^-1 y (Woodbury: W = F^-1 U, K = I + D U^T W), and M^-1 by
+// block elimination of the added columns, so each application costs one solve with F.
+struct LaplacianSystem::Borrowed {
+  // More changed rows than this are refactorized instead (each costs a setup solve with F).
+  static constexpr int kMaxChanged = 256;
+
+  std::unique_ptr<LaplacianSystem> coarse;
+  bool ready = false;
+  int num_coarse = 0;
+  std::vector<int> changed;             // coarse columns whose rows the refinement changed
+  Eigen::MatrixXd w;                    // F^-1 U, num_coarse x changed
+  Eigen::MatrixXd d;                    // D, changed x changed
+  Eigen::PartialPivLU<Eigen::MatrixXd> k;
+  Eigen::SparseMatrix<double> b;        // num_coarse x added
+  Eigen::MatrixXd g_inv_b;              // G^-1 B
+  Eigen::PartialPivLU<Eigen::MatrixXd> schur;  // C - B^T G^-1 B
+
+  bool solve_g(const Eigen::VectorXd& y, Eigen::VectorXd& out) {
+    if (!coarse->solver_->solve_into(y, out)) return false;
+    if (changed.empty()) return true;
+    Eigen::VectorXd ut(changed.size());
+    for (size_t i = 0; i < changed.size(); ++i) ut[i] = out[changed[i]];
+    out -= w * k.solve(d * ut);
+    return true;
+  }
+
+  // From the refined system's and the coarse one's current values.
+  bool set_up(const Eigen::SparseMatrix<double>& refined) {
+    const int n = static_cast<int>(refined.rows()), added = n - num_coarse;
+    std::vector<int> index(num_coarse, -1);
+    std::vector<Eigen::Triplet<double>> b_entries;
+    Eigen::MatrixXd c = Eigen::MatrixXd::Zero(added, added);
+    for (int j = 0; j < n; ++j)
+      for (Eigen::SparseMatrix<double>::InnerIterator it(refined, j); it; ++it) {
+        const int i = static_cast<int>(it.row());  // i >= j (lower triangle)
+        if (j >= num_coarse) {
+          c(i - num_coarse, j - num_coarse) = c(j - num_coarse, i - num_coarse) = it.value();
+        } else if (i >= num_coarse) {
+          b_entries.emplace_back(j, i - num_coarse, it.value());
+          if (index[j] < 0) index[j] = static_cast<int>(changed.size()), changed.push_back(j);
+        }
+      }
+    if (static_cast<int>(changed.size()) > kMaxChanged) return false;
+    b.resize(num_coarse, added);
+    b.setFromTriplets(b_entries.begin(), b_entries.end());
+    const int s = static_cast<int>(changed.size());
+    d = Eigen::MatrixXd::Zero(s, s);
+    auto add_block = [&](const Eigen::SparseMatrix<double>& m, double sign) {
+      for (int j : changed)
+        for (Eigen::SparseMatrix<double>::InnerIterator it(m, j); it; ++it) {
+          const int i = static_cast<int>(it.row());
+          if (i >= num_coarse || index[i] < 0) continue;
+          d(index[i], index[j]) += sign * it.value();
+          if (i != j) d(index[j], index[i]) += sign * it.value();
+        }
+    };
+    add_block(refined, 1.0);
+    add_block(coarse->matrix_, -1.0);
+    w.resize(num_coarse, s);
+    Eigen::VectorXd unit = Eigen::VectorXd::Zero(num_coarse), column;
+    for (int q = 0; q < s; ++q) {
+      unit[changed[q]] = 1.0;
+      if (!coarse->solver_->solve_into(unit, column)) return false;
+      w.col(q) = column;
+      unit[changed[q]] = 0.0;
+    }
+    Eigen::MatrixXd uw(s, s);
+    for (int q = 0; q < s; ++q) uw.row(q) = w.row(changed[q]);
+    k.compute(Eigen::MatrixXd::Identity(s, s) + d * uw);
+    g_inv_b.resize(num_coarse, added);
+    for (int q = 0; q < added; ++q) {
+      const Eigen::VectorXd bq = b.col(q);
+      if (!solve_g(bq, column)) return false;
+      g_inv_b.col(q) = column;
+    }
+    schur.compute(c - Eigen::MatrixXd(b.transpose() * g_inv_b));
+    return ready = true;
+  }
+
+  bool apply(const Eigen::VectorXd& r, Eigen::VectorXd& z) {
+    Eigen::VectorXd y;
+    if (!solve_g(r.head(num_coarse), y)) return false;
+    const Eigen::VectorXd x_added = schur.solve(r.tail(r.size() - num_coarse) - b.transpose() * y);
+    z.resize(r.size());
+    z.head(num_coarse) = y - g_inv_b * x_added;
+    z.tail(r.size() - num_coarse) = x_added;
+    return z.allFinite();
+  }
+};
+
 LaplacianSystem::LaplacianSystem(const std::vector<std::array<int, 2>>& edge_vertices, std::vector<int> column,
                                  std::vector<int> ordering)
     : edge_vertices_(edge_vertices), column_(std::move(column)), ordering_(std::move(ordering)),
@@ -123,7 +217,33 @@ void LaplacianSystem::analyse() {
 
 void LaplacianSystem::clear() { std::fill(matrix_.valuePtr(), matrix_.valuePtr() + matrix_.nonZeros(), 0.0); }
 
+bool LaplacianSystem::borrow_factorization(std::unique_ptr<LaplacianSystem>& coarse) {
+  if (!coarse || !coarse->factorized_ || coarse->num_free_ > num_free_) return false;
+  for (size_t v = 0; v < coarse->column_.size(); ++v)
+    if (coarse->column_[v] != column_[v]) return false;
+  borrowed_ = std::make_unique<Borrowed>();
+  borrowed_->num_coarse = coarse->num_free_;
+  borrowed_->coarse = std::move(coarse);
+  return true;
+}
+
+void LaplacianSystem::forget_factorization() {
+  factorized_ = false;
+  borrowed_.reset();
+}
+
+bool LaplacianSystem::precondition(const Eigen::VectorXd& r, Eigen::VectorXd& z) {
+  if (factorized_) return solver_->solve_into(r, z);
+  if (!borrowed_) return false;
+  if (!borrowed_->ready && !borrowed_->set_up(matrix_)) {
+    borrowed_.reset();
+    return false;
+  }
+  return borrowed_->apply(r, z);
+}
+
 double LaplacianSystem::factorize() {
+  borrowed_.reset();  // its memory before the new factor's
   if (!analysed_) analyse();
   solver_->llt.setShift(0.0);
   solver_->llt.factorize(matrix_);
@@ -152,15 +272,15 @@ Eigen::MatrixXd LaplacianSystem::solve(const Eigen::MatrixXd& rhs) const {
 }
 
 bool LaplacianSystem::solve_preconditioned(const Eigen::VectorXd& rhs, Eigen::VectorXd& x, double rtol,
-                                           int max_iterations, int* iterations) const {
+                                           int max_iterations, int* iterations) {
   const auto a = matrix_.selfadjointView<Eigen::Lower>();
   const double target = rtol * rhs.norm();
   if (iterations) *iterations = 0;
-  if (!solver_->solve_into(rhs, x)) return false;
+  if (!precondition(rhs, x)) return false;
   Eigen::VectorXd r = rhs - a * x;
   if (r.norm() <= target) return true;
   Eigen::VectorXd z(x.size()), ap(x.size());
-  if (!solver_->solve_into(r, z)) return false;
+  if (!precondition(r, z)) return false;
   Eigen::VectorXd p = z;
   double rz = r.dot(z);
   for (int it = 1; it <= max_iterations; ++it) {
@@ -172,7 +292,7 @@ bool LaplacianSystem::solve_preconditioned(const Eigen::VectorXd& rhs, Eigen::Ve
     r -= alpha * ap;
     if (iterations) *iterations = it;
     if (r.norm() <= target) return true;
-    if (!solver_->solve_into(r, z)) return false;
+    if (!precondition(r, z)) return false;
     const double rz_next = r.dot(z);
     p = z + (rz_next / rz) * p;
     rz = rz_next;

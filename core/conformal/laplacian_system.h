@@ -65,11 +65,21 @@ class LaplacianSystem {
   // saves a numeric factorization). Hand-written: Eigen's CG wants its own preconditioner types.
   // Returns false when |A x - rhs| <= rtol |rhs| was not reached in max_iterations (or on breakdown).
   bool solve_preconditioned(const Eigen::VectorXd& rhs, Eigen::VectorXd& x, double rtol, int max_iterations,
-                            int* iterations = nullptr) const;
-  bool has_factorization() const { return factorized_; }
+                            int* iterations = nullptr);
+  bool has_factorization() const { return factorized_ || borrowed_ != nullptr; }
   // Marks the factorization as unusable (of another problem) while keeping the symbolic analysis
-  // and the factor's memory for the next factorize().
-  void forget_factorization() { factorized_ = false; }
+  // and the factor's memory for the next factorize(); a borrowed one is released.
+  void forget_factorization();
+
+  // Preconditions this system, a refinement of `coarse`'s mesh (coarse's columns first and
+  // unchanged, the added vertices' columns after), with `coarse`'s factorization instead of a new
+  // one: the rows the refinement changed (the added vertices and their neighbours) are corrected
+  // exactly, a Woodbury correction on the neighbours and a Schur complement for the added columns,
+  // so PCG sees the refined Hessian with the coarse factor's staleness only. The correction is
+  // built from both systems' values at the first solve_preconditioned(). Returns false (and
+  // leaves `coarse` untouched) when coarse has no factorization or too many rows changed; the
+  // next factorize() releases it.
+  bool borrow_factorization(std::unique_ptr<LaplacianSystem>& coarse);
 
   // The fill-reducing permutation of the analysis (empty before the first factorize()). A system
   // of the same mesh with vertices appended may take it extended by the new columns in order:
@@ -81,7 +91,10 @@ class LaplacianSystem {
 
  private:
   struct Solver;
+  struct Borrowed;
   void analyse();
+  // z = M^-1 r with the factorization (own, else borrowed); false if CHOLMOD failed.
+  bool precondition(const Eigen::VectorXd& r, Eigen::VectorXd& z);
 
   std::vector<std::array<int, 2>> edge_vertices_;
   std::vector<int> column_;
@@ -91,6 +104,7 @@ class LaplacianSystem {
   std::vector<long> diag_;              // per vertex: value index of its diagonal, -1 if fixed
   std::vector<long> offdiag_;           // per edge: value index, -1 if an endpoint is fixed
   std::unique_ptr<Solver> solver_;
+  std::unique_ptr<Borrowed> borrowed_;
   bool analysed_ = false;
   bool factorized_ = false;
 };

@@ -169,16 +169,18 @@ RectangleMap map_to_rectangle(const TriMesh& input, const ConformalOptions& opti
     const Timer newton_timer;
     for (int round = 0;; ++round) {
       const std::vector<double> lengths0 = scaled_lengths(mesh, topology, scale);
-      // Refinement changes the pattern. (Preconditioning the re-solve with the old factor, extended
-      // by the diagonal, was tried: the split triangles' large cotangents cost ~10 extra PCG
-      // iterations per step, more than a new factorization.)
+      // Refinement changes the pattern. The re-solve is preconditioned by the old factor with the
+      // changed rows corrected exactly (borrow_factorization), which saves a factorization.
+      // (Extending the old factor by the diagonal only was tried: the split triangles' large
+      // cotangents cost ~10 extra PCG iterations per step, more than a new factorization.)
       if (static_cast<int>(system->column().size()) != mesh.num_vertices()) {
         // Added vertices take the last columns; eliminating them last keeps the old ordering good.
         std::vector<int> ordering = system->ordering();
         if (!ordering.empty())
           for (int c = static_cast<int>(ordering.size()); c < mesh.num_vertices() - 1; ++c) ordering.push_back(c);
-        system.reset();  // its factor's memory first
-        system = make_cetm_system(mesh, topology, fixed_vertex, std::move(ordering));
+        std::unique_ptr<LaplacianSystem> refined = make_cetm_system(mesh, topology, fixed_vertex, std::move(ordering));
+        refined->borrow_factorization(system);
+        system = std::move(refined);
       }
       cetm_options.stop_at_flat = round < kMaxFlatRounds;
       cetm = solve_cetm(mesh, topology, lengths0, target, u0, *system, cetm_options, progress, stop);

@@ -74,3 +74,63 @@ TEST_CASE("LaplacianSystem: an ordering of the wrong size is ignored") {
   const Eigen::VectorXd rhs = Eigen::VectorXd::Ones(system->size());
   CHECK((system->multiply(system->solve(rhs)) - rhs).norm() < 1e-10 * rhs.norm());
 }
+
+namespace {
+
+// Weights that depend on the edge's endpoints only, so an edge a refinement keeps keeps its weight.
+void fill_by_endpoints(LaplacianSystem& system, const EdgeTopology& topology, double scale) {
+  system.clear();
+  for (size_t e = 0; e < topology.edge_vertices.size(); ++e) {
+    const auto [a, b] = topology.edge_vertices[e];
+    system.add_edge(static_cast<int>(e), scale * (1.0 + 0.01 * ((7 * std::min(a, b) + 13 * std::max(a, b)) % 11)));
+  }
+}
+
+}  // namespace
+
+TEST_CASE("LaplacianSystem: a refined system preconditioned by the coarse factor") {
+  TriMesh mesh = testing::grid_mesh(12, 9, 1.5, 1.0);
+  const EdgeTopology before = build_edge_topology(mesh);
+  std::unique_ptr<LaplacianSystem> coarse = make_cetm_system(mesh, before, 0);
+  fill_by_endpoints(*coarse, before, 1.0);
+
+  const int a = 5 * 13 + 6, b = a + 1, c = a + 13;
+  split_edges(mesh, {{a, b, 0.3}, {a, c, 0.5}}, nullptr);
+  const EdgeTopology after = build_edge_topology(mesh);
+  Eigen::VectorXd rhs(coarse->size() + 2);
+  for (int i = 0; i < rhs.size(); ++i) rhs[i] = std::sin(0.37 * i);
+
+  SUBCASE("without a coarse factorization there is nothing to borrow") {
+    const auto refined = make_cetm_system(mesh, after, 0);
+    CHECK(!refined->borrow_factorization(coarse));
+    CHECK(coarse != nullptr);
+    CHECK(!refined->has_factorization());
+  }
+  SUBCASE("a factor of the coarse values: the corrected preconditioner is the refined matrix's inverse") {
+    REQUIRE(coarse->factorize() == 0.0);
+    const auto refined = make_cetm_system(mesh, after, 0);
+    fill_by_endpoints(*refined, after, 1.0);
+    REQUIRE(refined->borrow_factorization(coarse));
+    CHECK(coarse == nullptr);
+    CHECK(refined->has_factorization());
+    Eigen::VectorXd x;
+    int iterations = -1;
+    REQUIRE(refined->solve_preconditioned(rhs, x, 1e-11, 20, &iterations));
+    CHECK(iterations <= 1);
+    CHECK((refined->multiply(x) - rhs).norm() < 1e-10 * rhs.norm());
+  }
+  SUBCASE("a stale coarse factor still preconditions, and factorize() replaces it") {
+    REQUIRE(coarse->factorize() == 0.0);
+    fill_by_endpoints(*coarse, before, 1.3);  // values moved on since the factorization
+    const auto refined = make_cetm_system(mesh, after, 0);
+    fill_by_endpoints(*refined, after, 1.3);
+    REQUIRE(refined->borrow_factorization(coarse));
+    Eigen::VectorXd x;
+    int iterations = -1;
+    REQUIRE(refined->solve_preconditioned(rhs, x, 1e-10, 20, &iterations));
+    CHECK(iterations > 1);
+    CHECK((refined->multiply(x) - rhs).norm() < 1e-9 * rhs.norm());
+    REQUIRE(refined->factorize() == 0.0);
+    CHECK((refined->multiply(refined->solve(rhs)) - rhs).norm() < 1e-10 * rhs.norm());
+  }
+}
