@@ -74,8 +74,10 @@ struct LaplacianSystem::Solver {
 // G^-1 y = F^-1 y - W K^-1 D U^T F^-1 y (Woodbury: W = F^-1 U, K = I + D U^T W), and M^-1 by
 // block elimination of the added columns, so each application costs one solve with F.
 struct LaplacianSystem::Borrowed {
-  // More changed rows than this are refactorized instead (each costs a setup solve with F).
-  static constexpr int kMaxChanged = 256;
+  // More changed rows plus added columns than this are refactorized instead: each is a column of
+  // the set-up's block solve with F and of the dense num_coarse-row matrices kept (32 columns at
+  // 221k vertices: ~57 MB). One flat split changes ~4 rows and adds one column.
+  static constexpr int kMaxColumns = 32;
 
   std::unique_ptr<LaplacianSystem> coarse;
   bool ready = false;
@@ -113,7 +115,7 @@ struct LaplacianSystem::Borrowed {
           if (index[j] < 0) index[j] = static_cast<int>(changed.size()), changed.push_back(j);
         }
       }
-    if (static_cast<int>(changed.size()) > kMaxChanged) return false;
+    if (static_cast<int>(changed.size()) + added > kMaxColumns) return false;
     b.resize(num_coarse, added);
     b.setFromTriplets(b_entries.begin(), b_entries.end());
     const int s = static_cast<int>(changed.size());
@@ -129,23 +131,18 @@ struct LaplacianSystem::Borrowed {
     };
     add_block(refined, 1.0);
     add_block(coarse->matrix_, -1.0);
-    w.resize(num_coarse, s);
-    Eigen::VectorXd unit = Eigen::VectorXd::Zero(num_coarse), column;
-    for (int q = 0; q < s; ++q) {
-      unit[changed[q]] = 1.0;
-      if (!coarse->solver_->solve_into(unit, column)) return false;
-      w.col(q) = column;
-      unit[changed[q]] = 0.0;
-    }
+    // Block solves (one CHOLMOD call for all columns) for W and G^-1 B.
+    Eigen::MatrixXd u = Eigen::MatrixXd::Zero(num_coarse, s);
+    for (int q = 0; q < s; ++q) u(changed[q], q) = 1.0;
+    w = coarse->solve(u);
     Eigen::MatrixXd uw(s, s);
     for (int q = 0; q < s; ++q) uw.row(q) = w.row(changed[q]);
     k.compute(Eigen::MatrixXd::Identity(s, s) + d * uw);
-    g_inv_b.resize(num_coarse, added);
-    for (int q = 0; q < added; ++q) {
-      const Eigen::VectorXd bq = b.col(q);
-      if (!solve_g(bq, column)) return false;
-      g_inv_b.col(q) = column;
-    }
+    g_inv_b = coarse->solve(Eigen::MatrixXd(b));
+    Eigen::MatrixXd ut(s, added);
+    for (int q = 0; q < s; ++q) ut.row(q) = g_inv_b.row(changed[q]);
+    g_inv_b -= w * k.solve(d * ut);
+    if (!w.allFinite() || !g_inv_b.allFinite()) return false;
     schur.compute(c - Eigen::MatrixXd(b.transpose() * g_inv_b));
     return ready = true;
   }
@@ -218,7 +215,7 @@ void LaplacianSystem::analyse() {
 void LaplacianSystem::clear() { std::fill(matrix_.valuePtr(), matrix_.valuePtr() + matrix_.nonZeros(), 0.0); }
 
 bool LaplacianSystem::borrow_factorization(std::unique_ptr<LaplacianSystem>& coarse) {
-  if (!coarse || !coarse->factorized_ || coarse->num_free_ > num_free_) return false;
+  if (!coarse || !coarse->factorized_ || coarse->num_free_ >= num_free_) return false;
   for (size_t v = 0; v < coarse->column_.size(); ++v)
     if (coarse->column_[v] != column_[v]) return false;
   borrowed_ = std::make_unique<Borrowed>();

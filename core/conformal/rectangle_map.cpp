@@ -102,12 +102,13 @@ RectangleMap map_to_rectangle(const TriMesh& input, const ConformalOptions& opti
     // MB) and wasted work when ears or chords get split before Newton. The two systems share one
     // pattern, so its minimum degree ordering (~0.25 s of each analysis) is computed only once.
     const std::unique_ptr<LaplacianSystem> corner_system = make_cetm_system(input, topology, fixed_vertex);
+    // (Building Newton's system there too takes its ~0.1 s of pattern set-up off the corners' path.)
     corner_system->analyse_pattern();
-    system = make_cetm_system(input, topology, fixed_vertex, corner_system->ordering());
-    const std::vector<double> lengths0 = scaled_lengths(input, topology, 1.0 / std::sqrt(total_area(input)));
     tbb::task_group group;
     group.run([&] {
       const SerialCholmod serial_here;  // OpenMP's setting is per thread, and this may be another
+      system = make_cetm_system(input, topology, fixed_vertex, corner_system->ordering());
+      const std::vector<double> lengths0 = scaled_lengths(input, topology, 1.0 / std::sqrt(total_area(input)));
       assemble_initial_hessian(input, topology, lengths0, *system);
       system->factorize();
     });
