@@ -30,14 +30,17 @@ struct CetmOptions {
 // human_face_5k's triangles twice more and changed its quasi-conformal mean).
 inline constexpr double kFlatCheckError = 1e-2;
 // Also return (stopped_at_flat) once one triangle has been flat in this many consecutive iterates
-// while the angle error is below kPersistentFlatError: such a triangle stays flat at the solution,
-// and the line search crawls past it (aphrodite_sub_221k spent 4 of its 7 first-round iterations
-// there). Measured, Newton iterations on the shared meshes: aphrodite_sub_221k 12 -> 10,
-// aphrodite_56k 12 -> 9, human_face_5k 21 -> 18 (3 flat splits instead of 1), the others
-// unchanged. Without the error bound human_face_5k split at error 2.2 and fell back to the
-// harmonic map.
+// while the angle error is below kPersistentFlatError and at most kMaxPersistentFlat triangles are
+// flat: such an isolated triangle stays flat at the solution, and the line search crawls past it
+// (aphrodite_sub_221k spent 4 of its 7 first-round iterations there). Measured, Newton iterations
+// on the shared meshes: aphrodite_sub_221k 12 -> 10, aphrodite_56k 12 -> 9, human_face_5k 21 -> 18
+// (3 flat splits instead of 1), the others unchanged. Without the error bound human_face_5k split
+// at error 2.2 and fell back to the harmonic map; without the count camelhead_11k (20-30 flat
+// triangles all along, a region still settling) split 30 edges instead of 25, and its fallback
+// map then folded a quad downstream.
 inline constexpr int kPersistentFlatIterates = 3;
 inline constexpr double kPersistentFlatError = 0.5;  // radians
+inline constexpr int kMaxPersistentFlat = 4;
 
 struct CetmResult {
   bool converged = false;
