@@ -76,9 +76,11 @@ class LaplacianSystem {
   // one: the rows the refinement changed (the added vertices and their neighbours) are corrected
   // exactly, a Woodbury correction on the neighbours and a Schur complement for the added columns,
   // so PCG sees the refined Hessian with the coarse factor's staleness only. The correction is
-  // built from both systems' values at the first solve_preconditioned(). Returns false (and
-  // leaves `coarse` untouched) when coarse has no factorization or too many rows changed; the
-  // next factorize() releases it.
+  // built from both systems' values at the first solve_preconditioned(), which returns false (the
+  // caller then factorizes) when it is too large (over 32 changed rows plus added columns) or
+  // fails. Returns false, leaving `coarse` untouched, when coarse has no factorization of its own
+  // or its columns are not a prefix of this system's; otherwise takes it, until the next
+  // factorize() or forget_factorization() releases it.
   bool borrow_factorization(std::unique_ptr<LaplacianSystem>& coarse);
 
   // The fill-reducing permutation of the analysis (empty before the first factorize()). A system

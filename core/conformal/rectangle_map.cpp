@@ -99,10 +99,11 @@ RectangleMap map_to_rectangle(const TriMesh& input, const ConformalOptions& opti
     // serially; each takes ~0.6 s on aphrodite_sub_221k). Measured at load ~1, map wall s, serial
     // -> overlapped: aphrodite_sub_221k 6.20-6.29 -> 5.31-5.61, face_modelled_sub_103k 1.08-1.10
     // -> 0.84-1.03; the cost is a second factor's memory (face_modelled_sub_103k peak 140 -> 203
-    // MB) and wasted work when ears or chords get split before Newton. The two systems share one
-    // pattern, so its minimum degree ordering (~0.25 s of each analysis) is computed only once.
+    // MB). When ears or chords get split before Newton, the factor still preconditions the refined
+    // system (borrow_factorization below). The two systems share one pattern, so its minimum
+    // degree ordering (~0.25 s of each analysis) is computed only once; Newton's system is built on
+    // the second core too (0.31 s of pattern set-up on aphrodite_sub_221k at load ~4).
     const std::unique_ptr<LaplacianSystem> corner_system = make_cetm_system(input, topology, fixed_vertex);
-    // (Building Newton's system there too takes its ~0.1 s of pattern set-up off the corners' path.)
     corner_system->analyse_pattern();
     tbb::task_group group;
     group.run([&] {

@@ -50,7 +50,7 @@ struct ConformalReport {
   // Where the time went (wall): corner choice (with the first Hessian factorised alongside), the
   // Newton rounds with their splits, and the layout with the rectangle fit.
   double seconds_corners = 0, seconds_newton = 0, seconds_layout = 0;
-  int factorizations = 0;          // numeric factorisations of Newton's Hessian, the first included
+  int factorizations = 0;  // of Newton's Hessian, the first included (not the corner choice's Laplacian)
   std::vector<NewtonStep> newton_trace;  // every Newton iteration of every round
 };
 
