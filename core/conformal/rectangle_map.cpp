@@ -99,15 +99,17 @@ RectangleMap map_to_rectangle(const TriMesh& input, const ConformalOptions& opti
     // serially; each takes ~0.6 s on aphrodite_sub_221k). Measured at load ~1, map wall s, serial
     // -> overlapped: aphrodite_sub_221k 6.20-6.29 -> 5.31-5.61, face_modelled_sub_103k 1.08-1.10
     // -> 0.84-1.03; the cost is a second factor's memory (face_modelled_sub_103k peak 140 -> 203
-    // MB) and wasted work when ears or chords get split before Newton. The two systems share one
-    // pattern, so its minimum degree ordering (~0.25 s of each analysis) is computed only once.
+    // MB). When ears or chords get split before Newton, the factor still preconditions the refined
+    // system (borrow_factorization below). The two systems share one pattern, so its minimum
+    // degree ordering (~0.25 s of each analysis) is computed only once; Newton's system is built on
+    // the second core too (0.31 s of pattern set-up on aphrodite_sub_221k at load ~4).
     const std::unique_ptr<LaplacianSystem> corner_system = make_cetm_system(input, topology, fixed_vertex);
     corner_system->analyse_pattern();
-    system = make_cetm_system(input, topology, fixed_vertex, corner_system->ordering());
-    const std::vector<double> lengths0 = scaled_lengths(input, topology, 1.0 / std::sqrt(total_area(input)));
     tbb::task_group group;
     group.run([&] {
       const SerialCholmod serial_here;  // OpenMP's setting is per thread, and this may be another
+      system = make_cetm_system(input, topology, fixed_vertex, corner_system->ordering());
+      const std::vector<double> lengths0 = scaled_lengths(input, topology, 1.0 / std::sqrt(total_area(input)));
       assemble_initial_hessian(input, topology, lengths0, *system);
       system->factorize();
     });
@@ -118,7 +120,9 @@ RectangleMap map_to_rectangle(const TriMesh& input, const ConformalOptions& opti
       throw;
     }
     group.wait();
+    report.factorizations = 1;
   }
+  report.seconds_corners = timer.seconds();
   DiskSides sides = make_disk_sides(input.num_vertices(), loop, corners);
   report.corner_angles_deg = corner_angles_deg(input, corners, report.corner_scale);
   throw_if_stopped(stop);
@@ -164,22 +168,30 @@ RectangleMap map_to_rectangle(const TriMesh& input, const ConformalOptions& opti
     cetm_options.angle_tolerance = options.angle_tolerance;
     cetm_options.max_iterations = options.max_iterations;
     CetmResult cetm;
+    const Timer newton_timer;
     for (int round = 0;; ++round) {
       const std::vector<double> lengths0 = scaled_lengths(mesh, topology, scale);
-      // Refinement changes the pattern. (Preconditioning the re-solve with the old factor, extended
-      // by the diagonal, was tried: the split triangles' large cotangents cost ~10 extra PCG
-      // iterations per step, more than a new factorization.)
+      // Refinement changes the pattern. The re-solve is preconditioned by the old factor with the
+      // changed rows corrected exactly (borrow_factorization), which saves a factorization.
+      // (Extending the old factor by the diagonal only was tried: the split triangles' large
+      // cotangents cost ~10 extra PCG iterations per step, more than a new factorization.)
       if (static_cast<int>(system->column().size()) != mesh.num_vertices()) {
         // Added vertices take the last columns; eliminating them last keeps the old ordering good.
         std::vector<int> ordering = system->ordering();
         if (!ordering.empty())
           for (int c = static_cast<int>(ordering.size()); c < mesh.num_vertices() - 1; ++c) ordering.push_back(c);
-        system.reset();  // its factor's memory first
-        system = make_cetm_system(mesh, topology, fixed_vertex, std::move(ordering));
+        std::unique_ptr<LaplacianSystem> refined = make_cetm_system(mesh, topology, fixed_vertex, std::move(ordering));
+        refined->borrow_factorization(system);
+        system = std::move(refined);
       }
       cetm_options.stop_at_flat = round < kMaxFlatRounds;
       cetm = solve_cetm(mesh, topology, lengths0, target, u0, *system, cetm_options, progress, stop);
       report.iterations += cetm.iterations;
+      for (NewtonStep step : cetm.trace) {
+        step.round = round;
+        report.factorizations += step.refactorized;
+        report.newton_trace.push_back(step);
+      }
       if (!(cetm.converged || cetm.stopped_at_flat) || cetm.flat_corners.empty() || round >= kMaxFlatRounds) break;
       // A triangle (nearly) flat in the conformal metric cannot be laid out: split it, then re-solve
       // from the old u.
@@ -193,6 +205,8 @@ RectangleMap map_to_rectangle(const TriMesh& input, const ConformalOptions& opti
       split_elements();
       rebuild();
     }
+    report.seconds_newton = newton_timer.seconds();
+    const Timer layout_timer;
     report.max_angle_error = cetm.max_angle_error;
     if (!cetm.converged) {
       report.fallback_reason = "Newton: " + cetm.failure;
@@ -213,6 +227,7 @@ RectangleMap map_to_rectangle(const TriMesh& input, const ConformalOptions& opti
         report.log_scale_spread = *hi - *lo;
       }
     }
+    report.seconds_layout = layout_timer.seconds();
   }
 
   if (!mapped) {
