@@ -2,6 +2,7 @@
 #include <doctest/doctest.h>
 
 #include <algorithm>
+#include <optional>
 #include <string>
 
 #include "core/mesh/mesh_io.h"
@@ -10,6 +11,30 @@
 #include "tests/support/test_data.h"
 
 using namespace otquad;
+
+namespace {
+
+struct SharedRun {
+  PipelineSpec spec;
+  PipelineResult result;
+};
+
+// A shared scan through the rectangle layout at 4000 quads with a bump of `amplitude` on its most
+// protruding vertex (0: uniform rho); nullopt, with the reason printed, without ../shared.
+std::optional<SharedRun> rectangle_run(const char* what, const std::string& mesh, double amplitude,
+                                       std::optional<double> tolerance = std::nullopt) {
+  const auto data = testing::shared_data_or_skip(what);
+  if (!data) return std::nullopt;
+  const PolygonSoup soup = read_polygon_soup(*data + "/meshes/" + mesh);
+  SharedRun run;
+  run.spec = testing::bump_spec(soup, amplitude, 4000);
+  run.spec.layout = Layout::rectangle;
+  if (tolerance) run.spec.solver.tolerance = *tolerance;
+  run.result = run_pipeline(soup, run.spec);
+  return run;
+}
+
+}  // namespace
 
 TEST_CASE("pipeline: alex_face_21k, uniform density: Figure-9 std <= 0.05") {
   const auto data = testing::shared_data_or_skip("pipeline alex uniform");
@@ -152,13 +177,10 @@ TEST_CASE("pipeline: layout auto keeps the layout with fewer folded quads (cowhe
 }
 
 TEST_CASE("pipeline: human_brain_48k rectangle, 9:1 bump, 4000 quads: no folded quad on its thin ridges") {
-  const auto data = testing::shared_data_or_skip("pipeline human_brain ridges");
-  if (!data) return;
-  const PolygonSoup soup = read_polygon_soup(*data + "/meshes/human_brain_48k.obj");
-  PipelineSpec spec = testing::bump_spec(soup, 8.0, 4000);
-  spec.layout = Layout::rectangle;
-  const PipelineResult r = run_pipeline(soup, spec);
-  testing::check_result(r, spec, false);
+  const auto run = rectangle_run("pipeline human_brain ridges", "human_brain_48k.obj", 8.0);
+  if (!run) return;
+  const PipelineResult& r = run->result;
+  testing::check_result(r, run->spec, false);
   MESSAGE("folded quads " << r.report.quality.non_positive_jacobian << ", min scaled Jacobian "
                           << r.report.quality.scaled_jacobian.min);
   // Two quads across ridges stayed folded before fold repair's wide neighbourhoods.
@@ -172,13 +194,10 @@ TEST_CASE("pipeline: human_brain_48k rectangle, 9:1 bump, 4000 quads: no folded 
 // bump the count moves between 0 and 1 with the repair's tuning, so only the uniform run is held
 // to zero.)
 TEST_CASE("repair_stretch in the pipeline: camelhead_11k's rectangle has no folded quad at 4000 quads") {
-  const auto data = testing::shared_data_or_skip("repair_stretch camelhead");
-  if (!data) return;
-  const PolygonSoup soup = read_polygon_soup(*data + "/meshes/camelhead_11k.obj");
-  PipelineSpec spec = testing::bump_spec(soup, 0.0, 4000);
-  spec.layout = Layout::rectangle;
-  spec.solver.tolerance = 1e-3;  // bench_pipeline's, where the folds were counted
-  const PipelineResult r = run_pipeline(soup, spec);
+  // Tolerance 1e-3: bench_pipeline's, where the folds were counted.
+  const auto run = rectangle_run("repair_stretch camelhead", "camelhead_11k.obj", 0.0, 1e-3);
+  if (!run) return;
+  const PipelineResult& r = run->result;
   CHECK(r.report.quality.non_positive_jacobian == 0);
   CHECK(r.report.quality.scaled_jacobian.min > 0);
 }
