@@ -9,7 +9,22 @@ json to_json(const Summary& s) {
           {"p01", s.p01},     {"p05", s.p05},   {"p50", s.p50}, {"p95", s.p95}, {"p99", s.p99}};
 }
 
+json to_json(const NewtonStep& step) {
+  return {{"round", step.round},
+          {"max_error", step.max_error},
+          {"step", step.step},
+          {"capped", step.capped},
+          {"trials", step.trials},
+          {"pcg_iterations", step.pcg_iterations},
+          {"refactorized", step.refactorized},
+          {"flat_faces", step.flat_faces},
+          {"degenerate_faces", step.degenerate_faces},
+          {"seconds", step.seconds}};
+}
+
 json to_json(const ConformalReport& r) {
+  json newton = json::array();
+  for (const NewtonStep& step : r.newton_trace) newton.push_back(to_json(step));
   return {{"path", r.path},
           {"fallback_reason", r.fallback_reason},
           {"corner_method", r.corner_method},
@@ -28,6 +43,11 @@ json to_json(const ConformalReport& r) {
           {"split_chords", r.split_chords},
           {"split_flat", r.split_flat},
           {"inverted_triangles", r.inverted_triangles},
+          {"factorizations", r.factorizations},
+          {"newton", newton},
+          {"seconds_corners", r.seconds_corners},
+          {"seconds_newton", r.seconds_newton},
+          {"seconds_layout", r.seconds_layout},
           {"seconds", r.seconds}};
 }
 
