@@ -43,6 +43,7 @@ if(OTQUAD_SANITIZE)
 endif()
 
 add_subdirectory(core)
+add_subdirectory(app)
 add_subdirectory(render)
 add_subdirectory(codec)
 add_subdirectory(cli)

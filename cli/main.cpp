@@ -1,11 +1,10 @@
 // otquad: density-controlled quad meshing from the command line.
-#include <malloc.h>
-
 #include <cstdio>
 #include <exception>
 #include <map>
 #include <string>
 
+#include "app/process_memory.h"
 #include "cli/args.h"
 #include "cli/commands.h"
 #include "core/common/errors.h"
@@ -36,12 +35,7 @@ exit codes: 0 done, 1 bad input, 2 solver failure
 }  // namespace
 
 int main(int argc, char** argv) {
-  // The sparse Cholesky factorisations of the conformal and OT Newton steps allocate and free
-  // blocks of tens of MB each iteration; above glibc's mmap threshold each comes fresh from the
-  // kernel and is zero-filled page by page (a fifth of the OT time at 100k points, perf). Keep
-  // them in the heap for reuse instead.
-  mallopt(M_MMAP_THRESHOLD, 1 << 30);
-  mallopt(M_TRIM_THRESHOLD, 1 << 30);
+  otquad::app::configure_process_memory(argv);
   using namespace otquad::cli;
   const std::map<std::string, int (*)(const Args&)> commands = {
       {"check", check_command}, {"conformal", conformal_command}, {"run", run_command},

@@ -33,4 +33,4 @@ add_library(otquad_server_pipeline STATIC pipeline_binding.cpp)
 target_link_libraries(otquad_server_pipeline PUBLIC otquad_server_lib otquad_core otquad_codec PRIVATE otquad_flags)
 
 add_executable(otquad-server main.cpp)
-target_link_libraries(otquad-server PRIVATE otquad_server_pipeline otquad_flags)
+target_link_libraries(otquad-server PRIVATE otquad_app otquad_server_pipeline otquad_flags)

@@ -1,5 +1,4 @@
 // otquad-server: wires configuration, the core pipeline and the service together (nothing else).
-#include <malloc.h>
 #include <fcntl.h>
 #include <signal.h>
 #include <unistd.h>
@@ -11,6 +10,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include "app/process_memory.h"
 #include "server/app.h"
 #include "server/config.h"
 #include "server/pipeline_binding.h"
@@ -31,10 +31,8 @@ extern "C" void on_stop_signal(int sig) {
 
 int main(int argc, char** argv) {
   using namespace otquad::server;
-  // As in the CLI: big solver blocks are reused from the heap rather than re-faulted from the
-  // kernel every Newton step; the worker trims the heap after each job (pipeline_binding.cpp).
-  mallopt(M_MMAP_THRESHOLD, 1 << 30);
-  mallopt(M_TRIM_THRESHOLD, 1 << 30);
+  // Big solver blocks stay in the heap (the worker trims it after each job, pipeline_binding.cpp).
+  otquad::app::configure_process_memory(argv);
   if (::pipe2(g_signal_pipe, O_CLOEXEC) != 0) return 1;
   struct sigaction action {};
   action.sa_handler = on_stop_signal;
