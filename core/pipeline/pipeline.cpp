@@ -136,21 +136,47 @@ RectangleMap map_mesh_to_rectangle(const PolygonSoup& soup, const TriMesh& mesh,
   return map;
 }
 
+// Two of `points` (per vertex of `mesh`) closer than `min_distance`, said in the surface's terms:
+// where, which file vertices, how far apart; empty when there are none.
+std::string describe_squeeze(const TriMesh& mesh, const std::vector<int>& input_vertex,
+                             const std::vector<Eigen::Vector2d>& points, double min_distance,
+                             const std::string& map_name) {
+  const auto pair = find_coincident_points(points, min_distance);
+  if (!pair) return {};
+  const Eigen::Vector3d& p = mesh.positions[pair->a];
+  char text[400];
+  std::snprintf(text, sizeof text,
+                "the %s map squeezes the surface near (%.6g, %.6g, %.6g) below double precision: %s and %s land "
+                "%.3g apart",
+                map_name.c_str(), p.x(), p.y(), p.z(), file_vertex_name(input_vertex, pair->a).c_str(),
+                file_vertex_name(input_vertex, pair->b).c_str(), pair->distance);
+  return text;
+}
+
 // Two vertices of the map closer than `margin` x the distance the OT can separate in the
-// rectangle scaled by domain_scale, said in the surface's terms; empty when there are none.
+// rectangle scaled by domain_scale (see describe_squeeze).
 std::string squeeze_description(const RectangleMap& map, const std::vector<int>& input_vertex, double domain_scale,
                                 double margin = 1) {
   const Box2 rectangle{Eigen::Vector2d::Zero(), Eigen::Vector2d(map.width, map.height)};
-  const auto pair = find_coincident_points(map.uv, margin * coincidence_distance(rectangle.scaled(domain_scale)));
-  if (!pair) return {};
-  const Eigen::Vector3d& p = map.mesh.positions[pair->a];
-  char text[400];
+  return describe_squeeze(map.mesh, input_vertex, map.uv, margin * coincidence_distance(rectangle.scaled(domain_scale)),
+                          map.report.path);
+}
+
+// A conformal map squeezes a long thin protrusion exponentially; below double precision two
+// vertices land on (nearly) one point and no power diagram can give them their cells. Said here
+// in the surface's terms, before the OT fails with no admissible step. Each layout checks its
+// final map once: the O-grid before its OT, the rectangle within its fallbacks
+// (unsqueeze_rectangle_map), whose first check is this one.
+void throw_if_squeezed(const TriMesh& mesh, const std::vector<int>& input_vertex,
+                       const std::vector<Eigen::Vector2d>& points, const ConvexDomain& domain) {
+  const std::string squeezed = describe_squeeze(mesh, input_vertex, points, coincidence_distance(domain), "conformal");
+  if (squeezed.empty()) return;
+  const Box2& box = domain.bounds();
+  char text[160];
   std::snprintf(text, sizeof text,
-                "the %s map squeezes the surface near (%.6g, %.6g, %.6g) below double precision (%s and %s land "
-                "%.3g apart)",
-                map.report.path.c_str(), p.x(), p.y(), p.z(), file_vertex_name(input_vertex, pair->a).c_str(),
-                file_vertex_name(input_vertex, pair->b).c_str(), pair->distance);
-  return text;
+                " in a parameter domain %.3g across (a long, thin protrusion there?); trim it or try the other layout",
+                std::hypot(box.width(), box.height()));
+  throw SolverError("conformal", squeezed + text);
 }
 
 void append_reason(ConformalReport& report, const std::string& text) {
@@ -229,6 +255,8 @@ void unsqueeze_rectangle_map(const PolygonSoup& soup, const TriMesh& mesh, const
   append_reason(out.map.report, squeezed + ", so the boundary is placed by arc length and the interior by "
                                            "mean-value weights");
   use_arc_length_floater(out.map);
+  const Box2 rectangle{Eigen::Vector2d::Zero(), Eigen::Vector2d(out.map.width, out.map.height)};
+  throw_if_squeezed(out.map.mesh, out.input_vertex, out.map.uv, rectangle.scaled(spec.domain_scale));
 }
 
 // `tangled`: see unsqueeze_rectangle_map.
@@ -285,25 +313,6 @@ void throw_unless_converged(const OtResult& ot, const PipelineSpec& spec, double
 
 std::string file_vertex_name(const LayoutStages& stages, int v) { return file_vertex_name(*stages.input_vertex, v); }
 
-// A conformal map squeezes a long thin protrusion exponentially; below double precision two
-// vertices land on (nearly) one point and no power diagram can give them their cells. Said here
-// in the surface's terms, before the OT fails with no admissible step.
-void throw_if_squeezed(const LayoutStages& stages) {
-  const auto pair = find_coincident_points(stages.problem.points, coincidence_distance(stages.problem.domain));
-  if (!pair) return;
-  const TriMesh& mesh = *stages.mesh;
-  const Eigen::Vector3d& p = mesh.positions[pair->a];
-  const Box2& box = stages.problem.domain.bounds();
-  char text[512];
-  std::snprintf(text, sizeof text,
-                "the conformal map squeezes the surface near (%.6g, %.6g, %.6g) below double precision: %s and "
-                "%s land %.3g apart in a parameter domain %.3g across (a long, thin protrusion there?); trim "
-                "it or try the other layout",
-                p.x(), p.y(), p.z(), file_vertex_name(stages, pair->a).c_str(), file_vertex_name(stages, pair->b).c_str(), pair->distance,
-                std::hypot(box.width(), box.height()));
-  throw SolverError("conformal", text);
-}
-
 // The moved parameterisation could not be untangled: say how many triangles and where the first
 // one lies on the surface, in the file's vertex ids.
 [[noreturn]] void throw_inverted_after_untangle(const LayoutStages& stages, const std::vector<Eigen::Vector2d>& uv,
@@ -358,8 +367,6 @@ void transport_and_pull_back(const LayoutStages& stages, const PipelineSpec& spe
       std::vector<Eigen::Vector2d> uv = conform(positions, &u);
       snapshots.write(it.iteration, stages.pull_back(u.inverted_after == 0 ? repaired(std::move(uv)) : uv, nullptr));
     };
-
-  throw_if_squeezed(stages);
 
   Timer ot_timer;
   const int n = static_cast<int>(stages.problem.points.size());
@@ -514,6 +521,7 @@ void run_ogrid_layout(const PolygonSoup& soup, const TriMesh& mesh, const std::v
   stages.smoothing_constraints = [&](const QuadMesh& quads) {
     return disk_constraints(quads, Eigen::Vector2d::Zero(), radius);
   };
+  throw_if_squeezed(map.mesh, input_vertex, stages.problem.points, stages.problem.domain);
   transport_and_pull_back(stages, spec, progress, stop, snapshots, result);
   result.boundary = map.boundary;
   result.ogrid = grid;
