@@ -719,9 +719,9 @@ NodeConstraints disk_constraints(const QuadMesh& quads, const Eigen::Vector2d& c
 
 // Rounds of fold repair on the nodes near quads whose fold scaled Jacobian is below `threshold`,
 // from `ring` quad rings, growing the neighbourhood to `max_ring` while the folds' total deficit
-// stalls. Returns the fold scaled Jacobians after.
-std::vector<double> fold_rounds(Smoother& smoother, const QuadSmoothingOptions& options, const Timer& timer,
-                                double threshold, int ring, int max_ring) {
+// stalls.
+void fold_rounds(Smoother& smoother, const QuadSmoothingOptions& options, const Timer& timer,
+                 double threshold, int ring, int max_ring) {
   std::vector<double> fold_sj = smoother.all_fold_sj();
   double deficit = Smoother::fold_deficit(fold_sj);
   for (int round = 0; round < kFoldRounds && deficit > 0; ++round) {
@@ -737,7 +737,6 @@ std::vector<double> fold_rounds(Smoother& smoother, const QuadSmoothingOptions& 
     }
     deficit = now;
   }
-  return fold_sj;
 }
 
 // After the rounds: the quads still folded or nearly so get their own rounds.
