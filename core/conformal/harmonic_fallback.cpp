@@ -20,6 +20,14 @@ std::array<double, 3> face_lengths(const TriMesh& mesh, int f) {
   return l;
 }
 
+// Surface arc length from a side's first vertex to each of its vertices.
+std::vector<double> arc_lengths(const TriMesh& mesh, const std::vector<int>& side) {
+  std::vector<double> arc(side.size(), 0.0);
+  for (size_t i = 1; i < side.size(); ++i)
+    arc[i] = arc[i - 1] + (mesh.positions[side[i]] - mesh.positions[side[i - 1]]).norm();
+  return arc;
+}
+
 // One harmonic coordinate: `low` side at 0, `high` side at 1, the others free. Returns the values
 // and the Dirichlet energy sum_e w_e (x_a - x_b)^2.
 std::pair<std::vector<double>, double> harmonic_coordinate(const TriMesh& mesh, const EdgeTopology& topology,
@@ -126,6 +134,18 @@ void solve_mean_value_interior(const TriMesh& mesh, const std::vector<std::array
     if (row[v] >= 0) uv[v] = solution.row(row[v]).transpose();
 }
 
+namespace {
+
+// solve_mean_value_interior with the surface triangles' own edge lengths.
+void surface_mean_value_interior(const TriMesh& mesh, const std::vector<char>& fixed, std::vector<Eigen::Vector2d>& uv,
+                                 const std::string& what) {
+  std::vector<std::array<double, 3>> lengths(mesh.num_faces());
+  for (int f = 0; f < mesh.num_faces(); ++f) lengths[f] = face_lengths(mesh, f);
+  solve_mean_value_interior(mesh, lengths, fixed, uv, what);
+}
+
+}  // namespace
+
 void floater_interior(const TriMesh& mesh, const EdgeTopology& topology, const DiskSides& sides,
                       std::vector<Eigen::Vector2d>& uv) {
   (void)topology;
@@ -146,19 +166,15 @@ void floater_interior(const TriMesh& mesh, const EdgeTopology& topology, const D
     for (size_t i = 1; i < side.size(); ++i)
       ordered = ordered && sign * (uv[side[i]][coordinate] - uv[side[i - 1]][coordinate]) > kSqueezedGap * mean_gap;
     if (ordered) continue;
-    std::vector<double> arc(side.size(), 0.0);
-    for (size_t i = 1; i < side.size(); ++i)
-      arc[i] = arc[i - 1] + (mesh.positions[side[i]] - mesh.positions[side[i - 1]]).norm();
+    const std::vector<double> arc = arc_lengths(mesh, side);
     const double from = uv[side.front()][coordinate], to = uv[side.back()][coordinate];
     for (size_t i = 1; i + 1 < side.size(); ++i)
       uv[side[i]][coordinate] = from + (to - from) * arc[i] / arc.back();
   }
 
   std::vector<char> fixed(n, 0);
-  std::vector<std::array<double, 3>> lengths(mesh.num_faces());
   for (int v = 0; v < n; ++v) fixed[v] = sides.is_boundary(v) ? 1 : 0;
-  for (int f = 0; f < mesh.num_faces(); ++f) lengths[f] = face_lengths(mesh, f);
-  solve_mean_value_interior(mesh, lengths, fixed, uv, "Floater fallback");
+  surface_mean_value_interior(mesh, fixed, uv, "Floater fallback");
 }
 
 std::vector<Eigen::Vector2d> arc_length_floater_rectangle(const TriMesh& mesh,
@@ -171,9 +187,7 @@ std::vector<Eigen::Vector2d> arc_length_floater_rectangle(const TriMesh& mesh,
   std::vector<char> fixed(n, 0);
   for (int k = 0; k < 4; ++k) {
     const auto& side = sides[k];
-    std::vector<double> arc(side.size(), 0.0);
-    for (size_t i = 1; i < side.size(); ++i)
-      arc[i] = arc[i - 1] + (mesh.positions[side[i]] - mesh.positions[side[i - 1]]).norm();
+    const std::vector<double> arc = arc_lengths(mesh, side);
     const Eigen::Vector2d from = corner[k], to = corner[(k + 1) % 4];
     for (size_t i = 0; i < side.size(); ++i) {
       // A side of zero length (coincident vertices) still needs its vertices in order.
@@ -182,9 +196,7 @@ std::vector<Eigen::Vector2d> arc_length_floater_rectangle(const TriMesh& mesh,
       fixed[side[i]] = 1;
     }
   }
-  std::vector<std::array<double, 3>> lengths(mesh.num_faces());
-  for (int f = 0; f < mesh.num_faces(); ++f) lengths[f] = face_lengths(mesh, f);
-  solve_mean_value_interior(mesh, lengths, fixed, uv, "arc-length Floater map");
+  surface_mean_value_interior(mesh, fixed, uv, "arc-length Floater map");
   return uv;
 }
 
