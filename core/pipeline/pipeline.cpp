@@ -136,6 +136,11 @@ RectangleMap map_mesh_to_rectangle(const PolygonSoup& soup, const TriMesh& mesh,
   return map;
 }
 
+// The OT's source domain: the map's rectangle scaled by domain_scale about its centre.
+Box2 ot_rectangle(const RectangleMap& map, double domain_scale) {
+  return Box2{Eigen::Vector2d::Zero(), Eigen::Vector2d(map.width, map.height)}.scaled(domain_scale);
+}
+
 // Two of `points` (per vertex of `mesh`) closer than `min_distance`, said in the surface's terms:
 // where, which file vertices, how far apart; empty when there are none.
 std::string describe_squeeze(const TriMesh& mesh, const std::vector<int>& input_vertex,
@@ -157,8 +162,7 @@ std::string describe_squeeze(const TriMesh& mesh, const std::vector<int>& input_
 // rectangle scaled by domain_scale (see describe_squeeze).
 std::string squeeze_description(const RectangleMap& map, const std::vector<int>& input_vertex, double domain_scale,
                                 double margin = 1) {
-  const Box2 rectangle{Eigen::Vector2d::Zero(), Eigen::Vector2d(map.width, map.height)};
-  return describe_squeeze(map.mesh, input_vertex, map.uv, margin * coincidence_distance(rectangle.scaled(domain_scale)),
+  return describe_squeeze(map.mesh, input_vertex, map.uv, margin * coincidence_distance(ot_rectangle(map, domain_scale)),
                           map.report.path);
 }
 
@@ -255,8 +259,7 @@ void unsqueeze_rectangle_map(const PolygonSoup& soup, const TriMesh& mesh, const
   append_reason(out.map.report, squeezed + ", so the boundary is placed by arc length and the interior by "
                                            "mean-value weights");
   use_arc_length_floater(out.map);
-  const Box2 rectangle{Eigen::Vector2d::Zero(), Eigen::Vector2d(out.map.width, out.map.height)};
-  throw_if_squeezed(out.map.mesh, out.input_vertex, out.map.uv, rectangle.scaled(spec.domain_scale));
+  throw_if_squeezed(out.map.mesh, out.input_vertex, out.map.uv, ot_rectangle(out.map, spec.domain_scale));
 }
 
 // `tangled`: see unsqueeze_rectangle_map.
@@ -279,8 +282,7 @@ RectanglePrepared prepare_rectangle_problem(const PolygonSoup& soup, const TriMe
   Timer density_timer;
   const DensityField field = field_on_refined_mesh(spec.density, soup, out.input_vertex, out.map);
   out.rho = evaluate_density(field, out.map.mesh.positions);
-  const Box2 rectangle{Eigen::Vector2d::Zero(), Eigen::Vector2d(out.map.width, out.map.height)};
-  out.problem.domain = rectangle.scaled(spec.domain_scale);
+  out.problem.domain = ot_rectangle(out.map, spec.domain_scale);
   out.problem.points = out.map.uv;
   out.problem.masses = target_masses(out.rho, vertex_areas(out.map.mesh), out.problem.domain.area());
   out.seconds.density = density_timer.seconds();
