@@ -44,10 +44,14 @@ double signed_area(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eig
   return 0.5 * cross2(b - a, c - a);
 }
 
-double rho_at(const ParamLocator& locator, const std::vector<double>& rho, const Eigen::Vector2d& p) {
-  const ParamLocation where = locator.locate(p);
+// rho (per vertex of the locator's mesh) interpolated at a located parameter point.
+double rho_in(const ParamLocator& locator, const std::vector<double>& rho, const ParamLocation& where) {
   const auto& t = locator.mesh().faces[where.triangle];
   return where.bary[0] * rho[t[0]] + where.bary[1] * rho[t[1]] + where.bary[2] * rho[t[2]];
+}
+
+double rho_at(const ParamLocator& locator, const std::vector<double>& rho, const Eigen::Vector2d& p) {
+  return rho_in(locator, rho, locator.locate(p));
 }
 
 // log(surface area x rho) per quad; NaN for a quad with no area.
@@ -93,8 +97,7 @@ void remap_node(QuadMesh& quads, std::vector<double>& node_rho, int i, const Par
   const ParamLocation where = locator.locate(quads.params[i]);
   quads.nodes[i] = locator.surface_point(where);
   quads.node_triangle[i] = where.triangle;
-  const auto& t = locator.mesh().faces[where.triangle];
-  node_rho[i] = where.bary[0] * rho[t[0]] + where.bary[1] * rho[t[1]] + where.bary[2] * rho[t[2]];
+  node_rho[i] = rho_in(locator, rho, where);
 }
 
 // Per node, the area-weighted mean over its triangles (each quad split along a diagonal) of
