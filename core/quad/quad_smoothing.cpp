@@ -55,6 +55,14 @@ constexpr int kFoldStepsPerNode = 5;
 // so wide neighbourhoods are cheap there.
 constexpr int kFoldMaxRing = 4;
 constexpr int kFoldWideRing = 8;  // for the quads still folded after kFoldMaxRing
+// The wide rounds' bound on a touched quad's parameter area change (the other rounds keep
+// max_area_change): a quad across a thin ridge often cannot unfold without growing or shrinking
+// its neighbours' parameter cells by more than a quarter, and a folded element is worse for the
+// user than one element whose area strays from 1 / rho. Bench_pipeline, 4000 quads, bound 0.25 ->
+// 0.5: folded quads lion_8k rectangle 9:1 bump 1 -> 0 (R^2 0.966 -> 0.964), cowhead_15k O-grid
+// uniform 8 -> 0, aphrodite_56k O-grid uniform 1 -> 0; aphrodite_sub_221k rectangle bump stays 1
+// (0.75 does no better there).
+constexpr double kWideFoldAreaChange = 0.5;
 constexpr int kFoldRounds = 40;
 // Gate-score gain per round below which a quad stops drawing its nodes into the rounds.
 constexpr double kMinQuadProgress = 0.03;
@@ -329,7 +337,7 @@ class Smoother {
     }
     const double ratio = signed_area(uv) / a0;
     e.area_change = std::abs(ratio - 1.0);
-    const double bound = options_.max_area_change;
+    const double bound = area_bound_;
     e.energy += kAreaWeight * (ratio - 1.0) * (ratio - 1.0) / (bound * bound);
     e.param_ok = e.area_change <= bound;
     for (int k = 0; k < 4 && e.param_ok; ++k)
@@ -601,12 +609,14 @@ class Smoother {
   }
 
   const std::vector<int>& quads_of(int node) const { return node_quads_[node]; }
+  void set_area_bound(double bound) { area_bound_ = bound; }
 
  private:
   QuadMesh& q_;
   const ParamLocator& locator_;
   const NodeConstraints& constraints_;
   const QuadSmoothingOptions& options_;
+  double area_bound_ = options_.max_area_change;
   std::vector<std::vector<int>> node_quads_;
   std::vector<double> area0_, scale_;
   std::vector<double> radius_;  // per node: the first step radius of its next visit
@@ -749,6 +759,7 @@ void repair_folds(Smoother& smoother, const QuadSmoothingOptions& options, const
 // fewer folded quads: moves that unfold nothing only cost other quads their gates (aphrodite_56k
 // O-grid, uniform: 750 -> 766 quads outside the gates for the same one fold). Rectangle, 9:1
 // bump, 4000 quads (bench_pipeline): human_brain_48k 2 folded quads -> 0, aphrodite_56k 1 -> 1.
+// They may change parameter areas by up to kWideFoldAreaChange.
 void repair_remaining_folds(QuadMesh& quads, Smoother& smoother, const QuadSmoothingOptions& options,
                             const Timer& timer) {
   const long folded = summarize_gates(quads).non_positive_jacobian;
@@ -756,7 +767,9 @@ void repair_remaining_folds(QuadMesh& quads, Smoother& smoother, const QuadSmoot
   const std::vector<Eigen::Vector3d> nodes = quads.nodes;
   const std::vector<Eigen::Vector2d> params = quads.params;
   const std::vector<int> node_triangle = quads.node_triangle;
+  smoother.set_area_bound(std::max(options.max_area_change, kWideFoldAreaChange));
   fold_rounds(smoother, options, timer, std::numeric_limits<double>::min(), kFoldMaxRing + 1, kFoldWideRing);
+  smoother.set_area_bound(options.max_area_change);
   if (summarize_gates(quads).non_positive_jacobian < folded) return;
   quads.nodes = nodes;
   quads.params = params;
