@@ -7,6 +7,7 @@ function(otquad_stage name)
 endfunction()
 
 add_subdirectory(common)
+add_subdirectory(linalg)
 add_subdirectory(mesh)
 add_subdirectory(conformal)
 add_subdirectory(density)

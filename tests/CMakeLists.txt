@@ -17,6 +17,7 @@ endfunction()
 
 add_subdirectory(support)
 add_subdirectory(mesh)
+add_subdirectory(linalg)
 add_subdirectory(conformal)
 add_subdirectory(density)
 add_subdirectory(ot)

@@ -6,4 +6,4 @@ otquad_stage(otquad_ot
   ot_multilevel.cpp
   newton_system.cpp
 )
-target_link_libraries(otquad_ot PUBLIC otquad_common PRIVATE CGAL::CGAL otquad_cholmod TBB::tbb)
+target_link_libraries(otquad_ot PUBLIC otquad_common PRIVATE otquad_linalg CGAL::CGAL otquad_cholmod TBB::tbb)

@@ -2,9 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstring>
-
-#include <sys/mman.h>
 
 #include <cholmod.h>
 #include <tbb/blocked_range.h>
@@ -13,6 +10,9 @@
 #include "core/common/progress.h"
 #include "core/common/serial_cholmod.h"
 #include "core/common/timer.h"
+#include "core/linalg/float_supernodal_factor.h"
+#include "core/linalg/huge_page_buffer.h"
+#include "core/linalg/lent_factor_values.h"
 
 namespace otquad::detail {
 namespace {
@@ -75,167 +75,6 @@ double max_relative(const std::vector<double>& r, const std::vector<double>& nu)
   return worst;
 }
 
-// Zeroed anonymous memory, with transparent huge pages requested (madvise). Fresh 4 KiB pages
-// cost a fault each on first write, about 10 us on this (virtual) machine: 28k faults, 0.3 s, to
-// first touch the 116 MB of face103k's factor values; 2 MiB pages take 512 times fewer.
-class HugePageBuffer {
- public:
-  HugePageBuffer() = default;
-  HugePageBuffer(const HugePageBuffer&) = delete;
-  HugePageBuffer& operator=(const HugePageBuffer&) = delete;
-  ~HugePageBuffer() { release(); }
-
-  double* data() const { return static_cast<double*>(memory_); }
-  std::size_t size() const { return bytes_ / sizeof(double); }
-  // Room for `count` doubles unless there is room for `needed` already (the contents are not
-  // kept); false when the memory is not available.
-  bool reserve(std::size_t needed, std::size_t count) {
-    if (needed <= size()) return true;
-    release();
-    const std::size_t bytes = count * sizeof(double);
-    void* memory = mmap(nullptr, bytes, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
-    if (memory == MAP_FAILED) return false;
-    madvise(memory, bytes, MADV_HUGEPAGE);  // advice only: without it, plain pages
-    memory_ = memory;
-    bytes_ = bytes;
-    return true;
-  }
-
- private:
-  void release() {
-    if (memory_) munmap(memory_, bytes_);
-    memory_ = nullptr;
-    bytes_ = 0;
-  }
-  void* memory_ = nullptr;
-  std::size_t bytes_ = 0;
-};
-
-// One supernode of a CHOLMOD supernodal factor, its values rounded to float.
-struct FloatSupernode {
-  int first_column, columns, rows;
-  const int* row;  // rows[0..columns) are the supernode's own columns
-  const float* x;  // rows x columns, column-major
-};
-
-// sum_{i in [begin, end)} col[i] t[i], in eight interleaved sums: one running sum is a chain of
-// dependent additions (4 cycles each) that the compiler may not reorder. The backward sweep took
-// 2.5x the forward sweep's time with one sum, 1.9x with four, 1.3x with eight and the prefetch
-// below (a synthetic 12M-value factor).
-inline double dot_below(const float* col, const double* t, int begin, int end) {
-  double sums[8] = {0, 0, 0, 0, 0, 0, 0, 0};
-  int i = begin;
-  for (; i + 8 <= end; i += 8)
-    for (int l = 0; l < 8; ++l) sums[l] += static_cast<double>(col[i + l]) * t[i + l];
-  double rest = 0;
-  for (; i < end; ++i) rest += static_cast<double>(col[i]) * t[i];
-  return (((sums[0] + sums[4]) + (sums[1] + sums[5])) + ((sums[2] + sums[6]) + (sums[3] + sums[7]))) + rest;
-}
-
-// The sweeps are compiled for AVX2 too (selected at load time): the float -> double conversions
-// and products run 4 wide instead of SSE2's 2. FP contraction is off (ISO C++ mode), so both
-// versions round alike.
-// L~ y = work in place: per supernode, the dense triangular solve on its diagonal block and the
-// update of the rows below, gathered in `t` and scattered once.
-__attribute__((target_clones("avx2", "default")))
-void forward_sweep(const FloatSupernode* nodes, int count, double* work, double* t) {
-  for (int s = 0; s < count; ++s) {
-    const FloatSupernode& sn = nodes[s];
-    for (int i = 0; i < sn.columns; ++i) t[i] = work[sn.first_column + i];
-    for (int i = sn.columns; i < sn.rows; ++i) t[i] = 0.0;
-    for (int j = 0; j < sn.columns; ++j) {
-      const float* col = sn.x + static_cast<std::size_t>(j) * sn.rows;
-      const double yj = t[j] / col[j];
-      t[j] = yj;
-      for (int i = j + 1; i < sn.rows; ++i) t[i] -= static_cast<double>(col[i]) * yj;
-    }
-    for (int i = 0; i < sn.columns; ++i) work[sn.first_column + i] = t[i];
-    for (int i = sn.columns; i < sn.rows; ++i) work[sn.row[i]] += t[i];
-  }
-}
-
-// L~^T x = work in place, supernodes in reverse. Per supernode, first the dots of its columns
-// with the rows below the diagonal block (independent: in memory order), then the triangular
-// solve on the block. The hardware prefetcher follows a descending walk over the supernodes
-// poorly: the next one's values are prefetched by hand (backward sweep 21-26 -> 14-16 ms, forward
-// 9-14 ms, on a synthetic 12M-value factor).
-__attribute__((target_clones("avx2", "default")))
-void backward_sweep(const FloatSupernode* nodes, int count, double* work, double* t, double* below) {
-  for (int s = count - 1; s >= 0; --s) {
-    const FloatSupernode& sn = nodes[s];
-    if (s > 0) {
-      const FloatSupernode& next = nodes[s - 1];
-      const char* bytes = reinterpret_cast<const char*>(next.x);
-      const std::size_t size = static_cast<std::size_t>(next.rows) * next.columns * sizeof(float);
-      for (std::size_t b = 0; b < size; b += 64) __builtin_prefetch(bytes + b);
-    }
-    for (int i = sn.columns; i < sn.rows; ++i) t[i] = work[sn.row[i]];
-    for (int j = 0; j < sn.columns; ++j)
-      below[j] = dot_below(sn.x + static_cast<std::size_t>(j) * sn.rows, t, sn.columns, sn.rows);
-    for (int j = sn.columns - 1; j >= 0; --j) {
-      const float* col = sn.x + static_cast<std::size_t>(j) * sn.rows;
-      t[j] = (work[sn.first_column + j] - below[j] - dot_below(col, t, j + 1, sn.columns)) / col[j];
-    }
-    for (int i = 0; i < sn.columns; ++i) work[sn.first_column + i] = t[i];
-  }
-}
-
-// The frozen factor as PCG's preconditioner: CHOLMOD's supernodal L with its values rounded to
-// float in place, applied by our own supernodal triangular solves (in double). A PCG iteration
-// is two sweeps over L, bound by memory bandwidth, and the relaxed supernodes hold many explicit
-// zeros (13M values at 103k points): float halves the bytes read. The preconditioner is
-// M = L~ L~^T for the rounded L~, a fixed SPD operator, so PCG's theory holds; only the Newton
-// step right after a factorisation needs L itself (CHOLMOD's solve, in double, before the
-// rounding). The sweeps also skip the two BLAS calls per supernode that CHOLMOD's solve makes.
-// Measured (one solve pair, wall, load ~5): Alex 3.1-3.5 ms -> 1.7-1.8 ms, face103k 17-26 ms ->
-// 12-18 ms. A float copy beside the doubles cost 13k page faults (0.17-0.35 s) at 103k points.
-class FloatSupernodalFactor {
- public:
-  // Rounds the values of `factor` (numeric, supernodal LL^T) to float, packed into the front of
-  // its own value array: `factor` then no longer holds a usable double factor. Its integer
-  // arrays are read in place: `factor` must outlive every apply until the next assign.
-  void assign(cholmod_factor& factor) {
-    // Each float is written below the double it comes from, so a forward pass never overwrites a
-    // double not yet read; memcpy keeps the compiler from reordering the overlapping accesses.
-    unsigned char* bytes = static_cast<unsigned char*>(factor.x);
-    for (std::size_t k = 0; k < factor.xsize; ++k) {
-      double value;
-      std::memcpy(&value, bytes + k * sizeof(double), sizeof value);
-      const float rounded = static_cast<float>(value);
-      std::memcpy(bytes + k * sizeof(float), &rounded, sizeof rounded);
-    }
-    const float* v = static_cast<const float*>(factor.x);
-    perm_ = static_cast<const int*>(factor.Perm);
-    const int* super = static_cast<const int*>(factor.super);
-    const int* pi = static_cast<const int*>(factor.pi);
-    const int* px = static_cast<const int*>(factor.px);
-    const int* rows = static_cast<const int*>(factor.s);
-    nodes_.resize(factor.nsuper);
-    int widest = 1;
-    for (std::size_t s = 0; s < factor.nsuper; ++s) {
-      nodes_[s] = {super[s], super[s + 1] - super[s], pi[s + 1] - pi[s], rows + pi[s], v + px[s]};
-      widest = std::max(widest, nodes_[s].rows);
-    }
-    work_.resize(factor.n);
-    local_.resize(widest);
-    below_.resize(widest);
-  }
-  // out = P^T L~^-T L~^-1 P r (first n entries).
-  void apply(const double* r, double* out) {
-    const int n = static_cast<int>(work_.size());
-    for (int k = 0; k < n; ++k) work_[k] = r[perm_[k]];
-    const int count = static_cast<int>(nodes_.size());
-    forward_sweep(nodes_.data(), count, work_.data(), local_.data());
-    backward_sweep(nodes_.data(), count, work_.data(), local_.data(), below_.data());
-    for (int k = 0; k < n; ++k) out[perm_[k]] = work_[k];
-  }
-
- private:
-  std::vector<FloatSupernode> nodes_;
-  const int* perm_ = nullptr;
-  std::vector<double> work_, local_, below_;
-};
-
 }  // namespace
 
 struct NewtonSystem::Impl {
@@ -288,8 +127,8 @@ struct NewtonSystem::Impl {
   cholmod_common common{};
   cholmod_factor* factor = nullptr;
   // The numeric values of `factor` (see lend_values_buffer); CHOLMOD never frees it.
-  HugePageBuffer factor_values;
-  FloatSupernodalFactor preconditioner;  // of `factor` while factor_valid and factor_rounded
+  linalg::HugePageBuffer factor_values;
+  linalg::FloatSupernodalFactor preconditioner;  // of `factor` while factor_valid and factor_rounded
   // `factor` holds the float values of `preconditioner`, no longer a double factor. Rounded at
   // the first PCG that uses the factor, not after each factorisation: the damped phase of the
   // random series' mass bump factorises at nearly every step (20 factorisations, 4 PCG solves at
@@ -309,7 +148,7 @@ struct NewtonSystem::Impl {
 
 void NewtonSystem::Impl::free_factor() {
   if (!factor) return;
-  if (factor->x == factor_values.data()) factor->x = nullptr;
+  linalg::reclaim_factor_values(*factor, factor_values);
   cholmod_free_factor(&factor, &common);
 }
 
@@ -320,12 +159,7 @@ void NewtonSystem::Impl::free_factor() {
 // because the freed block of the previous factor rarely fits the next, slightly larger one. The
 // 10% headroom absorbs the growth of the analysed pattern over a solve (6% on face103k).
 void NewtonSystem::Impl::lend_values_buffer() {
-  if (!factor || !factor->is_super || factor->xtype != CHOLMOD_PATTERN) return;
-  if (!factor_values.reserve(factor->xsize, factor->xsize + factor->xsize / 10)) return;
-  factor->x = factor_values.data();
-  factor->xtype = CHOLMOD_REAL;
-  factor->dtype = CHOLMOD_DOUBLE;
-  factor->is_ll = 1;
+  if (factor) linalg::lend_factor_values(*factor, factor_values, 0.1);
 }
 
 // This evaluation's upper-triangular pattern and values (CHOLMOD's supernodal factorisation
