@@ -10,4 +10,4 @@ otquad_stage(otquad_conformal
   harmonic_fallback.cpp
   disk_map.cpp
 )
-target_link_libraries(otquad_conformal PUBLIC otquad_mesh PRIVATE otquad_cholmod TBB::tbb)
+target_link_libraries(otquad_conformal PUBLIC otquad_mesh PRIVATE otquad_linalg otquad_cholmod TBB::tbb)

@@ -8,6 +8,9 @@
 #include <Eigen/LU>
 
 #include "core/common/errors.h"
+#include "core/linalg/float_supernodal_factor.h"
+#include "core/linalg/huge_page_buffer.h"
+#include "core/linalg/lent_factor_values.h"
 
 namespace otquad::conformal_detail {
 
@@ -42,6 +45,14 @@ class ReusableLlt : public Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<doubl
 
 struct LaplacianSystem::Solver {
   ReusableLlt llt;
+  // The factor's numeric values, lent to CHOLMOD: a fresh block of CHOLMOD's own costs a page
+  // fault per 4 KiB at the first factorisation (118 MB at 221k vertices).
+  linalg::HugePageBuffer values;
+  // PCG's preconditioner: the factor rounded to float in place (see FloatSupernodalFactor), at the
+  // first use as a preconditioner after a factorisation; then only refactorising makes exact solves
+  // possible again.
+  linalg::FloatSupernodalFactor rounded;
+  bool is_rounded = false;
   cholmod_dense* x = nullptr;
   cholmod_dense* y = nullptr;
   cholmod_dense* e = nullptr;
@@ -50,10 +61,35 @@ struct LaplacianSystem::Solver {
     cholmod_free_dense(&x, &llt.common());
     cholmod_free_dense(&y, &llt.common());
     cholmod_free_dense(&e, &llt.common());
+    if (llt.factor()) linalg::reclaim_factor_values(*llt.factor(), values);
   }
 
-  // out = A^-1 rhs with the current factor; false if CHOLMOD failed.
+  void factorize(const Eigen::SparseMatrix<double>& matrix) {
+    linalg::lend_factor_values(*llt.factor(), values, 0.0);  // the pattern never grows
+    llt.factorize(matrix);
+    is_rounded = false;
+  }
+
+  // out = M^-1 rhs with the float-rounded factor, rounding it first if needed.
+  void precondition(const Eigen::VectorXd& rhs, Eigen::VectorXd& out) {
+    if (!is_rounded) rounded.assign(*llt.factor());
+    is_rounded = true;
+    out.resize(rhs.size());
+    rounded.apply(rhs.data(), out.data());
+  }
+  Eigen::MatrixXd precondition(const Eigen::MatrixXd& rhs) {
+    Eigen::MatrixXd out(rhs.rows(), rhs.cols());
+    Eigen::VectorXd column;
+    for (Eigen::Index j = 0; j < rhs.cols(); ++j) {
+      precondition(rhs.col(j), column);
+      out.col(j) = column;
+    }
+    return out;
+  }
+
+  // out = A^-1 rhs with the current (double) factor; false if CHOLMOD failed.
   bool solve_into(const Eigen::VectorXd& rhs, Eigen::VectorXd& out) {
+    if (is_rounded) throw SolverError("conformal", "exact solve with a factor already rounded to float");
     cholmod_dense b{};
     b.nrow = b.d = static_cast<size_t>(rhs.size());
     b.ncol = 1;
@@ -91,7 +127,7 @@ struct LaplacianSystem::Borrowed {
   Eigen::PartialPivLU<Eigen::MatrixXd> schur;  // C - B^T G^-1 B
 
   bool solve_g(const Eigen::VectorXd& y, Eigen::VectorXd& out) {
-    if (!coarse->solver_->solve_into(y, out)) return false;
+    coarse->solver_->precondition(y, out);
     if (changed.empty()) return true;
     Eigen::VectorXd ut(changed.size());
     for (size_t i = 0; i < changed.size(); ++i) ut[i] = out[changed[i]];
@@ -134,11 +170,11 @@ struct LaplacianSystem::Borrowed {
     // Block solves (one CHOLMOD call for all columns) for W and G^-1 B.
     Eigen::MatrixXd u = Eigen::MatrixXd::Zero(num_coarse, s);
     for (int q = 0; q < s; ++q) u(changed[q], q) = 1.0;
-    w = coarse->solve(u);
+    w = coarse->solver_->precondition(u);
     Eigen::MatrixXd uw(s, s);
     for (int q = 0; q < s; ++q) uw.row(q) = w.row(changed[q]);
     k.compute(Eigen::MatrixXd::Identity(s, s) + d * uw);
-    g_inv_b = coarse->solve(Eigen::MatrixXd(b));
+    g_inv_b = coarse->solver_->precondition(Eigen::MatrixXd(b));
     Eigen::MatrixXd ut(s, added);
     for (int q = 0; q < s; ++q) ut.row(q) = g_inv_b.row(changed[q]);
     g_inv_b -= w * k.solve(d * ut);
@@ -230,7 +266,10 @@ void LaplacianSystem::forget_factorization() {
 }
 
 bool LaplacianSystem::precondition(const Eigen::VectorXd& r, Eigen::VectorXd& z) {
-  if (factorized_) return solver_->solve_into(r, z);
+  if (factorized_) {
+    solver_->precondition(r, z);
+    return z.allFinite();
+  }
   if (!borrowed_) return false;
   if (!borrowed_->ready && !borrowed_->set_up(matrix_)) {
     borrowed_.reset();
@@ -243,7 +282,7 @@ double LaplacianSystem::factorize() {
   borrowed_.reset();  // its memory before the new factor's
   if (!analysed_) analyse();
   solver_->llt.setShift(0.0);
-  solver_->llt.factorize(matrix_);
+  solver_->factorize(matrix_);
   factorized_ = solver_->llt.info() == Eigen::Success;
   if (factorized_) return 0.0;
   double max_diag = 0;
@@ -251,7 +290,7 @@ double LaplacianSystem::factorize() {
     if (i >= 0) max_diag = std::max(max_diag, std::abs(matrix_.valuePtr()[i]));
   for (double shift = 1e-12 * std::max(max_diag, 1e-300); shift < 1e-2 * max_diag; shift *= 10) {
     solver_->llt.setShift(shift);
-    solver_->llt.factorize(matrix_);
+    solver_->factorize(matrix_);
     if (solver_->llt.info() == Eigen::Success) return factorized_ = true, shift;
   }
   return -1.0;
@@ -264,6 +303,7 @@ Eigen::VectorXd LaplacianSystem::solve(const Eigen::VectorXd& rhs) const {
 }
 
 Eigen::MatrixXd LaplacianSystem::solve(const Eigen::MatrixXd& rhs) const {
+  if (solver_->is_rounded) throw SolverError("conformal", "exact solve with a factor already rounded to float");
   Eigen::MatrixXd x = solver_->llt.solve(rhs);
   return x;
 }
@@ -273,7 +313,13 @@ bool LaplacianSystem::solve_preconditioned(const Eigen::VectorXd& rhs, Eigen::Ve
   const auto a = matrix_.selfadjointView<Eigen::Lower>();
   const double target = rtol * rhs.norm();
   if (iterations) *iterations = 0;
-  if (!precondition(rhs, x)) return false;
+  // A factor not yet rounded may be of these very values (factorised beforehand, as Newton's
+  // first Hessian is): its exact double solve then needs no iteration and no rounding.
+  if (factorized_ && !solver_->is_rounded) {
+    if (!solver_->solve_into(rhs, x)) return false;
+  } else if (!precondition(rhs, x)) {
+    return false;
+  }
   Eigen::VectorXd r = rhs - a * x;
   if (r.norm() <= target) return true;
   Eigen::VectorXd z(x.size()), ap(x.size());

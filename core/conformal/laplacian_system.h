@@ -56,13 +56,16 @@ class LaplacianSystem {
   // with a growing diagonal shift; returns the shift used (0 normally), or a negative value if
   // even a large shift failed.
   double factorize();
-  // Solves with the last factorization; rhs and result indexed by column.
+  // Solves with the last factorization (exact, in double); rhs and result indexed by column. Throws
+  // SolverError once a solve_preconditioned() iteration has rounded that factorization to float.
   Eigen::VectorXd solve(const Eigen::VectorXd& rhs) const;
   Eigen::MatrixXd solve(const Eigen::MatrixXd& rhs) const;
 
   // Conjugate gradients on the current values, preconditioned by the last factorization (of earlier
   // values: Newton's Hessian changes slowly, so a stale factor is an excellent preconditioner and
-  // saves a numeric factorization). Hand-written: Eigen's CG wants its own preconditioner types.
+  // saves a numeric factorization). The factor is rounded to float in place for the iterations
+  // (half the bytes per application; the start x = M^-1 rhs is still the exact double solve while it
+  // is not rounded). Hand-written: Eigen's CG wants its own preconditioner types.
   // Returns false when |A x - rhs| <= rtol |rhs| was not reached in max_iterations (or on breakdown).
   bool solve_preconditioned(const Eigen::VectorXd& rhs, Eigen::VectorXd& x, double rtol, int max_iterations,
                             int* iterations = nullptr);

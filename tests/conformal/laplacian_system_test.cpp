@@ -4,6 +4,7 @@
 #include <cmath>
 #include <numeric>
 
+#include "core/common/errors.h"
 #include "core/conformal/cetm_newton.h"
 #include "core/conformal/laplacian_system.h"
 #include "core/conformal/refine.h"
@@ -133,4 +134,46 @@ TEST_CASE("LaplacianSystem: a refined system preconditioned by the coarse factor
     REQUIRE(refined->factorize() == 0.0);
     CHECK((refined->multiply(refined->solve(rhs)) - rhs).norm() < 1e-10 * rhs.norm());
   }
+}
+
+TEST_CASE("LaplacianSystem: PCG runs on the float-rounded factor, exact solves need a fresh factorization") {
+  const TriMesh mesh = testing::grid_mesh(30, 25, 1.5, 1.0);
+  const EdgeTopology topology = build_edge_topology(mesh);
+  const auto system = make_cetm_system(mesh, topology, 0);
+  fill_by_endpoints(*system, topology, 1.0);
+  REQUIRE(system->factorize() == 0.0);
+  Eigen::VectorXd rhs(system->size());
+  for (int i = 0; i < rhs.size(); ++i) rhs[i] = std::sin(0.37 * i);
+
+  // A factor of these very values: the first solve is CHOLMOD's exact one, no iteration.
+  Eigen::VectorXd x;
+  int iterations = -1;
+  REQUIRE(system->solve_preconditioned(rhs, x, 1e-12, 20, &iterations));
+  CHECK(iterations == 0);
+  CHECK((system->multiply(x) - rhs).norm() < 1e-12 * rhs.norm());
+
+  // Values moved on: PCG iterates with the rounded factor, to the asked tolerance.
+  fill_by_endpoints(*system, topology, 1.0);
+  for (int v = 0; v < mesh.num_vertices(); v += 7) system->add_diagonal(v, 0.3);
+  REQUIRE(system->solve_preconditioned(rhs, x, 1e-11, 40, &iterations));
+  CHECK(iterations > 1);
+  CHECK((system->multiply(x) - rhs).norm() < 1e-11 * rhs.norm());
+  CHECK_THROWS_AS((void)system->solve(rhs), SolverError);
+  CHECK_THROWS_AS((void)system->solve(Eigen::MatrixXd(rhs)), SolverError);
+
+  REQUIRE(system->factorize() == 0.0);
+  CHECK((system->multiply(system->solve(rhs)) - rhs).norm() < 1e-12 * rhs.norm());
+}
+
+TEST_CASE("LaplacianSystem: a failed factorization into the lent values leaves the system usable") {
+  const TriMesh mesh = testing::grid_mesh(20, 15, 1.5, 1.0);
+  const EdgeTopology topology = build_edge_topology(mesh);
+  const auto system = make_cetm_system(mesh, topology, 0);
+  fill_by_endpoints(*system, topology, 1.0);
+  for (int v = 1; v < mesh.num_vertices(); v += 3) system->add_diagonal(v, -3.0);  // indefinite
+  CHECK(system->factorize() != 0.0);
+  fill_by_endpoints(*system, topology, 1.0);
+  REQUIRE(system->factorize() == 0.0);
+  Eigen::VectorXd rhs = Eigen::VectorXd::LinSpaced(system->size(), -1.0, 1.0);
+  CHECK((system->multiply(system->solve(rhs)) - rhs).norm() < 1e-12 * rhs.norm());
 }
