@@ -51,6 +51,13 @@ class CetmProblem {
     std::vector<int> fill(corner_start_.begin(), corner_start_.end() - 1);
     for (int f = 0; f < m; ++f)
       for (int k = 0; k < 3; ++k) corners_[fill[mesh.faces[f][k]]++] = 3 * f + k;
+    // Per edge, the corners opposite it in the order of its faces.
+    edge_corners_.assign(topology.edge_faces.size(), {-1, -1});
+    for (int f = 0; f < m; ++f)
+      for (int k = 0; k < 3; ++k) {
+        const int e = topology.face_edges[f][k];
+        edge_corners_[e][topology.edge_faces[e][0] == f ? 0 : 1] = 3 * f + k;
+      }
   }
   int fixed_vertex() const { return fixed_; }
 
@@ -58,7 +65,9 @@ class CetmProblem {
   Evaluation evaluate(const std::vector<double>& u, bool hessian) {
     const int n = mesh_.num_vertices(), m = mesh_.num_faces();
     scale_.resize(n);
-    angles_.resize(m);
+    angle_.resize(3 * static_cast<size_t>(m));
+    cot_.resize(3 * static_cast<size_t>(m));
+    degenerate_.resize(m);
     // The angles (the cost: square roots and arc tangents) in parallel, the sums serially (they
     // scatter to shared vertices and edges), which also keeps them deterministic.
     tbb::parallel_for(tbb::blocked_range<int>(0, n, kGrain), [&](const tbb::blocked_range<int>& range) {
@@ -70,7 +79,9 @@ class CetmProblem {
         const auto& fe = topology_.face_edges[f];
         std::array<double, 3> l;
         for (int k = 0; k < 3; ++k) l[k] = lengths0_[fe[k]] * scale_[t[(k + 1) % 3]] * scale_[t[(k + 2) % 3]];
-        angles_[f] = triangle_angles(l);
+        const TriangleAngles a = triangle_angles(l);
+        for (int k = 0; k < 3; ++k) angle_[3 * f + k] = a.angle[k], cot_[3 * f + k] = a.cot[k];
+        degenerate_[f] = a.degenerate;
       }
     });
     // The sums gather per vertex and per edge (in parallel), adding in face order as a scatter
@@ -86,7 +97,7 @@ class CetmProblem {
         for (int e = range.begin(); e < range.end(); ++e) system_->set_edge(e, edge_weight(e));
       });
     }
-    for (const TriangleAngles& a : angles_) ev.degenerate_faces += a.degenerate;
+    for (const char d : degenerate_) ev.degenerate_faces += d;
     for (int v = 0; v < n; ++v) {
       ev.max_error = std::max(ev.max_error, std::abs(ev.residual[v]));
       if (v != fixed_) ev.norm2 += ev.residual[v] * ev.residual[v];
@@ -102,12 +113,11 @@ class CetmProblem {
   void gather_vertex(int v, bool hessian, double& residual) const {
     double r = target_[v], diagonal = 0;
     for (int i = corner_start_[v]; i < corner_start_[v + 1]; ++i) {
-      const int f = corners_[i] / 3, j = corners_[i] % 3;
-      const TriangleAngles& a = angles_[f];
-      r -= a.angle[j];
+      const int c = corners_[i], first = c - c % 3;
+      r -= angle_[c];
       if (hessian)
-        for (int k = 0; k < 3; ++k)
-          if (k != j) diagonal += 0.5 * a.cot[k];
+        for (int k = first; k < first + 3; ++k)
+          if (k != c) diagonal += 0.5 * cot_[k];
     }
     residual = r;
     if (hessian) system_->set_diagonal(v, diagonal);
@@ -116,25 +126,21 @@ class CetmProblem {
   // Edge e's cotangent weight from the last angles (its faces in face order).
   double edge_weight(int e) const {
     double w = 0;
-    for (int f : topology_.edge_faces[e]) {
-      if (f < 0) continue;
-      const auto& fe = topology_.face_edges[f];
-      const int k = fe[0] == e ? 0 : fe[1] == e ? 1 : 2;
-      w += 0.5 * angles_[f].cot[k];
-    }
+    for (int c : edge_corners_[e])
+      if (c >= 0) w += 0.5 * cot_[c];
     return w;
   }
 
   // Of the last evaluation, which must be of an accepted iterate: the number of flat triangles,
   // and the longest run of consecutive iterates any one of them has stayed flat.
   std::array<int, 2> update_flat_runs() {
-    const int m = static_cast<int>(angles_.size());
+    const int m = static_cast<int>(degenerate_.size());
     flat_run_.resize(m, 0);
     int count = 0, longest = 0;
     for (int f = 0; f < m; ++f) {
-      const TriangleAngles& a = angles_[f];
-      const bool flat = a.angle[0] > std::numbers::pi - kNearFlatAngle || a.angle[1] > std::numbers::pi - kNearFlatAngle ||
-                        a.angle[2] > std::numbers::pi - kNearFlatAngle;
+      const double* a = &angle_[3 * static_cast<size_t>(f)];
+      const bool flat = a[0] > std::numbers::pi - kNearFlatAngle || a[1] > std::numbers::pi - kNearFlatAngle ||
+                        a[2] > std::numbers::pi - kNearFlatAngle;
       flat_run_[f] = flat ? flat_run_[f] + 1 : 0;
       count += flat;
       longest = std::max(longest, flat_run_[f]);
@@ -167,7 +173,13 @@ class CetmProblem {
   LaplacianSystem* system_;
   int fixed_ = -1;
   std::vector<double> scale_;
-  std::vector<TriangleAngles> angles_;  // per face, of the last evaluation
+  // Of the last evaluation, per corner 3 f + k (a triangle's corners side by side, read together
+  // by the gathers): its angle and cotangent; per face, whether it is degenerate. Flat arrays
+  // rather than one TriangleAngles per face: the vertex and edge gathers read scattered corners,
+  // and the edge gather no longer looks its corner up in face_edges (edge_corners_).
+  std::vector<double> angle_, cot_;
+  std::vector<char> degenerate_;
+  std::vector<std::array<int, 2>> edge_corners_;  // per edge, its faces' corners opposite it (-1: none)
   std::vector<int> flat_run_;           // per face, consecutive accepted iterates it was flat in
   std::vector<int> corner_start_, corners_;  // per vertex, its corners 3 f + k (compressed rows)
 };
