@@ -66,9 +66,11 @@ void bench_disk(const std::vector<std::string>& files) {
 }
 
 void print_trace(const otquad::ConformalReport& r) {
-  std::printf("\n  corners %.2f s, Newton %.2f s, layout %.2f s, rest %.2f s; %d factorisations\n\n", r.seconds_corners,
-              r.seconds_newton, r.seconds_layout, r.seconds - r.seconds_corners - r.seconds_newton - r.seconds_layout,
-              r.factorizations);
+  int pcg = 0;
+  for (const otquad::NewtonStep& s : r.newton_trace) pcg += std::max(s.pcg_iterations, 0);
+  std::printf("\n  corners %.2f s, Newton %.2f s, layout %.2f s, rest %.2f s; %d factorisations, %d PCG its\n\n",
+              r.seconds_corners, r.seconds_newton, r.seconds_layout,
+              r.seconds - r.seconds_corners - r.seconds_newton - r.seconds_layout, r.factorizations, pcg);
   std::printf("  | round | it | max angle err | flat / degenerate | step | capped | trials | PCG its | refactorised | s |\n");
   std::printf("  |---|---|---|---|---|---|---|---|---|---|\n");
   int it = 0, round = -1;
