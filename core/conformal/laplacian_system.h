@@ -60,19 +60,23 @@ class LaplacianSystem {
   void analyse_pattern_with_last(const std::vector<char>& last);
   // x = A_UU^-1 rhs_U on the unmarked columns U of analyse_pattern_with_last, x = 0 on the marked
   // ones, with the last factorization. False when the analysis was not that one (or CHOLMOD's
-  // postordering moved a marked column before an unmarked one) or a solve failed.
+  // postordering moved a marked column before an unmarked one), the factor is already rounded to
+  // float (see solve_preconditioned) or a solve failed.
   bool solve_leading(const Eigen::VectorXd& rhs, Eigen::VectorXd& x) const;
   // Numeric factorization (analysis on the first call). On failure to be positive definite, retries
   // with a growing diagonal shift; returns the shift used (0 normally), or a negative value if
   // even a large shift failed.
   double factorize();
-  // Solves with the last factorization; rhs and result indexed by column.
+  // Solves with the last factorization (exact, in double); rhs and result indexed by column. Throws
+  // SolverError once a solve_preconditioned() iteration has rounded that factorization to float.
   Eigen::VectorXd solve(const Eigen::VectorXd& rhs) const;
   Eigen::MatrixXd solve(const Eigen::MatrixXd& rhs) const;
 
   // Conjugate gradients on the current values, preconditioned by the last factorization (of earlier
   // values: Newton's Hessian changes slowly, so a stale factor is an excellent preconditioner and
-  // saves a numeric factorization). Hand-written: Eigen's CG wants its own preconditioner types.
+  // saves a numeric factorization). The factor is rounded to float in place for the iterations
+  // (half the bytes per application; the start x = M^-1 rhs is still the exact double solve while it
+  // is not rounded). Hand-written: Eigen's CG wants its own preconditioner types.
   // Returns false when |A x - rhs| <= rtol |rhs| was not reached in max_iterations (or on breakdown).
   bool solve_preconditioned(const Eigen::VectorXd& rhs, Eigen::VectorXd& x, double rtol, int max_iterations,
                             int* iterations = nullptr);
