@@ -201,18 +201,6 @@ void assemble_initial_hessian(const TriMesh& mesh, const EdgeTopology& topology,
   problem.evaluate(zero, true);
 }
 
-std::unique_ptr<LaplacianSystem> make_factorized_initial_system(const TriMesh& mesh, const EdgeTopology& topology,
-                                                                int fixed_vertex, const std::vector<int>& boundary,
-                                                                const std::vector<double>& lengths0) {
-  std::unique_ptr<LaplacianSystem> system = make_cetm_system(mesh, topology, fixed_vertex);
-  std::vector<char> last(mesh.num_vertices(), 0);
-  for (int v : boundary) last[v] = 1;
-  system->analyse_pattern_with_last(last);
-  assemble_initial_hessian(mesh, topology, lengths0, *system);
-  system->factorize();  // failing that, Newton's first step meets the failure itself
-  return system;
-}
-
 CetmResult solve_cetm(const TriMesh& mesh, const EdgeTopology& topology, const std::vector<double>& lengths0,
                       const std::vector<double>& target, const std::vector<double>& initial_u,
                       LaplacianSystem& system, const CetmOptions& options, const ProgressSink& progress,

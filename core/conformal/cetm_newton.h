@@ -70,14 +70,6 @@ std::unique_ptr<LaplacianSystem> make_cetm_system(const TriMesh& mesh, const Edg
 void assemble_initial_hessian(const TriMesh& mesh, const EdgeTopology& topology, const std::vector<double>& lengths0,
                               LaplacianSystem& system);
 
-// make_cetm_system with the `boundary` vertices' columns ordered last (analyse_pattern_with_last)
-// and the Hessian at u = 0 assembled and factorized: one factorization serves as Newton's exact
-// first step and, through its leading block, as the interior Dirichlet Laplacian the corner choice
-// needs (choose_corners). Left unfactorized when that fails (solve_cetm then meets the failure).
-std::unique_ptr<LaplacianSystem> make_factorized_initial_system(const TriMesh& mesh, const EdgeTopology& topology,
-                                                                int fixed_vertex, const std::vector<int>& boundary,
-                                                                const std::vector<double>& lengths0);
-
 // `lengths0` per edge (edge ids of `topology`), `target` per vertex (radians).
 // `initial_u` per vertex (empty: all 0) warm-starts a re-solve after refinement.
 // `system` from make_cetm_system for this mesh (its values are overwritten); a factorization it

@@ -9,12 +9,11 @@
 
 namespace otquad::conformal_detail {
 
-// `system`: make_cetm_system(mesh, topology, f) with f a boundary vertex, analysed with the boundary
-// last (analyse_pattern_with_last) and holding Newton's first Hessian factorized
-// (make_factorized_initial_system): when the harmonic measure is needed, its Dirichlet problem is solved
-// with that factor's leading block (or, failing that, with a factorization of its own).
-// `corner_scale` > 0, mesh units.
-std::array<int, 4> choose_corners(const TriMesh& mesh, const EdgeTopology& topology, const LaplacianSystem& system,
+// `system`: make_cetm_system(mesh, topology, f) with f a boundary vertex. When the harmonic measure
+// is needed, its Dirichlet problem (boundary held by a penalty, so the pattern is Newton's) is
+// factorized in `system`: the symbolic analysis and the factor's memory then serve Newton, whose
+// first step must not use that factor (forget_factorization). `corner_scale` > 0, mesh units.
+std::array<int, 4> choose_corners(const TriMesh& mesh, const EdgeTopology& topology, LaplacianSystem& system,
                                   double corner_scale, std::string* method);
 
 // boundary_corner_angle_deg of four boundary vertices (one pass over the mesh instead of four).

@@ -222,33 +222,12 @@ int central_vertex(const TriMesh& mesh, const EdgeTopology& topology, const std:
   return best;
 }
 
-// The Green's function of `centre` with zero boundary values for the cotangent weights w, by
-// column (0 on the boundary), or empty if it could not be solved. Its matrix is the interior block
-// of the cotangent Laplacian: when `system` holds Newton's first Hessian (that Laplacian) factorized
-// with the boundary last, the factor's leading block solves it, which saves a factorization of its
-// own (~0.6 s and 118 MB at 221k vertices). Otherwise the boundary is held at zero by a penalty on
-// its diagonal (a relative 1e-10 of the flux stays there) and the problem gets its own factor.
-Eigen::VectorXd dirichlet_green_function(const EdgeTopology& topology, const LaplacianSystem& system,
-                                         const std::vector<double>& w, const std::vector<int>& loop, int centre) {
-  Eigen::VectorXd rhs = Eigen::VectorXd::Zero(system.size());
-  rhs[system.column()[centre]] = 1.0;
-  Eigen::VectorXd g;
-  if (system.solve_leading(rhs, g)) return g;
-  LaplacianSystem own(topology.edge_vertices, system.column(), system.ordering());
-  own.clear();
-  double largest = 0;
-  for (size_t e = 0; e < w.size(); ++e) own.add_edge(static_cast<int>(e), w[e]), largest = std::max(largest, w[e]);
-  for (int v : loop) own.add_diagonal(v, 1e10 * largest);
-  if (own.factorize() < 0) return {};
-  return own.solve(rhs);
-}
-
 // Per loop vertex, the harmonic measure of the boundary seen from the centre, accumulated along the
 // loop (mid-interval: position[i] is the measure before loop vertex i plus half its own), in [0, 1).
 // Harmonic measure from p is arc length on the circle after the conformal map of the disk that
-// sends p to 0 (divided by 2 pi): the flux of p's Green's function into each boundary vertex.
-std::vector<double> harmonic_positions(const TriMesh& mesh, const EdgeTopology& topology,
-                                       const LaplacianSystem& system, const BoundaryCurve& c) {
+// sends p to 0 (divided by 2 pi).
+std::vector<double> harmonic_positions(const TriMesh& mesh, const EdgeTopology& topology, LaplacianSystem& system,
+                                       const BoundaryCurve& c) {
   const int n = static_cast<int>(c.loop.size());
   std::vector<char> on_boundary(mesh.num_vertices(), 0);
   for (int v : c.loop) on_boundary[v] = 1;
@@ -257,9 +236,18 @@ std::vector<double> harmonic_positions(const TriMesh& mesh, const EdgeTopology& 
   std::vector<double> measure(n, 1.0 / n);
   const auto& column = system.column();
   if (centre >= 0 && column[centre] >= 0) {
-    const std::vector<double> w = conformal_detail::cotan_weights(mesh, topology);
-    const Eigen::VectorXd g = dirichlet_green_function(topology, system, w, c.loop, centre);
-    if (g.size() > 0) {
+    // The Green's function of the centre, zero on the boundary; its flux into each boundary vertex
+    // is the harmonic measure there. The boundary is held at zero by a penalty on its diagonal (a
+    // relative 1e-10 of the flux stays there), which keeps Newton's sparsity pattern.
+    const std::vector<double> w = conformal_detail::clamped_cotan_weights(mesh, topology);
+    system.clear();
+    double largest = 0;
+    for (size_t e = 0; e < w.size(); ++e) system.add_edge(static_cast<int>(e), w[e]), largest = std::max(largest, w[e]);
+    for (int v : c.loop) system.add_diagonal(v, 1e10 * largest);
+    if (system.factorize() >= 0) {
+      Eigen::VectorXd rhs = Eigen::VectorXd::Zero(system.size());
+      rhs[column[centre]] = 1.0;
+      const Eigen::VectorXd g = system.solve(rhs);
       std::vector<double> flux(n, 0.0);
       for (size_t e = 0; e < w.size(); ++e) {
         const auto [a, b] = topology.edge_vertices[e];
@@ -297,7 +285,7 @@ double quadrilateral_modulus(const std::array<double, 4>& t) {
 
 // Rule 2 (see choose_rectangle_corners): returns loop indices and describes the choice.
 std::array<int, 4> corners_by_harmonic_measure(const TriMesh& mesh, const EdgeTopology& topology,
-                                               const LaplacianSystem& system, const BoundaryCurve& c, double scale,
+                                               LaplacianSystem& system, const BoundaryCurve& c, double scale,
                                                std::string* detail) {
   const int n = static_cast<int>(c.loop.size());
   const std::vector<double> position = harmonic_positions(mesh, topology, system, c);
@@ -409,7 +397,7 @@ std::array<int, 4> choose_rectangle_corners(const TriMesh& mesh, std::string* me
 
 namespace conformal_detail {
 
-std::array<int, 4> choose_corners(const TriMesh& mesh, const EdgeTopology& topology, const LaplacianSystem& system,
+std::array<int, 4> choose_corners(const TriMesh& mesh, const EdgeTopology& topology, LaplacianSystem& system,
                                   double corner_scale, std::string* method) {
   const BoundaryCurve c = boundary_curve(mesh, true);
   if (c.loop.size() < 4)

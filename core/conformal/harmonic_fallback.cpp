@@ -64,17 +64,12 @@ std::pair<std::vector<double>, double> harmonic_coordinate(const TriMesh& mesh, 
 
 }  // namespace
 
-std::vector<double> cotan_weights(const TriMesh& mesh, const EdgeTopology& topology) {
+std::vector<double> clamped_cotan_weights(const TriMesh& mesh, const EdgeTopology& topology) {
   std::vector<double> w(topology.edge_vertices.size(), 0.0);
   for (int f = 0; f < mesh.num_faces(); ++f) {
     const TriangleAngles a = triangle_angles(face_lengths(mesh, f));
     for (int k = 0; k < 3; ++k) w[topology.face_edges[f][k]] += 0.5 * a.cot[k];
   }
-  return w;
-}
-
-std::vector<double> clamped_cotan_weights(const TriMesh& mesh, const EdgeTopology& topology) {
-  std::vector<double> w = cotan_weights(mesh, topology);
   double mean = 0;
   for (double x : w) mean += std::abs(x);
   mean /= std::max<size_t>(w.size(), 1);

@@ -13,10 +13,6 @@
 
 namespace otquad::conformal_detail {
 
-// Cotangent weights per edge, (cot a + cot b) / 2: the Hessian of the conformal energy at the
-// input metric has them (negative on some edges opposite obtuse angles).
-std::vector<double> cotan_weights(const TriMesh& mesh, const EdgeTopology& topology);
-
 // Non-negative cotangent weights per edge ((cot a + cot b) / 2, clamped to a small positive floor
 // so the discrete maximum principle holds and the graph stays connected).
 std::vector<double> clamped_cotan_weights(const TriMesh& mesh, const EdgeTopology& topology);

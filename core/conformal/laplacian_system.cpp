@@ -25,19 +25,15 @@ class ReusableLlt : public Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<doubl
   cholmod_common& common() { return this->cholmod(); }
 
   // analyzePattern with a fill-reducing permutation of the caller's (CHOLMOD still postorders it).
-  // `postorder` false keeps the ordering exactly.
-  void analyze_with_ordering(const Eigen::SparseMatrix<double>& matrix, const std::vector<int>& ordering,
-                             bool postorder = true) {
+  void analyze_with_ordering(const Eigen::SparseMatrix<double>& matrix, const std::vector<int>& ordering) {
     if (this->m_cholmodFactor) cholmod_free_factor(&this->m_cholmodFactor, &this->cholmod());
     cholmod_sparse a = Eigen::viewAsCholmod(matrix.selfadjointView<Eigen::Lower>());
     cholmod_common& c = this->cholmod();
     const int nmethods = c.nmethods, method = c.method[0].ordering;
     c.nmethods = 1;
     c.method[0].ordering = CHOLMOD_GIVEN;
-    const int postordered = c.postorder;
-    c.postorder = postorder;
     this->m_cholmodFactor = cholmod_analyze_p(&a, const_cast<int*>(ordering.data()), nullptr, 0, &c);
-    c.nmethods = nmethods, c.method[0].ordering = method, c.postorder = postordered;
+    c.nmethods = nmethods, c.method[0].ordering = method;
     this->m_isInitialized = true;
     this->m_info = this->m_cholmodFactor ? Eigen::Success : Eigen::NumericalIssue;
     this->m_analysisIsOk = this->m_cholmodFactor != nullptr;
@@ -250,67 +246,6 @@ void LaplacianSystem::analyse() {
   const int* perm = static_cast<const int*>(factor->Perm);
   ordering_.assign(perm, perm + num_free_);
   analysed_ = true;
-}
-
-void LaplacianSystem::analyse_pattern_with_last(const std::vector<char>& last) {
-  std::vector<int> member(num_free_, 0);
-  int num_leading = num_free_;
-  for (size_t v = 0; v < column_.size(); ++v)
-    if (column_[v] >= 0 && last[v]) member[column_[v]] = 1, --num_leading;
-  const Eigen::SparseMatrix<double>& pattern = matrix_;
-  cholmod_sparse a = Eigen::viewAsCholmod(pattern.selfadjointView<Eigen::Lower>());
-  ordering_.assign(num_free_, 0);
-  if (!cholmod_camd(&a, nullptr, 0, member.data(), ordering_.data(), &solver_->llt.cholmod()))
-    throw SolverError("conformal", "CHOLMOD's constrained ordering (CAMD) failed");
-  auto leads = [&] {
-    for (int k = 0; k < num_leading; ++k)
-      if (member[ordering_[k]]) return false;
-    return true;
-  };
-  // CHOLMOD postorders the elimination tree after the given ordering, which moves a marked column
-  // with no unmarked descendant (a boundary vertex whose neighbours are all on the boundary)
-  // forward; then the ordering is kept as it is, at the price of smaller supernodes.
-  const std::vector<int> constrained = ordering_;
-  analysed_ = false;
-  analyse();
-  if (!leads()) {
-    ordering_ = constrained;
-    solver_->llt.analyze_with_ordering(matrix_, ordering_, false);
-    if (solver_->llt.info() != Eigen::Success) throw SolverError("conformal", "CHOLMOD analysis failed");
-  }
-  num_leading_ = leads() ? num_leading : -1;
-}
-
-bool LaplacianSystem::solve_leading(const Eigen::VectorXd& rhs, Eigen::VectorXd& x) const {
-  if (num_leading_ < 0 || !factorized_ || solver_->is_rounded) return false;
-  // P A P^T = L L^T with the unmarked columns first: L's leading block factors A_UU. Forward with
-  // all of L, drop the marked part, backward: the marked unknowns come out zero and the unmarked
-  // ones solve A_UU x_U = rhs_U.
-  cholmod_common& common = solver_->llt.common();
-  cholmod_factor* factor = solver_->llt.factor();
-  cholmod_dense b{};
-  b.nrow = b.d = static_cast<size_t>(rhs.size());
-  b.ncol = 1;
-  b.nzmax = b.nrow;
-  b.x = const_cast<double*>(rhs.data());
-  b.xtype = CHOLMOD_REAL;
-  b.dtype = CHOLMOD_DOUBLE;
-  cholmod_dense* y = cholmod_solve(CHOLMOD_P, factor, &b, &common);
-  for (int sys : {CHOLMOD_L, -1, CHOLMOD_Lt, CHOLMOD_Pt}) {
-    if (!y) return false;
-    if (sys < 0) {
-      std::fill(static_cast<double*>(y->x) + num_leading_, static_cast<double*>(y->x) + num_free_, 0.0);
-      continue;
-    }
-    cholmod_dense* next = cholmod_solve(sys, factor, y, &common);
-    cholmod_free_dense(&y, &common);
-    y = next;
-  }
-  if (!y) return false;
-  x.resize(rhs.size());
-  std::copy_n(static_cast<const double*>(y->x), rhs.size(), x.data());
-  cholmod_free_dense(&y, &common);
-  return x.allFinite();
 }
 
 void LaplacianSystem::clear() { std::fill(matrix_.valuePtr(), matrix_.valuePtr() + matrix_.nonZeros(), 0.0); }

@@ -52,17 +52,6 @@ class LaplacianSystem {
   void analyse_pattern() {
     if (!analysed_) analyse();
   }
-  // The symbolic analysis with the columns of the vertices marked in `last` ordered after all the
-  // others (constrained minimum degree, CAMD). The factor's leading block is then the Cholesky
-  // factor of the principal submatrix of the unmarked columns, so one factorization serves both the
-  // whole system and the one with the marked unknowns held at zero (solve_leading). Replaces an
-  // ordering given to the constructor.
-  void analyse_pattern_with_last(const std::vector<char>& last);
-  // x = A_UU^-1 rhs_U on the unmarked columns U of analyse_pattern_with_last, x = 0 on the marked
-  // ones, with the last factorization. False when the analysis was not that one (or CHOLMOD's
-  // postordering moved a marked column before an unmarked one), the factor is already rounded to
-  // float (see solve_preconditioned) or a solve failed.
-  bool solve_leading(const Eigen::VectorXd& rhs, Eigen::VectorXd& x) const;
   // Numeric factorization (analysis on the first call). On failure to be positive definite, retries
   // with a growing diagonal shift; returns the shift used (0 normally), or a negative value if
   // even a large shift failed.
@@ -121,7 +110,6 @@ class LaplacianSystem {
   std::vector<long> offdiag_;           // per edge: value index, -1 if an endpoint is fixed
   std::unique_ptr<Solver> solver_;
   std::unique_ptr<Borrowed> borrowed_;
-  int num_leading_ = -1;  // unmarked columns of analyse_pattern_with_last, if they lead the factor
   bool analysed_ = false;
   bool factorized_ = false;
 };

@@ -7,6 +7,7 @@
 
 #include <Eigen/Geometry>
 #include <Eigen/LU>
+#include <tbb/task_group.h>
 
 #include "core/common/errors.h"
 #include "core/common/serial_cholmod.h"
@@ -93,14 +94,33 @@ RectangleMap map_to_rectangle(const TriMesh& input, const ConformalOptions& opti
     corners = *options.corners;
     report.corner_method = "user";
   } else {
-    // Newton's first Hessian does not depend on the corners; ordered with the boundary last, its
-    // factorization also solves the harmonic measure's Dirichlet problem (choose_corners). Measured
-    // on aphrodite_sub_221k against a second factorization of a penalised Laplacian on the other
-    // core: see BENCHMARKS.md (Session 6).
-    const std::vector<double> lengths0 = scaled_lengths(input, topology, 1.0 / std::sqrt(total_area(input)));
-    system = make_factorized_initial_system(input, topology, fixed_vertex, loop, lengths0);
-    corners = choose_corners(input, topology, *system, report.corner_scale, &report.corner_method);
-    report.factorizations = system->has_factorization() ? 1 : 0;
+    // Newton's first Hessian does not depend on the corners, so it is factorized on the second
+    // core while the corner choice factorizes its own harmonic-measure Laplacian (CHOLMOD runs
+    // serially; each takes ~0.6 s on aphrodite_sub_221k). Measured at load ~1, map wall s, serial
+    // -> overlapped: aphrodite_sub_221k 6.20-6.29 -> 5.31-5.61, face_modelled_sub_103k 1.08-1.10
+    // -> 0.84-1.03; the cost is a second factor's memory (face_modelled_sub_103k peak 140 -> 203
+    // MB). When ears or chords get split before Newton, the factor still preconditions the refined
+    // system (borrow_factorization below). The two systems share one pattern, so its minimum
+    // degree ordering (~0.25 s of each analysis) is computed only once; Newton's system is built on
+    // the second core too (0.31 s of pattern set-up on aphrodite_sub_221k at load ~4).
+    const std::unique_ptr<LaplacianSystem> corner_system = make_cetm_system(input, topology, fixed_vertex);
+    corner_system->analyse_pattern();
+    tbb::task_group group;
+    group.run([&] {
+      const SerialCholmod serial_here;  // OpenMP's setting is per thread, and this may be another
+      system = make_cetm_system(input, topology, fixed_vertex, corner_system->ordering());
+      const std::vector<double> lengths0 = scaled_lengths(input, topology, 1.0 / std::sqrt(total_area(input)));
+      assemble_initial_hessian(input, topology, lengths0, *system);
+      system->factorize();
+    });
+    try {
+      corners = choose_corners(input, topology, *corner_system, report.corner_scale, &report.corner_method);
+    } catch (...) {
+      group.wait();
+      throw;
+    }
+    group.wait();
+    report.factorizations = 1;
   }
   report.seconds_corners = timer.seconds();
   DiskSides sides = make_disk_sides(input.num_vertices(), loop, corners);

@@ -136,59 +136,6 @@ TEST_CASE("LaplacianSystem: a refined system preconditioned by the coarse factor
   }
 }
 
-TEST_CASE("LaplacianSystem: with the boundary ordered last, the factor's leading block solves the interior system") {
-  for (const bool ear : {false, true}) {
-    CAPTURE(ear);
-    TriMesh mesh = testing::grid_mesh(9, 7, 1.5, 1.0);
-    if (ear) {
-      // A triangle on the boundary whose vertices are all boundary vertices: the new one has no
-      // interior neighbour, the case CHOLMOD's postordering moves forward.
-      const int v = static_cast<int>(mesh.positions.size());
-      mesh.positions.push_back({0.5 * 1.5 / 9, -0.2, 0.0});
-      mesh.faces.push_back({1, 0, v});
-    }
-    const EdgeTopology topology = build_edge_topology(mesh);
-    const std::vector<int> loop = boundary_loop(mesh);
-    REQUIRE(loop.size() > 4);
-    std::vector<char> on_boundary(mesh.num_vertices(), 0);
-    for (int v : loop) on_boundary[v] = 1;
-    const auto system = make_cetm_system(mesh, topology, loop[0]);
-    system->analyse_pattern_with_last(on_boundary);
-    fill(*system, topology);
-    Eigen::VectorXd rhs(system->size());
-    for (int i = 0; i < rhs.size(); ++i) rhs[i] = std::cos(0.41 * i);
-    Eigen::VectorXd x;
-    CHECK_FALSE(system->solve_leading(rhs, x));  // not factorized yet
-    REQUIRE(system->factorize() == 0.0);
-    REQUIRE(system->solve_leading(rhs, x));
-    // Interior rows of A x equal rhs; boundary unknowns are zero.
-    const Eigen::VectorXd ax = system->multiply(x);
-    double worst = 0;
-    for (int v = 0; v < mesh.num_vertices(); ++v) {
-      const int c = system->column()[v];
-      if (c < 0) continue;
-      if (on_boundary[v]) CHECK(x[c] == 0.0);
-      else worst = std::max(worst, std::abs(ax[c] - rhs[c]));
-    }
-    CHECK(worst < 1e-10 * rhs.norm());
-    // The whole system still solves exactly with the same factorization.
-    CHECK((system->multiply(system->solve(rhs)) - rhs).norm() < 1e-10 * rhs.norm());
-    // PCG on changed values rounds the factor to float: no exact leading solve after that.
-    fill_by_endpoints(*system, topology, 1.5);
-    Eigen::VectorXd y;
-    REQUIRE(system->solve_preconditioned(rhs, y, 1e-10, 100));
-    CHECK_FALSE(system->solve_leading(rhs, x));
-  }
-  // A system analysed without the constraint has no leading block to offer.
-  const TriMesh mesh = testing::grid_mesh(6, 5, 1.0, 1.0);
-  const EdgeTopology topology = build_edge_topology(mesh);
-  const auto plain = make_cetm_system(mesh, topology, 0);
-  fill(*plain, topology);
-  REQUIRE(plain->factorize() == 0.0);
-  Eigen::VectorXd x;
-  CHECK_FALSE(plain->solve_leading(Eigen::VectorXd::Ones(plain->size()), x));
-}
-
 TEST_CASE("LaplacianSystem: PCG runs on the float-rounded factor, exact solves need a fresh factorization") {
   const TriMesh mesh = testing::grid_mesh(30, 25, 1.5, 1.0);
   const EdgeTopology topology = build_edge_topology(mesh);
