@@ -172,6 +172,17 @@ TEST_CASE("power cells: flip updates give the rebuilt triangulation") {
     sequence.push_back(std::vector<double>(points.size(), 0.0));
     check_flip_update(points, sequence);
   }
+  SUBCASE("enough points for the edge tests to run in several parallel blocks") {
+    // Smooth weights, as Newton steps give: random ones hide some of the many tiny cells.
+    const auto points = random_points(12000, kDomain, 25);
+    std::vector<std::vector<double>> sequence;
+    for (double scale : {0.0, 4e-5, 2e-5, 1e-5}) {
+      std::vector<double> w;
+      for (const Eigen::Vector2d& p : points) w.push_back(scale * std::sin(7 * p.x()) * std::cos(5 * p.y()));
+      sequence.push_back(w);
+    }
+    check_flip_update(points, sequence);
+  }
   SUBCASE("co-circular grid with points on the domain sides") {
     std::vector<Eigen::Vector2d> points;
     for (int a = 0; a <= 12; ++a)
