@@ -95,7 +95,7 @@ std::vector<std::string> default_files() {
 }  // namespace
 
 int main(int argc, char** argv) {
-  otquad::bench::use_program_allocator_settings();
+  otquad::app::configure_process_memory(argv);
   std::vector<std::string> files(argv + 1, argv + argc);
   const bool disk = !files.empty() && files.front() == "--disk";
   if (disk) files.erase(files.begin());

@@ -46,7 +46,7 @@ std::vector<std::string> default_files() {
 }  // namespace
 
 int main(int argc, char** argv) {
-  otquad::bench::use_program_allocator_settings();
+  otquad::app::configure_process_memory(argv);
   std::vector<std::string> files(argv + 1, argv + argc);
   if (files.empty()) files = default_files();
   if (files.empty()) {

@@ -4,7 +4,7 @@
 // line. Each case runs in a forked child so its peak RSS is its own.
 //
 //   bench_ot [--sizes 5000,20000,...] [--tolerances 1e-3,1e-6] [--bump-ratio R]
-//            [--series uniform|bump|both] [--single-level|--multilevel] [--no-frozen-factor] [--thp-heap]
+//            [--series uniform|bump|both] [--single-level|--multilevel] [--no-frozen-factor]
 //            [PROBLEM.txt...]
 //   bench_ot --write N RATIO OUT.txt     (write a random problem file and exit)
 // Without problem files it runs the pipeline's problems in ../problems next to the source tree
@@ -12,16 +12,13 @@
 // each row gives the process CPU time and the 1-minute load average next to the wall time.
 // With OTQUAD_BENCH_TRACE set, each case also prints its Newton trace and triangulation rebuilds
 // to stderr.
-// --thp-heap runs the bench with glibc's malloc asking for transparent huge pages on its heap
-// (GLIBC_TUNABLES=glibc.malloc.hugetlb=1, read at start-up: the bench re-executes itself). On
-// this VM a 4 KiB page fault costs several microseconds and a solve's first touches of its
-// vectors, CGAL triangulations and CHOLMOD workspaces are tens of thousands of them: Alex +
-// face103k at 1e-3 took 37k page faults, 3.9k-4.6k with the tunable.
+// Like the otquad executables, the bench first makes app::configure_process_memory's settings
+// (it re-executes itself with glibc's huge-page heap tunable: on this VM a 4 KiB page fault costs
+// several microseconds, and Alex + face103k at 1e-3 took 37k of them without it, 3.9k-4.6k with
+// it); OTQUAD_NO_HUGEPAGES=1 measures without.
 #include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
-
-#include <cstring>
 
 #include <cmath>
 #include <cstdio>
@@ -144,21 +141,8 @@ void run_case(const std::string& name, const std::function<OtProblem()>& make, d
 
 }  // namespace
 
-// Re-executes this program with glibc's huge-page heap tunable unless it is set already.
-void reexec_with_thp_heap(char** argv) {
-  constexpr const char* kTunable = "glibc.malloc.hugetlb=1";
-  const char* current = std::getenv("GLIBC_TUNABLES");
-  if (current && std::strstr(current, "glibc.malloc.hugetlb")) return;
-  const std::string value = current && *current ? std::string(current) + ":" + kTunable : kTunable;
-  setenv("GLIBC_TUNABLES", value.c_str(), 1);
-  execv("/proc/self/exe", argv);
-  std::perror("bench_ot: re-exec for --thp-heap failed, running without it");
-}
-
 int main(int argc, char** argv) {
-  for (int k = 1; k < argc; ++k)
-    if (std::string(argv[k]) == "--thp-heap") reexec_with_thp_heap(argv);
-  otquad::bench::use_program_allocator_settings();
+  otquad::app::configure_process_memory(argv);
   std::vector<double> sizes = {5000, 20000, 50000, 134000, 500000};
   std::vector<double> tolerances = {1e-3, 1e-6};
   double bump_ratio = 1e4;
@@ -181,13 +165,11 @@ int main(int argc, char** argv) {
       variant.multilevel = true;
     } else if (a == "--no-frozen-factor") {
       variant.frozen_factor = false;
-    } else if (a == "--thp-heap") {
-      // handled before anything else (re-execution)
     } else if (a == "--write" && k + 3 < argc) {
       write_ot_problem(random_problem(std::atoi(argv[k + 1]), std::stod(argv[k + 2]), 1), argv[k + 3]);
       return 0;
     } else if (!a.empty() && a[0] == '-') {
-      std::fprintf(stderr, "usage: bench_ot [--sizes N,N,..] [--tolerances T,T] [--bump-ratio R] [--series uniform|bump|both] [--single-level|--multilevel] [--no-frozen-factor] [--thp-heap] [PROBLEM.txt...]\n");
+      std::fprintf(stderr, "usage: bench_ot [--sizes N,N,..] [--tolerances T,T] [--bump-ratio R] [--series uniform|bump|both] [--single-level|--multilevel] [--no-frozen-factor] [PROBLEM.txt...]\n");
       return 1;
     } else {
       files.push_back(a);

@@ -163,7 +163,7 @@ void diagnose(const PipelineResult& result) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  bench::use_program_allocator_settings();
+  app::configure_process_memory(argv);
   if (argc < 2) {
     std::fprintf(stderr, "usage: bench_pipeline MESH [--bump A] [--tolerance T] [--quads N] [--layout rectangle|ogrid|auto] [--ot-points N|all|auto] [--header]\n");
     return 1;

@@ -1,6 +1,5 @@
 #pragma once
 // Small helpers shared by the benchmark programs: wall time, medians, peak memory, shared data.
-#include <malloc.h>
 #include <sys/resource.h>
 
 #include <algorithm>
@@ -10,14 +9,11 @@
 #include <string>
 #include <vector>
 
-namespace otquad::bench {
+// The benches time what the otquad programs do: their mains start with
+// app::configure_process_memory(argv), as cli/main.cpp does.
+#include "app/process_memory.h"
 
-// The allocator settings of the otquad and otquad-server mains (see cli/main.cpp), so benches
-// time what the programs do.
-inline void use_program_allocator_settings() {
-  mallopt(M_MMAP_THRESHOLD, 1 << 30);
-  mallopt(M_TRIM_THRESHOLD, 1 << 30);
-}
+namespace otquad::bench {
 
 inline double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
