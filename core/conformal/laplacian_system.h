@@ -47,6 +47,11 @@ class LaplacianSystem {
     if (offdiag_[e] >= 0) matrix_.valuePtr()[offdiag_[e]] = -w;
   }
 
+  // Takes a fill-reducing ordering (as the constructor's) while no analysis has been made, so a
+  // system can be built before the ordering it will share is known.
+  void use_ordering(std::vector<int> ordering) {
+    if (!analysed_) ordering_ = std::move(ordering);
+  }
   // The symbolic analysis now (otherwise the first factorize() does it): then ordering() is known
   // before any values are.
   void analyse_pattern() {

@@ -101,23 +101,36 @@ RectangleMap map_to_rectangle(const TriMesh& input, const ConformalOptions& opti
     // -> 0.84-1.03; the cost is a second factor's memory (face_modelled_sub_103k peak 140 -> 203
     // MB). When ears or chords get split before Newton, the factor still preconditions the refined
     // system (borrow_factorization below). The two systems share one pattern, so its minimum
-    // degree ordering (~0.25 s of each analysis) is computed only once; Newton's system is built on
-    // the second core too (0.31 s of pattern set-up on aphrodite_sub_221k at load ~4).
-    const std::unique_ptr<LaplacianSystem> corner_system = make_cetm_system(input, topology, fixed_vertex);
-    corner_system->analyse_pattern();
+    // degree ordering (~0.25 s of each analysis) is computed only once, and Newton's system is
+    // built and its Hessian assembled on the second core meanwhile (0.36 s on aphrodite_sub_221k,
+    // which sat between the ordering and the factorization on the critical path before).
     tbb::task_group group;
+    auto wait_and_rethrow = [&] {
+      group.wait();
+      throw;
+    };
     group.run([&] {
-      const SerialCholmod serial_here;  // OpenMP's setting is per thread, and this may be another
-      system = make_cetm_system(input, topology, fixed_vertex, corner_system->ordering());
+      system = make_cetm_system(input, topology, fixed_vertex);
       const std::vector<double> lengths0 = scaled_lengths(input, topology, 1.0 / std::sqrt(total_area(input)));
       assemble_initial_hessian(input, topology, lengths0, *system);
+    });
+    std::unique_ptr<LaplacianSystem> corner_system;
+    try {
+      corner_system = make_cetm_system(input, topology, fixed_vertex);
+      corner_system->analyse_pattern();
+    } catch (...) {
+      wait_and_rethrow();
+    }
+    group.wait();
+    system->use_ordering(corner_system->ordering());
+    group.run([&] {
+      const SerialCholmod serial_here;  // OpenMP's setting is per thread, and this may be another
       system->factorize();
     });
     try {
       corners = choose_corners(input, topology, *corner_system, report.corner_scale, &report.corner_method);
     } catch (...) {
-      group.wait();
-      throw;
+      wait_and_rethrow();
     }
     group.wait();
     report.factorizations = 1;
