@@ -55,13 +55,14 @@ constexpr int kFoldStepsPerNode = 5;
 // so wide neighbourhoods are cheap there.
 constexpr int kFoldMaxRing = 4;
 constexpr int kFoldWideRing = 8;  // for the quads still folded after kFoldMaxRing
-// The wide rounds' bound on a touched quad's parameter area change (the other rounds keep
-// max_area_change): a quad across a thin ridge often cannot unfold without growing or shrinking
-// its neighbours' parameter cells by more than a quarter, and a folded element is worse for the
-// user than one element whose area strays from 1 / rho. Bench_pipeline, 4000 quads, bound 0.25 ->
-// 0.5: folded quads lion_8k rectangle 9:1 bump 1 -> 0 (R^2 0.966 -> 0.964), cowhead_15k O-grid
-// uniform 8 -> 0, aphrodite_56k O-grid uniform 1 -> 0; aphrodite_sub_221k rectangle bump stays 1
-// (0.75 does no better there).
+// The second set of wide rounds' bound on a touched quad's parameter area change (all other
+// rounds keep max_area_change): a quad across a thin ridge often cannot unfold without growing or
+// shrinking its neighbours' parameter cells by more than a quarter, and a folded element is worse
+// for the user than one element whose area strays from 1 / rho. Bench_pipeline, 4000 quads, bound
+// 0.25 -> 0.5: folded quads cowhead_15k O-grid uniform 8 -> 0, aphrodite_56k O-grid uniform 1 -> 0,
+// lion_8k rectangle 9:1 bump 1 -> 0 (R^2 0.966 -> 0.964); aphrodite_sub_221k rectangle bump stays
+// 1 (0.75 does no better there). The 0.25 rounds go first: on human_brain_48k rectangle with the
+// bump they leave 0 folded quads where the 0.5 rounds alone leave 1.
 constexpr double kWideFoldAreaChange = 0.5;
 constexpr int kFoldRounds = 40;
 // Gate-score gain per round below which a quad stops drawing its nodes into the rounds.
@@ -759,21 +760,28 @@ void repair_folds(Smoother& smoother, const QuadSmoothingOptions& options, const
 // fewer folded quads: moves that unfold nothing only cost other quads their gates (aphrodite_56k
 // O-grid, uniform: 750 -> 766 quads outside the gates for the same one fold). Rectangle, 9:1
 // bump, 4000 quads (bench_pipeline): human_brain_48k 2 folded quads -> 0, aphrodite_56k 1 -> 1.
-// They may change parameter areas by up to kWideFoldAreaChange.
+// When folds remain, a second set of wide rounds may change parameter areas by up to
+// kWideFoldAreaChange, kept on the same condition.
 void repair_remaining_folds(QuadMesh& quads, Smoother& smoother, const QuadSmoothingOptions& options,
                             const Timer& timer) {
-  const long folded = summarize_gates(quads).non_positive_jacobian;
-  if (folded == 0) return;
-  const std::vector<Eigen::Vector3d> nodes = quads.nodes;
-  const std::vector<Eigen::Vector2d> params = quads.params;
-  const std::vector<int> node_triangle = quads.node_triangle;
-  smoother.set_area_bound(std::max(options.max_area_change, kWideFoldAreaChange));
-  fold_rounds(smoother, options, timer, std::numeric_limits<double>::min(), kFoldMaxRing + 1, kFoldWideRing);
-  smoother.set_area_bound(options.max_area_change);
-  if (summarize_gates(quads).non_positive_jacobian < folded) return;
-  quads.nodes = nodes;
-  quads.params = params;
-  quads.node_triangle = node_triangle;
+  long folded = summarize_gates(quads).non_positive_jacobian;
+  for (const double bound : {options.max_area_change, std::max(options.max_area_change, kWideFoldAreaChange)}) {
+    if (folded == 0) return;
+    const std::vector<Eigen::Vector3d> nodes = quads.nodes;
+    const std::vector<Eigen::Vector2d> params = quads.params;
+    const std::vector<int> node_triangle = quads.node_triangle;
+    smoother.set_area_bound(bound);
+    fold_rounds(smoother, options, timer, std::numeric_limits<double>::min(), kFoldMaxRing + 1, kFoldWideRing);
+    smoother.set_area_bound(options.max_area_change);
+    const long now = summarize_gates(quads).non_positive_jacobian;
+    if (now < folded) {
+      folded = now;
+      continue;
+    }
+    quads.nodes = nodes;
+    quads.params = params;
+    quads.node_triangle = node_triangle;
+  }
 }
 
 QuadSmoothingReport smooth_quads(QuadMesh& quads, const ParamLocator& locator,

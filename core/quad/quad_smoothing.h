@@ -99,8 +99,8 @@ QuadGateSummary summarize_gates(const QuadMesh& quads);
 // so (scaled Jacobian < 0.05, for an inverted quad also measured against the surface normal) get
 // fold-repair rounds: their nodes move to raise the lowest scaled Jacobian of their quads
 // (max-min, whatever the energy), under guarantees (a) and (b); quads still folded after those get
-// wider rounds, whose area bound is max(max_area_change, 0.5), kept only when they leave fewer
-// folded quads. Deterministic (but the time
+// wider rounds, kept only when they leave fewer folded quads, and if folds remain, wider rounds
+// again whose area bound is max(max_area_change, 0.5), on the same condition. Deterministic (but the time
 // limit can end it early). Quads at fixed nodes whose surface corner is outside the angle gate
 // cannot be repaired; nor can wide sheared regions in general: moves are local and area bounded,
 // so a wide shear the OT map leaves can only be reduced; nor folds where the PL map itself is
