@@ -10,29 +10,13 @@
 #include "core/common/progress.h"
 #include "core/common/serial_cholmod.h"
 #include "core/common/timer.h"
+#include "core/linalg/cholmod_view.h"
 #include "core/linalg/float_supernodal_factor.h"
 #include "core/linalg/huge_page_buffer.h"
 #include "core/linalg/lent_factor_values.h"
 
 namespace otquad::detail {
 namespace {
-
-// Upper triangle of a symmetric m x m matrix in CSC (rows sorted); the arrays must outlive use.
-cholmod_sparse sparse_view(int m, std::vector<int>& outer, std::vector<int>& inner, std::vector<double>& values) {
-  cholmod_sparse a{};
-  a.nrow = a.ncol = static_cast<std::size_t>(m);
-  a.nzmax = inner.size();
-  a.p = outer.data();
-  a.i = inner.data();
-  a.x = values.data();
-  a.stype = 1;
-  a.itype = CHOLMOD_INT;
-  a.xtype = CHOLMOD_REAL;
-  a.dtype = CHOLMOD_DOUBLE;
-  a.sorted = 1;
-  a.packed = 1;
-  return a;
-}
 
 cholmod_dense dense_view(std::vector<double>& x, int m) {
   cholmod_dense b{};
@@ -214,7 +198,7 @@ bool NewtonSystem::Impl::scatter_into_analysed(int size) {
 void NewtonSystem::Impl::analyze() {
   free_factor();
   factor_valid = false;
-  cholmod_sparse a = sparse_view(m, analysed_outer, analysed_inner, analysed_values);
+  cholmod_sparse a = linalg::upper_csc_view(m, analysed_outer, analysed_inner, analysed_values);
   factor = cholmod_analyze(&a, &common);
   analysed = factor != nullptr;
   ++stats.analyses;
@@ -232,7 +216,7 @@ bool NewtonSystem::Impl::factorize_current(const PowerEvaluation& evaluation) {
     if (!analysed) return false;
   }
   Timer timer;
-  cholmod_sparse a = sparse_view(m, analysed_outer, analysed_inner, analysed_values);
+  cholmod_sparse a = linalg::upper_csc_view(m, analysed_outer, analysed_inner, analysed_values);
   lend_values_buffer();
   const int ok = cholmod_factorize(&a, factor, &common);
   stats.factorization_seconds += timer.seconds();

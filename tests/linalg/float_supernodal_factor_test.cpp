@@ -7,6 +7,7 @@
 
 #include <cholmod.h>
 
+#include "core/linalg/cholmod_view.h"
 #include "core/linalg/float_supernodal_factor.h"
 #include "core/linalg/huge_page_buffer.h"
 #include "core/linalg/lent_factor_values.h"
@@ -61,21 +62,7 @@ struct RandomSpd {
     }
   }
 
-  cholmod_sparse view() {
-    cholmod_sparse a{};
-    a.nrow = a.ncol = static_cast<std::size_t>(n);
-    a.nzmax = inner.size();
-    a.p = outer.data();
-    a.i = inner.data();
-    a.x = values.data();
-    a.stype = 1;
-    a.itype = CHOLMOD_INT;
-    a.xtype = CHOLMOD_REAL;
-    a.dtype = CHOLMOD_DOUBLE;
-    a.sorted = 1;
-    a.packed = 1;
-    return a;
-  }
+  cholmod_sparse view() { return upper_csc_view(n, outer, inner, values); }
 
   std::vector<double> multiply(const std::vector<double>& x) const {
     std::vector<double> y(n, 0.0);
