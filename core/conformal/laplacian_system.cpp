@@ -167,7 +167,8 @@ struct LaplacianSystem::Borrowed {
     };
     add_block(refined, 1.0);
     add_block(coarse->matrix_, -1.0);
-    // Block solves (one CHOLMOD call for all columns) for W and G^-1 B.
+    // W and G^-1 B with the coarse factor as rounded to float: the preconditioner is then exactly
+    // the Woodbury-corrected rounded factor, a fixed SPD operator for PCG.
     Eigen::MatrixXd u = Eigen::MatrixXd::Zero(num_coarse, s);
     for (int q = 0; q < s; ++q) u(changed[q], q) = 1.0;
     w = coarse->solver_->precondition(u);
