@@ -155,25 +155,44 @@ TEST_CASE("pipeline: layout auto falls back to the rectangle when the O-grid fai
   CHECK(r.report.disk_conformal == std::nullopt);  // nothing of the failed attempt is left in the report
 }
 
-// cowhead_15k: "auto" picks the O-grid (smooth boundary), which leaves folded quads at 4000 quads
-// with uniform rho; the rectangle then runs too and the mesh with fewer folds is kept.
+// cowhead_15k: "auto" picks the O-grid (smooth boundary). With the post-passes off (since session 6
+// both layouts leave no folded quad with them on) the O-grid leaves 111 folded quads at 4000 quads
+// with uniform rho and the rectangle 43: the rectangle then runs too and its mesh is kept. With
+// them on, "auto" keeps the O-grid and must not have run the rectangle.
 TEST_CASE("pipeline: layout auto keeps the layout with fewer folded quads (cowhead_15k)") {
   const auto data = testing::shared_data_or_skip("pipeline auto fewer folds");
   if (!data) return;
   const PolygonSoup soup = read_polygon_soup(*data + "/meshes/cowhead_15k.obj");
-  PipelineSpec spec = testing::bump_spec(soup, 0.0, 4000);
-  long folded[2];
-  for (Layout layout : {Layout::rectangle, Layout::ogrid}) {
-    spec.layout = layout;
-    folded[layout == Layout::ogrid] = run_pipeline(soup, spec).report.quality.non_positive_jacobian;
+  for (const bool smoothing : {false, true}) {
+    CAPTURE(smoothing);
+    PipelineSpec spec = testing::bump_spec(soup, 0.0, 4000);
+    spec.quads.smoothing = smoothing;
+    long folded[2];
+    for (Layout layout : {Layout::rectangle, Layout::ogrid}) {
+      spec.layout = layout;
+      folded[layout == Layout::ogrid] = run_pipeline(soup, spec).report.quality.non_positive_jacobian;
+    }
+    spec.layout = Layout::automatic;
+    const PipelineResult r = run_pipeline(soup, spec);
+    MESSAGE("folded quads: rectangle " << folded[0] << ", ogrid " << folded[1] << "; auto ran " << r.report.layout
+                                       << ": " << r.report.layout_reason);
+    CHECK(r.report.quality.non_positive_jacobian == std::min(folded[0], folded[1]));
+    if (folded[1] > 0) {
+      CHECK(r.report.layout_reason.find("the ogrid layout left") != std::string::npos);
+    } else {
+      CHECK(r.report.layout_reason.find("layout left") == std::string::npos);
+    }
+    if (!smoothing) {
+      // The case this test is for: the O-grid folds more than the rectangle.
+      REQUIRE(folded[1] > folded[0]);
+      CHECK(r.report.layout == "rectangle");
+    }
+    if (r.report.layout == "ogrid") {
+      testing::check_ogrid_result(r, spec, 0.95);
+    } else if (smoothing) {
+      testing::check_result(r, spec, false);
+    }
   }
-  spec.layout = Layout::automatic;
-  const PipelineResult r = run_pipeline(soup, spec);
-  MESSAGE("folded quads: rectangle " << folded[0] << ", ogrid " << folded[1] << "; auto ran " << r.report.layout
-                                     << ": " << r.report.layout_reason);
-  CHECK(r.report.quality.non_positive_jacobian == std::min(folded[0], folded[1]));
-  if (folded[1] > 0) CHECK(r.report.layout_reason.find("the ogrid layout left") != std::string::npos);
-  testing::check_result(r, spec, false);
 }
 
 TEST_CASE("pipeline: human_brain_48k rectangle, 9:1 bump, 4000 quads: no folded quad on its thin ridges") {
