@@ -671,7 +671,9 @@ PipelineResult run_pipeline(const PolygonSoup& soup, const PipelineSpec& spec,
   }
   // A folded quad is an invalid element: where the chosen layout leaves some, "auto" also runs the
   // other and keeps the mesh with fewer (the first on a tie). Measured at 4000 quads, uniform rho:
-  // cowhead_15k leaves 12 folded quads on the O-grid (auto's choice) and none on the rectangle.
+  // cowhead_15k left 12 folded quads on the O-grid (auto's choice) and none on the rectangle in
+  // session 4; since session 6's fold repair neither leaves any (with the post-passes off: 111
+  // against 43).
   const long folded = result.report.quality.non_positive_jacobian;
   if (folded > 0 && auto_may_switch(spec) && choice.layout == input.choice.layout) {
     const Layout other = choice.layout == Layout::ogrid ? Layout::rectangle : Layout::ogrid;
