@@ -194,6 +194,15 @@ std::unique_ptr<LaplacianSystem> make_cetm_system(const TriMesh& mesh, const Edg
   return std::make_unique<LaplacianSystem>(topology.edge_vertices, std::move(column), std::move(ordering));
 }
 
+std::vector<int> extended_ordering(const LaplacianSystem& old, int fixed_vertex, int num_vertices) {
+  const std::vector<int>& column = old.column();
+  if (fixed_vertex < 0 || fixed_vertex >= static_cast<int>(column.size()) || column[fixed_vertex] >= 0) return {};
+  std::vector<int> ordering = old.ordering();
+  if (!ordering.empty())
+    for (int c = static_cast<int>(ordering.size()); c < num_vertices - 1; ++c) ordering.push_back(c);
+  return ordering;
+}
+
 void assemble_initial_hessian(const TriMesh& mesh, const EdgeTopology& topology, const std::vector<double>& lengths0,
                               LaplacianSystem& system) {
   const std::vector<double> zero(mesh.num_vertices(), 0.0);  // u, and a target the Hessian ignores

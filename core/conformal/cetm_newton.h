@@ -65,6 +65,12 @@ inline constexpr double kNearFlatAngle = 1e-6;  // radians
 std::unique_ptr<LaplacianSystem> make_cetm_system(const TriMesh& mesh, const EdgeTopology& topology,
                                                   int fixed_vertex, std::vector<int> ordering = {});
 
+// For the system of the same mesh refined by appending vertices (same fixed vertex): `old`'s
+// ordering with the new columns appended in order, which keeps its fill low and skips the
+// ordering, the expensive part of the analysis (~0.25 s at 221k vertices). Empty when `old` was
+// never analysed, or when `fixed_vertex` is not `old`'s fixed vertex (the columns then differ).
+std::vector<int> extended_ordering(const LaplacianSystem& old, int fixed_vertex, int num_vertices);
+
 // The Hessian at u = 0 into `system`'s values, as solve_cetm's first evaluation writes it: a
 // factorization of it made beforehand then serves as the exact first step.
 void assemble_initial_hessian(const TriMesh& mesh, const EdgeTopology& topology, const std::vector<double>& lengths0,

@@ -385,8 +385,11 @@ DiskMap map_to_disk(const TriMesh& input, const DiskMapOptions& options, const P
     std::vector<double> metric = lengths0;  // lengths the curvature is measured in
     for (int flat_round = 0;; ++flat_round) {
       if (!system || static_cast<int>(system->column().size()) != mesh.num_vertices()) {
+        // After splits: the appended vertices take the last columns, so the old ordering serves.
+        std::vector<int> ordering;
+        if (system) ordering = extended_ordering(*system, loop.front(), mesh.num_vertices());
         system.reset();
-        system = make_cetm_system(mesh, topology, loop.front());
+        system = make_cetm_system(mesh, topology, loop.front(), std::move(ordering));
       }
       cetm = solve_curvature_rounds(mesh, topology, lengths0, loop, boundary_edge, metric,
                                     flat_round < kMaxFlatRounds, *system, u0, options, progress, stop, report);

@@ -190,10 +190,8 @@ RectangleMap map_to_rectangle(const TriMesh& input, const ConformalOptions& opti
       // cotangents cost ~10 extra PCG iterations per step, more than a new factorization.)
       if (static_cast<int>(system->column().size()) != mesh.num_vertices()) {
         // Added vertices take the last columns; eliminating them last keeps the old ordering good.
-        std::vector<int> ordering = system->ordering();
-        if (!ordering.empty())
-          for (int c = static_cast<int>(ordering.size()); c < mesh.num_vertices() - 1; ++c) ordering.push_back(c);
-        std::unique_ptr<LaplacianSystem> refined = make_cetm_system(mesh, topology, fixed_vertex, std::move(ordering));
+        std::unique_ptr<LaplacianSystem> refined = make_cetm_system(
+            mesh, topology, fixed_vertex, extended_ordering(*system, fixed_vertex, mesh.num_vertices()));
         refined->borrow_factorization(system);
         system = std::move(refined);
       }
