@@ -110,6 +110,15 @@ struct Cholmod {
   }
   ~Cholmod() { cholmod_finish(&common); }
 
+  // a's supernodal LL^T factor (the caller frees it).
+  cholmod_factor* factorized(RandomSpd& a) {
+    cholmod_sparse view = a.view();
+    cholmod_factor* factor = cholmod_analyze(&view, &common);
+    REQUIRE(factor != nullptr);
+    REQUIRE(cholmod_factorize(&view, factor, &common));
+    return factor;
+  }
+
   std::vector<double> solve(cholmod_factor* factor, const std::vector<double>& rhs) {
     cholmod_dense b{};
     b.nrow = b.nzmax = b.d = rhs.size();
@@ -160,10 +169,7 @@ int pcg_iterations(const RandomSpd& a, FloatSupernodalFactor& m, const std::vect
 TEST_CASE("FloatSupernodalFactor: both sweep kernels solve with the rounded factor as CHOLMOD does") {
   RandomSpd a(70, 60, 7);
   Cholmod cholmod;
-  cholmod_sparse view = a.view();
-  cholmod_factor* factor = cholmod_analyze(&view, &cholmod.common);
-  REQUIRE(factor != nullptr);
-  REQUIRE(cholmod_factorize(&view, factor, &cholmod.common));
+  cholmod_factor* factor = cholmod.factorized(a);
   REQUIRE(factor->minor == factor->n);
   REQUIRE(factor->is_super);
   int multi_column = 0;  // the sweeps' block and below-block paths are both exercised
@@ -207,10 +213,7 @@ TEST_CASE("FloatSupernodalFactor: both sweep kernels solve with the rounded fact
 TEST_CASE("FloatSupernodalFactor: the rounded factor preconditions its own matrix in at most 2 PCG iterations") {
   RandomSpd a(120, 100, 11);
   Cholmod cholmod;
-  cholmod_sparse view = a.view();
-  cholmod_factor* factor = cholmod_analyze(&view, &cholmod.common);
-  REQUIRE(factor != nullptr);
-  REQUIRE(cholmod_factorize(&view, factor, &cholmod.common));
+  cholmod_factor* factor = cholmod.factorized(a);
   FloatSupernodalFactor m;
   m.assign(*factor);
   const std::vector<double> b = random_vector(a.n, 5);
