@@ -612,6 +612,21 @@ class Smoother {
   const std::vector<int>& quads_of(int node) const { return node_quads_[node]; }
   void set_area_bound(double bound) { area_bound_ = bound; }
 
+  // Where every node is, with the surface normal the smoother keeps for it, so a set of rounds can
+  // be undone whole.
+  struct Placement {
+    std::vector<Eigen::Vector3d> nodes, normals;
+    std::vector<Eigen::Vector2d> params;
+    std::vector<int> node_triangle;
+  };
+  Placement placement() const { return {q_.nodes, normal_, q_.params, q_.node_triangle}; }
+  void restore(const Placement& p) {
+    q_.nodes = p.nodes;
+    normal_ = p.normals;
+    q_.params = p.params;
+    q_.node_triangle = p.node_triangle;
+  }
+
  private:
   QuadMesh& q_;
   const ParamLocator& locator_;
@@ -767,9 +782,7 @@ void repair_remaining_folds(QuadMesh& quads, Smoother& smoother, const QuadSmoot
   long folded = summarize_gates(quads).non_positive_jacobian;
   for (const double bound : {options.max_area_change, std::max(options.max_area_change, kWideFoldAreaChange)}) {
     if (folded == 0) return;
-    const std::vector<Eigen::Vector3d> nodes = quads.nodes;
-    const std::vector<Eigen::Vector2d> params = quads.params;
-    const std::vector<int> node_triangle = quads.node_triangle;
+    const Smoother::Placement before = smoother.placement();
     smoother.set_area_bound(bound);
     fold_rounds(smoother, options, timer, std::numeric_limits<double>::min(), kFoldMaxRing + 1, kFoldWideRing);
     smoother.set_area_bound(options.max_area_change);
@@ -778,9 +791,7 @@ void repair_remaining_folds(QuadMesh& quads, Smoother& smoother, const QuadSmoot
       folded = now;
       continue;
     }
-    quads.nodes = nodes;
-    quads.params = params;
-    quads.node_triangle = node_triangle;
+    smoother.restore(before);
   }
 }
 
