@@ -549,8 +549,8 @@ void run_rectangle_stages(RectanglePrepared& prepared, const PipelineSpec& spec,
   LayoutStages stages;
   stages.mesh = &map.mesh;
   stages.input_vertex = &prepared.input_vertex;
-  stages.problem = prepared.problem;
-  stages.rho = prepared.rho;
+  stages.problem = std::move(prepared.problem);  // the fallback prepares its own
+  stages.rho = std::move(prepared.rho);
   stages.on_boundary = boundary_flags(map);
   stages.snap_boundary = [&](std::vector<Eigen::Vector2d>& uv) { snap_to_domain_boundary(uv, domain, map.sides); };
   // A side vertex's neighbours lie on its side (a corner ends two sides), so the chord is the side.
