@@ -8,6 +8,7 @@
 #include <Eigen/LU>
 
 #include "core/common/errors.h"
+#include "core/linalg/cholmod_view.h"
 #include "core/linalg/float_supernodal_factor.h"
 #include "core/linalg/huge_page_buffer.h"
 #include "core/linalg/lent_factor_values.h"
@@ -90,13 +91,7 @@ struct LaplacianSystem::Solver {
   // out = A^-1 rhs with the current (double) factor; false if CHOLMOD failed.
   bool solve_into(const Eigen::VectorXd& rhs, Eigen::VectorXd& out) {
     if (is_rounded) throw SolverError("conformal", "exact solve with a factor already rounded to float");
-    cholmod_dense b{};
-    b.nrow = b.d = static_cast<size_t>(rhs.size());
-    b.ncol = 1;
-    b.nzmax = b.nrow;
-    b.x = const_cast<double*>(rhs.data());
-    b.xtype = CHOLMOD_REAL;
-    b.dtype = CHOLMOD_DOUBLE;
+    cholmod_dense b = linalg::column_view(rhs.data(), static_cast<std::size_t>(rhs.size()));
     if (!cholmod_solve2(CHOLMOD_A, llt.factor(), &b, nullptr, &x, nullptr, &y, &e, &llt.common())) return false;
     out.resize(rhs.size());
     std::copy_n(static_cast<const double*>(x->x), rhs.size(), out.data());

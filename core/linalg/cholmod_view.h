@@ -1,5 +1,6 @@
 #pragma once
-// CHOLMOD's view of our own compressed-column arrays, without a copy (CHOLMOD reads them in place).
+// CHOLMOD's views of our own arrays (compressed columns, dense columns), without a copy: CHOLMOD
+// reads them in place.
 #include <cstddef>
 #include <vector>
 
@@ -24,6 +25,17 @@ inline cholmod_sparse upper_csc_view(int n, std::vector<int>& outer, std::vector
   a.sorted = 1;
   a.packed = 1;
   return a;
+}
+
+// A column of n doubles as a CHOLMOD dense n x 1 matrix (CHOLMOD reads it, never frees it).
+inline cholmod_dense column_view(const double* x, std::size_t n) {
+  cholmod_dense b{};
+  b.nrow = b.nzmax = b.d = n;
+  b.ncol = 1;
+  b.x = const_cast<double*>(x);
+  b.xtype = CHOLMOD_REAL;
+  b.dtype = CHOLMOD_DOUBLE;
+  return b;
 }
 
 }  // namespace otquad::linalg

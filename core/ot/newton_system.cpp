@@ -18,17 +18,6 @@
 namespace otquad::detail {
 namespace {
 
-cholmod_dense dense_view(std::vector<double>& x, int m) {
-  cholmod_dense b{};
-  b.nrow = static_cast<std::size_t>(m);
-  b.ncol = 1;
-  b.nzmax = b.d = static_cast<std::size_t>(m);
-  b.x = x.data();
-  b.xtype = CHOLMOD_REAL;
-  b.dtype = CHOLMOD_DOUBLE;
-  return b;
-}
-
 // y = J x on the first n-1 rows, with x[n-1] taken as 0; y[n-1] = 0.
 void multiply(const PowerEvaluation& e, const std::vector<double>& x, std::vector<double>& y) {
   const int n = static_cast<int>(e.areas.size());
@@ -229,7 +218,7 @@ bool NewtonSystem::Impl::factorize_current(const PowerEvaluation& evaluation) {
 
 void NewtonSystem::Impl::apply_factor(const std::vector<double>& rhs, std::vector<double>& out) {
   b.assign(rhs.begin(), rhs.begin() + m);
-  cholmod_dense bd = dense_view(b, m);
+  cholmod_dense bd = linalg::column_view(b.data(), static_cast<std::size_t>(m));
   cholmod_solve2(CHOLMOD_A, factor, &bd, nullptr, &x_dense, nullptr, &y_work, &e_work, &common);
   const double* x = static_cast<const double*>(x_dense->x);
   out.resize(m + 1);

@@ -120,12 +120,7 @@ struct Cholmod {
   }
 
   std::vector<double> solve(cholmod_factor* factor, const std::vector<double>& rhs) {
-    cholmod_dense b{};
-    b.nrow = b.nzmax = b.d = rhs.size();
-    b.ncol = 1;
-    b.x = const_cast<double*>(rhs.data());
-    b.xtype = CHOLMOD_REAL;
-    b.dtype = CHOLMOD_DOUBLE;
+    cholmod_dense b = column_view(rhs.data(), rhs.size());
     cholmod_dense* x = cholmod_solve(CHOLMOD_A, factor, &b, &common);
     REQUIRE(x != nullptr);
     const double* v = static_cast<const double*>(x->x);
