@@ -330,20 +330,45 @@ class Smoother {
     }
     e.score = std::min(e.newell_score, e.surface_score);
 
-    // The parameter quad: convex with its template orientation, area within the bound.
-    const double a0 = area0_[f];
-    if (a0 == 0) {  // a degenerate template cell: nothing may move it
+    const ParamShape shape = param_shape(f, uv);
+    if (!shape.usable) {
       e.param_ok = false;
       return e;
     }
-    const double ratio = signed_area(uv) / a0;
-    e.area_change = std::abs(ratio - 1.0);
-    const double bound = area_bound_;
-    e.energy += kAreaWeight * (ratio - 1.0) * (ratio - 1.0) / (bound * bound);
-    e.param_ok = e.area_change <= bound;
-    for (int k = 0; k < 4 && e.param_ok; ++k)
-      e.param_ok = cross2(uv[(k + 1) % 4] - uv[k], uv[(k + 3) % 4] - uv[k]) * a0 > 0;
+    e.area_change = std::abs(shape.ratio - 1.0);
+    e.energy += kAreaWeight * (shape.ratio - 1.0) * (shape.ratio - 1.0) / (area_bound_ * area_bound_);
+    e.param_ok = shape.ok;
     return e;
+  }
+
+  // The parameter quad f with corners `uv`: its area over the template's, and whether it is
+  // convex with its template orientation and within the area bound. Not usable when the template
+  // cell is degenerate: nothing may move it.
+  struct ParamShape {
+    bool usable = false, ok = false;
+    double ratio = 0;
+  };
+  ParamShape param_shape(int f, const std::array<Eigen::Vector2d, 4>& uv) const {
+    ParamShape s;
+    const double a0 = area0_[f];
+    if (a0 == 0) return s;
+    s.usable = true;
+    s.ratio = signed_area(uv) / a0;
+    s.ok = std::abs(s.ratio - 1.0) <= area_bound_;
+    for (int k = 0; k < 4 && s.ok; ++k) s.ok = cross2(uv[(k + 1) % 4] - uv[k], uv[(k + 3) % 4] - uv[k]) * a0 > 0;
+    return s;
+  }
+
+  // Whether node `node` at parameter p keeps every incident parameter quad acceptable: a trial
+  // that fails this is rejected whatever its surface quads, so the surface need not be located.
+  bool params_admissible(int node, const Eigen::Vector2d& p) const {
+    for (int f : node_quads_[node]) {
+      std::array<Eigen::Vector2d, 4> uv = params_of(f);
+      for (int k = 0; k < 4; ++k)
+        if (q_.quads[f][k] == node) uv[k] = p;
+      if (!param_shape(f, uv).ok) return false;
+    }
+    return true;
   }
 
   struct CornerMeasures {
@@ -387,7 +412,10 @@ class Smoother {
     Eigen::Vector3d x = Eigen::Vector3d::Zero(), n = Eigen::Vector3d::Zero();
   };
 
-  NodeEval eval_node(int node, const Eigen::Vector2d& p) const {
+  // Evaluation stops, not ok, as soon as the energy of the quads so far reaches `energy_cutoff`
+  // (every term is non-negative, so the trial's energy can only be higher).
+  NodeEval eval_node(int node, const Eigen::Vector2d& p,
+                     double energy_cutoff = std::numeric_limits<double>::infinity()) const {
     NodeEval out;
     out.where = locator_.locate(p);
     if (out.where.triangle < 0) {
@@ -408,6 +436,10 @@ class Smoother {
       out.min_sj = std::min(out.min_sj, e.sj);
       out.min_fold_sj = std::min(out.min_fold_sj, e.fold_sj);
       out.ok = out.ok && e.param_ok;
+      if (out.energy >= energy_cutoff) {
+        out.ok = false;
+        return out;
+      }
     }
     return out;
   }
@@ -490,16 +522,18 @@ class Smoother {
   }
 
   // Among the trials (constrained, and other than where the node is) that `admissible` accepts,
-  // the one `better` prefers to all others, if any.
-  template <class Admissible, class Better>
+  // the one `better` prefers to all others, if any. `cutoff(best so far or null)` is an energy
+  // at or above which a trial can be neither admissible nor better, so its evaluation may stop.
+  template <class Admissible, class Better, class Cutoff>
   std::optional<std::pair<NodeEval, Eigen::Vector2d>> best_trial(int node, const std::vector<Eigen::Vector2d>& trials,
-                                                                 Admissible admissible, Better better) const {
+                                                                 Admissible admissible, Better better,
+                                                                 Cutoff cutoff) const {
     const Eigen::Vector2d p = q_.params[node];
     std::optional<std::pair<NodeEval, Eigen::Vector2d>> best;
     for (const Eigen::Vector2d& raw : trials) {
       const Eigen::Vector2d trial = constrain(node, raw);
-      if (trial == p) continue;
-      NodeEval e = eval_node(node, trial);
+      if (trial == p || !params_admissible(node, trial)) continue;
+      NodeEval e = eval_node(node, trial, cutoff(best ? &best->first : nullptr));
       if (!e.ok || !admissible(e)) continue;
       if (!best || better(e, best->first)) best.emplace(std::move(e), trial);
     }
@@ -554,7 +588,8 @@ class Smoother {
         trials.push_back(p + 0.5 * r * down);
       }
       for (int k = 0; k < 8; ++k) trials.push_back(p + r * Eigen::Vector2d(std::cos(k * M_PI / 4), std::sin(k * M_PI / 4)));
-      if (const auto best = best_trial(node, trials, admissible, lower_energy)) {
+      auto cutoff = [&](const NodeEval* best) { return best ? std::min(floor.energy, best->energy) : floor.energy; };
+      if (const auto best = best_trial(node, trials, admissible, lower_energy, cutoff)) {
         place(node, best->second, best->first);
         radius_[node] = std::min(2 * r, kFirstStep * cell);
         return true;
@@ -583,7 +618,8 @@ class Smoother {
                                                  std::sin((k + 0.5 * (r < kFirstStep * cell)) * M_PI / 4)));
     const auto best = best_trial(
         node, trials, [&](const NodeEval& e) { return e.min_fold_sj > current + kMinFoldGain; },
-        [](const NodeEval& a, const NodeEval& b) { return a.min_fold_sj > b.min_fold_sj; });
+        [](const NodeEval& a, const NodeEval& b) { return a.min_fold_sj > b.min_fold_sj; },
+        [](const NodeEval*) { return std::numeric_limits<double>::infinity(); });
     if (!best) return false;
     place(node, best->second, best->first);
     return true;
