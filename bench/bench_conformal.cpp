@@ -1,8 +1,9 @@
 // Conformal map onto a rectangle, timed with the load (read + validate + to_tri_mesh), one run per
 // mesh, printed as a markdown table with the path taken, iterations, errors and the process's peak
-// RSS. Usage: bench_conformal [--disk] [--trace] [FILES...]; with no file the two speed targets of the issue
-// (face_modelled_sub_103k.obj.gz, aphrodite_sub_221k.obj.gz) from ../shared/data/meshes. --disk
-// times map_to_disk instead (Newton iterations, curvature rounds and the map's distortion).
+// RSS. Usage: bench_conformal [--disk [--rounds]] [--trace] [FILES...]; with no file the two speed targets of
+// the issue (face_modelled_sub_103k.obj.gz, aphrodite_sub_221k.obj.gz) from ../shared/data/meshes. --disk
+// times map_to_disk instead (Newton iterations, curvature rounds and the map's distortion); --rounds
+// makes it skip the rectangle composite (DiskMapOptions::via_rectangle = false), for comparison.
 // --trace adds, per mesh, the stage times and a table of the rectangle map's Newton iterations.
 #include <sys/resource.h>
 
@@ -42,21 +43,24 @@ otquad::TriMesh load(const std::string& file) {
   return otquad::to_tri_mesh(soup);
 }
 
-void bench_disk(const std::vector<std::string>& files) {
-  std::printf("| mesh | V | map s | cpu s | path | Newton its | rounds | kappa change | qc p99 / max | log area std / max | spread u | peak RSS MiB |\n");
-  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+void bench_disk(const std::vector<std::string>& files, bool rounds) {
+  std::printf("| mesh | V | map s | cpu s | path | modulus | Newton its | rounds | kappa change | qc mean / p99 / max | log area std / max | spread u | centre offset | inverted | peak RSS MiB |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  otquad::DiskMapOptions options;
+  options.via_rectangle = !rounds;
   for (const std::string& file : files) {
     try {
       const otquad::TriMesh mesh = load(file);
       const double cpu0 = cpu_seconds(), t0 = now();
-      const otquad::DiskMap map = otquad::map_to_disk(mesh);
+      const otquad::DiskMap map = otquad::map_to_disk(mesh, options);
       const double t1 = now(), cpu = cpu_seconds() - cpu0;
       const auto& r = map.report;
-      std::printf("| %s | %d | %.2f | %.2f | %s | %d | %d | %.1e | %.4f / %.3f | %.3f / %.3f | %.2f | %.0f |\n",
-                  fs::path(file).filename().c_str(), mesh.num_vertices(), t1 - t0, cpu, r.path.c_str(), r.iterations,
-                  r.curvature_rounds, r.curvature_change, r.quasi_conformal.p99, r.quasi_conformal.max,
-                  r.log_area_ratio.std, std::max(-r.log_area_ratio.min, r.log_area_ratio.max), r.log_scale_spread,
-                  peak_rss_mib());
+      std::printf("| %s | %d | %.2f | %.2f | %s | %.3f | %d | %d | %.1e | %.4f / %.4f / %.3f | %.3f / %.3f | %.2f | %.1e | %d | %.0f |\n",
+                  fs::path(file).filename().c_str(), mesh.num_vertices(), t1 - t0, cpu, r.path.c_str(),
+                  r.rectangle_modulus, r.iterations, r.curvature_rounds, r.curvature_change, r.quasi_conformal.mean,
+                  r.quasi_conformal.p99, r.quasi_conformal.max, r.log_area_ratio.std,
+                  std::max(-r.log_area_ratio.min, r.log_area_ratio.max), r.log_scale_spread, r.centre_offset,
+                  r.inverted_triangles, peak_rss_mib());
       if (!r.fallback_reason.empty()) std::printf("|  | fallback: %s |\n", r.fallback_reason.c_str());
       std::fflush(stdout);
     } catch (const std::exception& e) {
@@ -99,6 +103,8 @@ int main(int argc, char** argv) {
   std::vector<std::string> files(argv + 1, argv + argc);
   const bool disk = !files.empty() && files.front() == "--disk";
   if (disk) files.erase(files.begin());
+  const bool rounds = disk && !files.empty() && files.front() == "--rounds";
+  if (rounds) files.erase(files.begin());
   const bool trace = !files.empty() && files.front() == "--trace";
   if (trace) files.erase(files.begin());
   if (files.empty()) files = default_files();
@@ -107,7 +113,7 @@ int main(int argc, char** argv) {
     return 1;
   }
   if (disk) {
-    bench_disk(files);
+    bench_disk(files, rounds);
     return 0;
   }
   std::printf("| mesh | V | load s | map s | total s | cpu s | path | corners | Newton its | factorisations | max angle err | modulus | qc mean / p95 | log area std | spread u | splits e/c/f | peak RSS MiB |\n");

@@ -18,6 +18,7 @@
 #include "core/conformal/harmonic_fallback.h"
 #include "core/conformal/laplacian_system.h"
 #include "core/conformal/layout.h"
+#include "core/conformal/rectangle_to_disk.h"
 #include "core/conformal/refine.h"
 #include "core/conformal/triangle_metric.h"
 #include "core/mesh/parameterization_check.h"
@@ -318,22 +319,89 @@ CetmResult solve_curvature_rounds(const TriMesh& mesh, const EdgeTopology& topol
   return cetm;
 }
 
+// Appends to the reasons already given (the composite path's, when it was abandoned).
+void set_reason(DiskMapReport& report, const std::string& reason) {
+  report.fallback_reason += (report.fallback_reason.empty() ? "" : "; ") + reason;
+}
+
 std::string inverted_message(const std::vector<int>& bad) {
   return std::to_string(bad.size()) + " inverted or flat triangle(s) (first: face " + std::to_string(bad.front()) + ")";
 }
 
-}  // namespace
+// The rectangle map composed with the analytic rectangle -> disk map, then Moebius-centred. False
+// (with the reason in report.fallback_reason) when the rectangle map is not conformal (it fell back
+// to a harmonic map) or the composite fails a check; `out` is then to be discarded.
+bool map_via_rectangle(const TriMesh& input, const DiskMapOptions& options, const ProgressSink& progress,
+                       const std::stop_token& stop, DiskMap& out) {
+  DiskMapReport& report = out.report;
+  const std::string failed = "rectangle+elliptic: ";
+  RectangleMap rectangle;
+  try {
+    rectangle = map_to_rectangle(input, options.rectangle, progress, stop);
+  } catch (const InputError& e) {
+    report.fallback_reason = failed + "rectangle map: " + e.what();
+    return false;
+  } catch (const SolverError& e) {
+    report.fallback_reason = failed + "rectangle map: " + e.what();
+    return false;
+  }
+  const ConformalReport& r = rectangle.report;
+  report.iterations = r.iterations;
+  report.max_angle_error = r.max_angle_error;
+  report.rectangle_modulus = r.modulus;
+  report.split_ears = r.split_ears;
+  report.split_chords = r.split_chords;
+  report.split_flat = r.split_flat;
+  if (r.path != "cetm-newton") {
+    report.fallback_reason = failed + "the rectangle map took its " + r.path + " path, not conformal (" +
+                             r.fallback_reason + ")";
+    return false;
+  }
+  throw_if_stopped(stop);
+  const RectangleToDisk to_disk(rectangle.width, rectangle.height);
+  std::vector<Eigen::Vector2d> uv(rectangle.uv.size());
+  for (size_t v = 0; v < uv.size(); ++v) uv[v] = to_disk(rectangle.uv[v]);
+  const std::vector<int> loop = boundary_loop(rectangle.mesh);
+  std::vector<char> on_boundary(uv.size(), 0);
+  for (int v : loop) {
+    on_boundary[v] = 1;
+    uv[v].normalize();  // on the circle to rounding already (the sides map onto it)
+  }
+  if (increasing_angles(uv, loop).empty()) {
+    report.fallback_reason = failed + "the boundary's image is not in increasing angle order";
+    return false;
+  }
+  for (size_t v = 0; v < uv.size(); ++v)
+    if (!on_boundary[v] && !(uv[v].norm() < 1.0)) {
+      report.fallback_reason = failed + "interior vertex " + std::to_string(v) + " mapped onto or outside the circle";
+      return false;
+    }
+  if (options.centre) {
+    const auto [shift, offset] = centre_by_moebius(uv, vertex_areas(rectangle.mesh), on_boundary);
+    report.mobius_shift = shift;
+    report.centre_offset = offset;
+  }
+  if (const auto bad = non_positive_faces(rectangle.mesh.faces, uv); !bad.empty()) {
+    report.fallback_reason = failed + inverted_message(bad);
+    return false;
+  }
+  report.path = "rectangle+elliptic";
+  out.mesh = std::move(rectangle.mesh);
+  out.num_input_vertices = input.num_vertices();
+  out.added_vertex_parents = std::move(rectangle.added_vertex_parents);
+  out.added_vertex_weights = std::move(rectangle.added_vertex_weights);
+  out.uv = std::move(uv);
+  out.boundary = loop;
+  return true;
+}
 
-DiskMap map_to_disk(const TriMesh& input, const DiskMapOptions& options, const ProgressSink& progress,
-                    std::stop_token stop) {
-  const Timer timer;
-  const SerialCholmod serial_cholmod;
-  DiskMap out;
+// CETM Newton with the boundary curvature re-set in rounds, radial projection, Moebius centring and
+// a harmonic interior; Floater's map when that fails. Fills `out` (the report's fallback_reason may
+// already hold why the composite path was abandoned: it is kept).
+void map_by_curvature_rounds(const TriMesh& input, const DiskMapOptions& options, const ProgressSink& progress,
+                             const std::stop_token& stop, DiskMap& out) {
   DiskMapReport& report = out.report;
   out.num_input_vertices = input.num_vertices();
-  if (boundary_loop(input).empty())
-    throw InputError("boundary-loops", "the mesh has no boundary (a disk has one boundary loop)");
-
   out.mesh = input;
   TriMesh& mesh = out.mesh;
   std::vector<double> u0;  // warm start per vertex (empty: zero)
@@ -379,7 +447,7 @@ DiskMap map_to_disk(const TriMesh& input, const DiskMapOptions& options, const P
   // harmonic interior re-solve reuses the analysis once more.
   std::unique_ptr<LaplacianSystem> system;
   if (options.force_fallback) {
-    report.fallback_reason = "fallback forced by the options";
+    set_reason(report, "fallback forced by the options");
   } else {
     CetmResult cetm;
     std::vector<double> metric = lengths0;  // lengths the curvature is measured in
@@ -406,9 +474,9 @@ DiskMap map_to_disk(const TriMesh& input, const DiskMapOptions& options, const P
     }
     report.max_angle_error = cetm.max_angle_error;
     if (!cetm.converged) {
-      report.fallback_reason = "Newton: " + cetm.failure;
+      set_reason(report, "Newton: " + cetm.failure);
     } else if (cetm.degenerate_faces > 0) {
-      report.fallback_reason = "Newton: " + std::to_string(cetm.degenerate_faces) + " triangle(s) degenerate in the flat metric";
+      set_reason(report, "Newton: " + std::to_string(cetm.degenerate_faces) + " triangle(s) degenerate in the flat metric");
     } else {
       uv = layout_from_lengths(mesh, topology, cetm.lengths);
       // Centre and scale the boundary polygon to the unit disk's area, then project radially.
@@ -421,14 +489,14 @@ DiskMap map_to_disk(const TriMesh& input, const DiskMapOptions& options, const P
         centroid += cross * (p + q) / 6.0;
       }
       if (!(area > 0)) {
-        report.fallback_reason = "layout: the boundary polygon is not counter-clockwise";
+        set_reason(report, "layout: the boundary polygon is not counter-clockwise");
       } else {
         centroid /= area;
         const double radius = std::sqrt(area / std::numbers::pi);
         for (auto& p : uv) p = (p - centroid) / radius;
         const std::vector<double> phi = increasing_angles(uv, loop);
         if (phi.empty()) {
-          report.fallback_reason = "layout: the boundary is not star-shaped about its centroid";
+          set_reason(report, "layout: the boundary is not star-shaped about its centroid");
         } else {
           for (size_t i = 0; i < loop.size(); ++i) uv[loop[i]] = {std::cos(phi[i]), std::sin(phi[i])};
           if (options.centre) {
@@ -457,7 +525,7 @@ DiskMap map_to_disk(const TriMesh& input, const DiskMapOptions& options, const P
               report.path = "cetm-newton+mean-value";
               mapped = true;
             } else {
-              report.fallback_reason = "mean-value interior: " + inverted_message(bad);
+              set_reason(report, "mean-value interior: " + inverted_message(bad));
             }
           }
         }
@@ -491,9 +559,29 @@ DiskMap map_to_disk(const TriMesh& input, const DiskMapOptions& options, const P
 
   out.uv = std::move(uv);
   out.boundary = loop;
-  report.inverted_triangles = 0;
-  fill_distortion(mesh, out.uv, report);
-  report.seconds = timer.seconds();
+}
+
+}  // namespace
+
+DiskMap map_to_disk(const TriMesh& input, const DiskMapOptions& options, const ProgressSink& progress,
+                    std::stop_token stop) {
+  const Timer timer;
+  const SerialCholmod serial_cholmod;
+  if (boundary_loop(input).empty())
+    throw InputError("boundary-loops", "the mesh has no boundary (a disk has one boundary loop)");
+  if (input.num_faces() == 1)
+    throw InputError("too-small", "the mesh is a single triangle");
+  DiskMap out;
+  if (!options.via_rectangle || options.force_fallback || !map_via_rectangle(input, options, progress, stop, out)) {
+    DiskMapReport abandoned;
+    abandoned.fallback_reason = std::move(out.report.fallback_reason);
+    out = DiskMap{};
+    out.report = std::move(abandoned);
+    map_by_curvature_rounds(input, options, progress, stop, out);
+  }
+  out.report.inverted_triangles = 0;
+  fill_distortion(out.mesh, out.uv, out.report);
+  out.report.seconds = timer.seconds();
   return out;
 }
 
