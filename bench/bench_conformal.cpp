@@ -4,11 +4,13 @@
 // the issue (face_modelled_sub_103k.obj.gz, aphrodite_sub_221k.obj.gz) from ../shared/data/meshes. --disk
 // times map_to_disk instead (Newton iterations, curvature rounds and the map's distortion); --rounds
 // makes it skip the rectangle composite (DiskMapOptions::via_rectangle = false), for comparison.
+// bench_conformal --compare FILES... prints how far the two disk paths' maps are apart.
 // --trace adds, per mesh, the stage times and a table of the rectangle map's Newton iterations.
 #include <sys/resource.h>
 
 #include <algorithm>
 #include <chrono>
+#include <complex>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -96,10 +98,36 @@ std::vector<std::string> default_files() {
   return files;
 }
 
+// --compare: how far the composite's disk map is from the curvature rounds' on the input vertices,
+// after the best rotation (both are centred, so a rotation is all that may differ in the limit).
+void compare_paths(const std::string& file) {
+  const otquad::TriMesh mesh = load(file);
+  otquad::DiskMapOptions rounds;
+  rounds.via_rectangle = false;
+  const otquad::DiskMap a = otquad::map_to_disk(mesh), b = otquad::map_to_disk(mesh, rounds);
+  using Complex = std::complex<double>;
+  auto at = [](const otquad::DiskMap& map, int v) { return Complex(map.uv[v].x(), map.uv[v].y()); };
+  const int n = mesh.num_vertices();
+  Complex cross = 0;
+  for (int v = 0; v < n; ++v) cross += at(a, v) * std::conj(at(b, v));
+  const Complex turn = cross / std::abs(cross);
+  std::vector<double> d(n);
+  for (int v = 0; v < n; ++v) d[v] = std::abs(at(a, v) - turn * at(b, v));
+  std::sort(d.begin(), d.end());
+  std::printf("| %s | %s | %s | %.2e | %.2e | %.2e | %.4f |\n", fs::path(file).filename().c_str(), a.report.path.c_str(),
+              b.report.path.c_str(), d.back(), d[n * 99 / 100], d[n / 2], std::arg(turn));
+  std::fflush(stdout);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   otquad::app::configure_process_memory(argv);
+  if (argc > 2 && std::string(argv[1]) == "--compare") {
+    std::printf("| mesh | path | compared with | max distance | p99 | median | rotation rad |\n|---|---|---|---|---|---|---|\n");
+    for (int i = 2; i < argc; ++i) compare_paths(argv[i]);
+    return 0;
+  }
   std::vector<std::string> files(argv + 1, argv + argc);
   const bool disk = !files.empty() && files.front() == "--disk";
   if (disk) files.erase(files.begin());

@@ -328,6 +328,48 @@ std::string inverted_message(const std::vector<int>& bad) {
   return std::to_string(bad.size()) + " inverted or flat triangle(s) (first: face " + std::to_string(bad.front()) + ")";
 }
 
+// Edge-hop distance of every vertex from the boundary (`on_boundary`: depth 0).
+std::vector<int> depth_from_boundary(const TriMesh& mesh, const std::vector<char>& on_boundary) {
+  const int n = mesh.num_vertices();
+  std::vector<std::vector<int>> neighbours(n);
+  for (const auto& t : mesh.faces)
+    for (int k = 0; k < 3; ++k) neighbours[t[k]].push_back(t[(k + 1) % 3]), neighbours[t[(k + 1) % 3]].push_back(t[k]);
+  std::vector<int> depth(n, -1), queue;
+  for (int v = 0; v < n; ++v)
+    if (on_boundary[v]) depth[v] = 0, queue.push_back(v);
+  for (size_t head = 0; head < queue.size(); ++head)
+    for (int w : neighbours[queue[head]])
+      if (depth[w] < 0) depth[w] = depth[queue[head]] + 1, queue.push_back(w);
+  for (int& d : depth) d = std::max(d, 0);
+  return depth;
+}
+
+// Turns the disk so the rotation is the one the curvature-round path ends with: its layout
+// (layout_from_lengths) starts from the deepest face, best-shaped first, with the face's first
+// edge along +x, and the projection and centring barely turn that deep face. The O-grid pulled
+// back through the disk depends on the rotation (where its four diagonals land): measured on
+// aphrodite_56k with a 9:1 nose bump, the two paths' maps agree to 1.4e-3 once turned alike, but
+// an unrelated rotation folded quads at 4 of 5 angles tried. Keeping the old rotation keeps the
+// O-grid where it was.
+void rotate_like_layout(const TriMesh& mesh, const std::vector<char>& on_boundary, std::vector<Eigen::Vector2d>& uv) {
+  const std::vector<int> depth = depth_from_boundary(mesh, on_boundary);
+  int start = 0;
+  long best = -1;
+  for (int f = 0; f < mesh.num_faces(); ++f) {
+    const auto& t = mesh.faces[f];
+    std::array<double, 3> l;
+    for (int k = 0; k < 3; ++k) l[k] = (uv[t[(k + 1) % 3]] - uv[t[(k + 2) % 3]]).norm();
+    const TriangleAngles a = triangle_angles(l);
+    const double quality = a.degenerate ? -1.0 : std::min({a.angle[0], a.angle[1], a.angle[2]});
+    const long key = static_cast<long>(std::min({depth[t[0]], depth[t[1]], depth[t[2]]})) * 4 +
+                     (quality > 0.5 ? 3 : quality > 0.2 ? 2 : quality > 0 ? 1 : 0);
+    if (key > best) best = key, start = f;
+  }
+  const Eigen::Vector2d edge = uv[mesh.faces[start][1]] - uv[mesh.faces[start][0]];
+  const double angle = -std::atan2(edge.y(), edge.x()), c = std::cos(angle), s = std::sin(angle);
+  for (auto& p : uv) p = Eigen::Vector2d(c * p.x() - s * p.y(), s * p.x() + c * p.y());
+}
+
 // The rectangle map composed with the analytic rectangle -> disk map, then Moebius-centred. False
 // (with the reason in report.fallback_reason) when the rectangle map is not conformal (it fell back
 // to a harmonic map) or the composite fails a check; `out` is then to be discarded.
@@ -381,6 +423,7 @@ bool map_via_rectangle(const TriMesh& input, const DiskMapOptions& options, cons
     report.mobius_shift = shift;
     report.centre_offset = offset;
   }
+  rotate_like_layout(rectangle.mesh, on_boundary, uv);
   if (const auto bad = non_positive_faces(rectangle.mesh.faces, uv); !bad.empty()) {
     report.fallback_reason = failed + inverted_message(bad);
     return false;

@@ -240,6 +240,11 @@ TEST_CASE("map_to_disk: on a bumpy disk the composite agrees with the curvature 
   const double error = distance_up_to_rotation(composite.uv, rounds.uv, bumpy.num_vertices());
   MESSAGE("bumpy disk: max distance between the two paths " << error);
   CHECK(error < 0.02);
+  // The composite is turned the way the curvature rounds' layout ends (the O-grid depends on it).
+  double direct = 0;
+  for (int v = 0; v < bumpy.num_vertices(); ++v) direct = std::max(direct, (composite.uv[v] - rounds.uv[v]).norm());
+  MESSAGE("bumpy disk: without the rotation " << direct);
+  CHECK(direct < 0.03);
 }
 
 TEST_CASE("map_to_disk: falls back to the curvature rounds when the rectangle map is not conformal") {
