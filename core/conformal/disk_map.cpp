@@ -5,6 +5,7 @@
 #include <complex>
 #include <limits>
 #include <numbers>
+#include <optional>
 
 #include <Eigen/Geometry>
 #include <Eigen/LU>
@@ -370,22 +371,49 @@ void rotate_like_layout(const TriMesh& mesh, const std::vector<char>& on_boundar
   for (auto& p : uv) p = Eigen::Vector2d(c * p.x() - s * p.y(), s * p.x() + c * p.y());
 }
 
-// The rectangle map composed with the analytic rectangle -> disk map, then Moebius-centred. False
-// (with the reason in report.fallback_reason) when the rectangle map is not conformal (it fell back
-// to a harmonic map) or the composite fails a check; `out` is then to be discarded.
-bool map_via_rectangle(const TriMesh& input, const DiskMapOptions& options, const ProgressSink& progress,
-                       const std::stop_token& stop, DiskMap& out) {
+// Four boundary vertices (in loop order, distinct), the nearest to the points a quarter of the
+// boundary's length apart from loop[0]; empty below four boundary vertices. The composite needs no good corner angles (the
+// corners end as ordinary points of the circle) and takes any modulus, so the rectangle map's
+// own corner choice (harmonic measure and a corner-angle search) is not needed: skipping it
+// saved ~1 s of ~6 on aphrodite_sub_221k (map_to_disk 5.8-6.4 -> 4.8-5.2 s, load ~4).
+std::optional<std::array<int, 4>> quarter_corners(const TriMesh& mesh) {
+  const std::vector<int> loop = boundary_loop(mesh);
+  const int n = static_cast<int>(loop.size());
+  if (n < 4) return std::nullopt;
+  std::vector<double> arc(n + 1, 0.0);
+  for (int i = 0; i < n; ++i) arc[i + 1] = arc[i] + (mesh.positions[loop[(i + 1) % n]] - mesh.positions[loop[i]]).norm();
+  std::array<int, 4> index{0, 0, 0, 0};
+  for (int k = 1; k < 4; ++k) {
+    const double target = arc[n] * k / 4.0;
+    int i = index[k - 1] + 1;
+    while (i < n - (4 - k) && arc[i] < target) ++i;
+    if (i > index[k - 1] + 1 && target - arc[i - 1] < arc[i] - target) --i;  // the nearer vertex
+    index[k] = i;
+  }
+  std::array<int, 4> corners;
+  for (int k = 0; k < 4; ++k) corners[k] = loop[index[k]];
+  return corners;
+}
+
+enum class Composite { mapped, rectangle_failed, check_failed };
+
+// The rectangle map composed with the analytic rectangle -> disk map, then Moebius-centred. Unless
+// mapped (reason in report.fallback_reason): the rectangle map is not conformal (it fell back to a
+// harmonic map) or threw, or the composite fails a check; `out` is then to be discarded.
+Composite map_via_rectangle(const TriMesh& input, const DiskMapOptions& options, const ConformalOptions& rectangle_options,
+                       const ProgressSink& progress, const std::stop_token& stop, DiskMap& out) {
   DiskMapReport& report = out.report;
-  const std::string failed = "rectangle+elliptic: ";
+  const std::string failed = std::string("rectangle+elliptic (") + (rectangle_options.corners ? "given" : "automatic") +
+                             " corners): ";
   RectangleMap rectangle;
   try {
-    rectangle = map_to_rectangle(input, options.rectangle, progress, stop);
+    rectangle = map_to_rectangle(input, rectangle_options, progress, stop);
   } catch (const InputError& e) {
     report.fallback_reason = failed + "rectangle map: " + e.what();
-    return false;
+    return Composite::rectangle_failed;
   } catch (const SolverError& e) {
     report.fallback_reason = failed + "rectangle map: " + e.what();
-    return false;
+    return Composite::rectangle_failed;
   }
   const ConformalReport& r = rectangle.report;
   report.iterations = r.iterations;
@@ -397,7 +425,7 @@ bool map_via_rectangle(const TriMesh& input, const DiskMapOptions& options, cons
   if (r.path != "cetm-newton") {
     report.fallback_reason = failed + "the rectangle map took its " + r.path + " path, not conformal (" +
                              r.fallback_reason + ")";
-    return false;
+    return Composite::rectangle_failed;
   }
   throw_if_stopped(stop);
   const RectangleToDisk to_disk(rectangle.width, rectangle.height);
@@ -411,12 +439,12 @@ bool map_via_rectangle(const TriMesh& input, const DiskMapOptions& options, cons
   }
   if (increasing_angles(uv, loop).empty()) {
     report.fallback_reason = failed + "the boundary's image is not in increasing angle order";
-    return false;
+    return Composite::check_failed;
   }
   for (size_t v = 0; v < uv.size(); ++v)
     if (!on_boundary[v] && !(uv[v].norm() < 1.0)) {
       report.fallback_reason = failed + "interior vertex " + std::to_string(v) + " mapped onto or outside the circle";
-      return false;
+      return Composite::check_failed;
     }
   if (options.centre) {
     const auto [shift, offset] = centre_by_moebius(uv, vertex_areas(rectangle.mesh), on_boundary);
@@ -426,7 +454,7 @@ bool map_via_rectangle(const TriMesh& input, const DiskMapOptions& options, cons
   rotate_like_layout(rectangle.mesh, on_boundary, uv);
   if (const auto bad = non_positive_faces(rectangle.mesh.faces, uv); !bad.empty()) {
     report.fallback_reason = failed + inverted_message(bad);
-    return false;
+    return Composite::check_failed;
   }
   report.path = "rectangle+elliptic";
   out.mesh = std::move(rectangle.mesh);
@@ -435,7 +463,7 @@ bool map_via_rectangle(const TriMesh& input, const DiskMapOptions& options, cons
   out.added_vertex_weights = std::move(rectangle.added_vertex_weights);
   out.uv = std::move(uv);
   out.boundary = loop;
-  return true;
+  return Composite::mapped;
 }
 
 // CETM Newton with the boundary curvature re-set in rounds, radial projection, Moebius centring and
@@ -615,7 +643,29 @@ DiskMap map_to_disk(const TriMesh& input, const DiskMapOptions& options, const P
   if (input.num_faces() == 1)
     throw InputError("too-small", "the mesh is a single triangle");
   DiskMap out;
-  if (!options.via_rectangle || options.force_fallback || !map_via_rectangle(input, options, progress, stop, out)) {
+  bool mapped = false;
+  if (options.via_rectangle && !options.force_fallback) {
+    // Quarter corners first (cheap); their corner can land where the composite inverts a sliver
+    // along a side (human_face_5k), so then the rectangle map's own corners (good corner angles).
+    std::vector<ConformalOptions> attempts{options.rectangle};
+    if (!options.rectangle.corners) {
+      attempts.front().corners = quarter_corners(input);
+      attempts.push_back(options.rectangle);
+    }
+    std::string reasons;
+    // A rectangle map that is not conformal with one set of corners is not retried: its Newton
+    // fails on the mesh's triangles (camelhead_11k), and the curvature rounds are the next try.
+    for (const ConformalOptions& attempt : attempts) {
+      out = DiskMap{};
+      const Composite outcome = map_via_rectangle(input, options, attempt, progress, stop, out);
+      if (!out.report.fallback_reason.empty())
+        reasons += (reasons.empty() ? "" : "; ") + out.report.fallback_reason;
+      mapped = outcome == Composite::mapped;
+      if (outcome != Composite::check_failed) break;
+    }
+    out.report.fallback_reason = reasons;
+  }
+  if (!mapped) {
     DiskMapReport abandoned;
     abandoned.fallback_reason = std::move(out.report.fallback_reason);
     out = DiskMap{};

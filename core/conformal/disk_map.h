@@ -42,7 +42,11 @@ struct DiskMapOptions {
   bool centre = true;                 // Moebius normalisation: area-weighted centre of S near 0
   bool force_fallback = false;        // skip Newton (tests of the fallback path)
   bool via_rectangle = true;          // try the rectangle map composed with RectangleToDisk first
-  ConformalOptions rectangle;         // that rectangle map's options (corners automatic by default)
+  // That rectangle map's options. Without corners: first four boundary vertices a quarter of the
+  // boundary length apart (map_to_rectangle's automatic choice seeks good corner angles for a
+  // rectangle grid, which the composite does not need, and costs ~1 s at 221k vertices), then,
+  // if that composite fails a check, the automatic corners.
+  ConformalOptions rectangle;
 };
 
 struct DiskMapReport {

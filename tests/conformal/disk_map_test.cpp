@@ -261,3 +261,16 @@ TEST_CASE("map_to_disk: falls back to the curvature rounds when the rectangle ma
   // The refinement is the curvature rounds' own, not the abandoned rectangle map's.
   CHECK(map.num_input_vertices + static_cast<int>(map.added_vertex_parents.size()) == map.mesh.num_vertices());
 }
+
+TEST_CASE("map_to_disk: when the quarter corners' composite inverts, the automatic corners are tried") {
+  // On the bundled face the quarter corner near (0, H) leaves a sliver along a side whose inner
+  // vertex ends outside the side's chord on the circle; the rectangle map's own corners do not.
+  const TriMesh mesh = to_tri_mesh(read_polygon_soup(testing::bundled_data_dir() + "/human_face_5k.obj"));
+  const DiskMap map = map_to_disk(mesh);
+  check_disk(map);
+  CHECK(map.report.path == "rectangle+elliptic");
+  CHECK(map.report.fallback_reason.find("(given corners): ") != std::string::npos);
+  CHECK(map.report.fallback_reason.find("inverted") != std::string::npos);
+  CHECK(map.report.fallback_reason.find("(automatic corners)") == std::string::npos);
+  CHECK(map.report.quasi_conformal.mean < 1.05);
+}
