@@ -347,11 +347,12 @@ std::vector<int> depth_from_boundary(const TriMesh& mesh, const std::vector<char
 
 // Turns the disk so the rotation is the one the curvature-round path ends with: its layout
 // (layout_from_lengths) starts from the deepest face, best-shaped first, with the face's first
-// edge along +x, and the projection and centring barely turn that deep face. The O-grid pulled
-// back through the disk depends on the rotation (where its four diagonals land): measured on
-// aphrodite_56k with a 9:1 nose bump, the two paths' maps agree to 1.4e-3 once turned alike, but
-// an unrelated rotation folded quads at 4 of 5 angles tried. Keeping the old rotation keeps the
-// O-grid where it was.
+// edge along +x, and the projection and centring barely turn that deep face (what is left is
+// ~0.003 rad on the shared meshes). The O-grid pulled back through the disk depends on the
+// rotation (where its four diagonals land): on aphrodite_56k with a 9:1 nose bump the two paths'
+// maps agree to 1.4e-3 once turned alike, but the composite's own rotation folded quads at 4 of 5
+// angles tried. (The O-grid there is marginal either way: the curvature rounds' map turned by
+// 0.0025 rad folds quads on aphrodite_56k with the bump and on aphrodite_sub_221k.)
 void rotate_like_layout(const TriMesh& mesh, const std::vector<char>& on_boundary, std::vector<Eigen::Vector2d>& uv) {
   const std::vector<int> depth = depth_from_boundary(mesh, on_boundary);
   int start = 0;
