@@ -2,7 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <atomic>
 #include <cstddef>
+#include <cstdint>
 #include <numbers>
 #include <utility>
 
@@ -81,6 +83,12 @@ struct FilteredTraits : Kernel {
 };
 using RegularTriangulation = CGAL::Regular_triangulation_2<FilteredTraits, Tds>;
 using WeightedPoint = RegularTriangulation::Weighted_point;
+
+// One 2-2 flip: the ends of the new edge (`first`, `second`) and the point indices of the old one.
+struct Flip {
+  RegularTriangulation::Vertex_handle first, second;
+  int old_a, old_b;
+};
 
 // A convex polygon in coordinates local to its site; edge k runs from vertex k to k+1 and
 // carries `tag[k]`: -1 for a domain side, else the adjacency slot of the neighbour whose
@@ -220,17 +228,59 @@ struct PowerDiagramEngine::Impl {
   // i's vertex in tri[t].
   RegularTriangulation tri[2];
   std::vector<RegularTriangulation::Vertex_handle> handles[2];
+  // All faces of tri[t] (infinite ones too), for parallel passes over them. Flips and their undo
+  // rewrite two faces in place, so the list stays valid until the next rebuild of tri[t].
+  std::vector<RegularTriangulation::Face_handle> faces[2];
+  std::vector<std::uint8_t> failing;  // per face of tri[current], see mark_failing_edges
   int current = 0;
+  // How the last triangulate() got its answer: by flips from tri[current] (`flipped` holds them),
+  // and whether the answer is now tri[current].
+  bool from_flips = false, committed = false;
+  // The sorted neighbour rows of tri[current] (CSR), the start of patch_neighbour_rows.
+  std::vector<int> row_offsets, row_neighbours;
+  std::vector<std::pair<std::pair<int, int>, int>> row_changes;
   bool reusable = false;  // tri[current] is valid
   std::vector<double> current_weights;
   std::vector<RegularTriangulation::Edge> stack;
-  std::vector<std::pair<RegularTriangulation::Vertex_handle, RegularTriangulation::Vertex_handle>> flipped;
+  std::vector<Flip> flipped;
   int rebuilds = 0, flip_updates = 0;
 
   const RegularTriangulation& triangulate(const std::vector<double>& weights);
 };
 
 namespace {
+
+// Points get their new weights in place (each vertex is written by one task only).
+void set_weights(const std::vector<RegularTriangulation::Vertex_handle>& handles,
+                 const std::vector<Kernel::Point_2>& points, const std::vector<double>& weights) {
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, handles.size(), 8192), [&](const auto& range) {
+    for (std::size_t i = range.begin(); i != range.end(); ++i)
+      handles[i]->set_point(WeightedPoint(points[i], weights[i]));
+  });
+}
+
+// The interior edges whose opposite vertex conflicts with the face (the flip candidates of
+// update_by_flips), as bit i of failing[k] for the edge (faces[k], i); each edge is tested once,
+// from the face with the lower address. A read-only pass over the faces, so it runs in parallel:
+// testing all ~310k edges serially cost 20-30 ms per evaluation at 103k points whatever the
+// number of flips, which near the solution is a few hundred.
+void mark_failing_edges(const RegularTriangulation& rt, const std::vector<RegularTriangulation::Face_handle>& faces,
+                        std::vector<std::uint8_t>& failing) {
+  failing.assign(faces.size(), 0);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, faces.size(), 4096), [&](const auto& range) {
+    for (std::size_t k = range.begin(); k != range.end(); ++k) {
+      const RegularTriangulation::Face_handle f = faces[k];
+      if (rt.is_infinite(f)) continue;
+      std::uint8_t bits = 0;
+      for (int i = 0; i < 3; ++i) {
+        const RegularTriangulation::Face_handle g = f->neighbor(i);
+        if (rt.is_infinite(g) || !(&*f < &*g)) continue;
+        if (rt.power_test(f, g->vertex(g->index(f))->point(), true) == CGAL::ON_POSITIVE_SIDE) bits |= 1u << i;
+      }
+      failing[k] = bits;
+    }
+  });
+}
 
 // Moves the triangulation `rt` (all points visible) to the new weights by Lawson flips: every
 // edge whose opposite vertex conflicts with its face (CGAL's perturbed power test, so the result
@@ -240,14 +290,15 @@ namespace {
 // or a collinear hull point above its neighbours' chord shows it and the caller rebuilds
 // (Edelsbrunner-Shah 1996: flipping is only guaranteed for incremental insertion). Near the
 // solution the weights change little and few edges flip, so this costs a fraction of a rebuild.
-// `flipped` records the flips (the ends of each new edge), for undo_flips.
+// `flipped` records the flips, for undo_flips and patch_neighbour_rows.
 bool update_by_flips(RegularTriangulation& rt, const std::vector<RegularTriangulation::Vertex_handle>& handles,
+                     const std::vector<RegularTriangulation::Face_handle>& faces,
                      const std::vector<Kernel::Point_2>& points, const std::vector<double>& weights,
-                     std::vector<RegularTriangulation::Edge>& stack,
-                     std::vector<std::pair<RegularTriangulation::Vertex_handle, RegularTriangulation::Vertex_handle>>& flipped) {
+                     std::vector<std::uint8_t>& failing, std::vector<RegularTriangulation::Edge>& stack,
+                     std::vector<Flip>& flipped) {
   using Face_handle = RegularTriangulation::Face_handle;
   flipped.clear();
-  for (std::size_t i = 0; i < handles.size(); ++i) handles[i]->set_point(WeightedPoint(points[i], weights[i]));
+  set_weights(handles, points, weights);
   const auto orientation = rt.geom_traits().orientation_2_object();
   const auto power_side = rt.geom_traits().power_side_of_oriented_power_circle_2_object();
   // Collinear points on the convex hull: the middle one must stay strictly below its neighbours'
@@ -266,7 +317,11 @@ bool update_by_flips(RegularTriangulation& rt, const std::vector<RegularTriangul
     }
   }
   stack.clear();
-  for (auto e = rt.finite_edges_begin(); e != rt.finite_edges_end(); ++e) stack.push_back(*e);
+  mark_failing_edges(rt, faces, failing);
+  for (std::size_t k = 0; k < faces.size(); ++k)
+    if (failing[k])
+      for (int i = 0; i < 3; ++i)
+        if (failing[k] & (1u << i)) stack.emplace_back(faces[k], i);
   const std::size_t max_flips = 20 * handles.size() + 100;
   std::size_t flips = 0;
   while (!stack.empty()) {
@@ -287,7 +342,8 @@ bool update_by_flips(RegularTriangulation& rt, const std::vector<RegularTriangul
     const auto& c = f->vertex(i)->point().point();
     const auto& d = opposite.point();
     if (orientation(c, d, a) != CGAL::RIGHT_TURN || orientation(c, d, b) != CGAL::LEFT_TURN) return false;
-    flipped.emplace_back(f->vertex(i), g->vertex(g->index(f)));
+    flipped.push_back({f->vertex(i), g->vertex(g->index(f)), f->vertex(RegularTriangulation::ccw(i))->info(),
+                       f->vertex(RegularTriangulation::cw(i))->info()});
     rt.flip(f, i);
     if (++flips > max_flips) return false;
     for (int k = 0; k < 3; ++k) {
@@ -305,14 +361,14 @@ bool update_by_flips(RegularTriangulation& rt, const std::vector<RegularTriangul
 // corrupted the triangulation in about one test run in three).
 bool undo_flips(RegularTriangulation& rt, const std::vector<RegularTriangulation::Vertex_handle>& handles,
                 const std::vector<Kernel::Point_2>& points, const std::vector<double>& weights,
-                const std::vector<std::pair<RegularTriangulation::Vertex_handle, RegularTriangulation::Vertex_handle>>& flipped) {
+                const std::vector<Flip>& flipped) {
   for (auto it = flipped.rbegin(); it != flipped.rend(); ++it) {
     RegularTriangulation::Face_handle f;
     int i = 0;
     if (!rt.is_edge(it->first, it->second, f, i)) return false;
     rt.flip(f, i);
   }
-  for (std::size_t i = 0; i < handles.size(); ++i) handles[i]->set_point(WeightedPoint(points[i], weights[i]));
+  set_weights(handles, points, weights);
   return true;
 }
 
@@ -409,6 +465,94 @@ void symmetric_coefficients(const std::vector<Eigen::Vector2d>& points, const st
   }
 }
 
+// The neighbour graph in CSR (rows unsorted) by a serial walk over the edges: for triangulations
+// of dimension below 2, whose faces are not triangles.
+void neighbour_rows_from_edges(const RegularTriangulation& rt, int n, PowerEvaluation& out, std::vector<int>& degree,
+                               std::vector<std::pair<int, int>>& edges) {
+  degree.assign(n, 0);
+  edges.clear();
+  if (rt.dimension() >= 1) {
+    for (auto e = rt.finite_edges_begin(); e != rt.finite_edges_end(); ++e) {
+      const int a = e->first->vertex(RegularTriangulation::cw(e->second))->info();
+      const int b = e->first->vertex(RegularTriangulation::ccw(e->second))->info();
+      edges.emplace_back(a, b);
+      ++degree[a];
+      ++degree[b];
+    }
+  }
+  out.offsets.assign(n + 1, 0);
+  for (int i = 0; i < n; ++i) out.offsets[i + 1] = out.offsets[i] + degree[i];
+  out.neighbours.resize(out.offsets[n]);
+  std::vector<int>& fill = degree;  // reused as the fill cursor
+  for (int i = 0; i < n; ++i) fill[i] = out.offsets[i];
+  for (const auto& [a, b] : edges) {
+    out.neighbours[fill[a]++] = b;
+    out.neighbours[fill[b]++] = a;
+  }
+}
+
+// The sorted neighbour rows after `flips` from the sorted rows (`offsets`, `neighbours`) of the
+// triangulation they started from. Near the solution a flip update changes a few hundred of
+// ~310k edges, and walking all edges of the triangulation (pointer chasing through the faces, a
+// scattered write per end) cost 5% of a face103k solve; this is two sequential copies. An edge
+// flipped away and back by later flips nets out. `changes` is scratch. False when a removed edge
+// is not in its row (the rows are not the flips' start): `out` is then to be rebuilt.
+bool patch_neighbour_rows(const std::vector<int>& offsets, const std::vector<int>& neighbours, const std::vector<Flip>& flips,
+                          std::vector<std::pair<std::pair<int, int>, int>>& changes, PowerEvaluation& out) {
+  const int n = static_cast<int>(offsets.size()) - 1;
+  // ((row, column), +1 added / -1 removed), both directions of each edge; summed per entry.
+  changes.clear();
+  for (const Flip& flip : flips) {
+    const int c = flip.first->info(), d = flip.second->info();
+    changes.push_back({{flip.old_a, flip.old_b}, -1});
+    changes.push_back({{flip.old_b, flip.old_a}, -1});
+    changes.push_back({{c, d}, +1});
+    changes.push_back({{d, c}, +1});
+  }
+  std::sort(changes.begin(), changes.end());
+  std::size_t net = 0;
+  for (std::size_t k = 0; k < changes.size();) {
+    std::size_t end = k;
+    int sum = 0;
+    while (end < changes.size() && changes[end].first == changes[k].first) sum += changes[end++].second;
+    if (sum != 0) changes[net++] = {changes[k].first, sum};
+    k = end;
+  }
+  changes.resize(net);
+  out.offsets.resize(n + 1);
+  out.offsets[0] = 0;
+  for (int i = 0, c = 0; i < n; ++i) {
+    int degree = offsets[i + 1] - offsets[i];
+    for (; c < static_cast<int>(net) && changes[c].first.first == i; ++c) degree += changes[c].second;
+    out.offsets[i + 1] = out.offsets[i] + degree;
+  }
+  out.neighbours.resize(out.offsets[n]);
+  std::size_t c = 0;
+  for (int i = 0; i < n; ++i) {
+    const int* row = neighbours.data() + offsets[i];
+    const int* row_end = neighbours.data() + offsets[i + 1];
+    int* dst = out.neighbours.data() + out.offsets[i];
+    if (c == net || changes[c].first.first != i) {
+      std::copy(row, row_end, dst);
+      continue;
+    }
+    // Merge the sorted row with this row's sorted changes: skip removed entries, insert added ones.
+    for (; c < net && changes[c].first.first == i; ++c) {
+      const int j = changes[c].first.second;
+      while (row != row_end && *row < j) *dst++ = *row++;
+      if (changes[c].second > 0) {
+        *dst++ = j;
+      } else {
+        if (row == row_end || *row != j) return false;
+        ++row;
+      }
+    }
+    dst = std::copy(row, row_end, dst);
+    if (dst != out.neighbours.data() + out.offsets[i + 1]) return false;
+  }
+  return true;
+}
+
 }  // namespace
 
 PowerDiagramEngine::PowerDiagramEngine(const std::vector<Eigen::Vector2d>& points, const ConvexDomain& domain)
@@ -437,8 +581,10 @@ const RegularTriangulation& PowerDiagramEngine::Impl::triangulate(const std::vec
   const int n = static_cast<int>(s.points.size());
   if (s.reusable) {
     RegularTriangulation& rt = s.tri[s.current];
-    if (update_by_flips(rt, s.handles[s.current], s.cgal_points, weights, s.stack, s.flipped)) {
+    if (update_by_flips(rt, s.handles[s.current], s.faces[s.current], s.cgal_points, weights, s.failing, s.stack,
+                        s.flipped)) {
       ++s.flip_updates;
+      s.from_flips = s.committed = true;
       s.current_weights = weights;
       return rt;
     }
@@ -448,9 +594,12 @@ const RegularTriangulation& PowerDiagramEngine::Impl::triangulate(const std::vec
   const int other = s.reusable ? 1 - s.current : s.current;
   RegularTriangulation& rt = s.tri[other];
   rebuild(rt, s.handles[other], s.cgal_points, weights, s.order);
+  s.faces[other].clear();
+  for (auto f = rt.all_faces_begin(); f != rt.all_faces_end(); ++f) s.faces[other].push_back(f);
+  s.from_flips = s.committed = false;
   if (rt.dimension() == 2 && rt.number_of_hidden_vertices() == 0 && static_cast<int>(rt.number_of_vertices()) == n) {
     s.current = other;
-    s.reusable = true;
+    s.reusable = s.committed = true;
     s.current_weights = weights;
   }
   return rt;
@@ -476,28 +625,8 @@ void PowerDiagramEngine::evaluate(const std::vector<double>& weights, PowerEvalu
     triangulation_seconds_ += triangulation_timer.seconds();
     return;
   }
-  s.degree.assign(n, 0);
-  s.edges.clear();
-  if (rt.dimension() >= 1) {
-    for (auto e = rt.finite_edges_begin(); e != rt.finite_edges_end(); ++e) {
-      const int a = e->first->vertex(RegularTriangulation::cw(e->second))->info();
-      const int b = e->first->vertex(RegularTriangulation::ccw(e->second))->info();
-      s.edges.emplace_back(a, b);
-      ++s.degree[a];
-      ++s.degree[b];
-    }
-  }
-  out.offsets.assign(n + 1, 0);
-  for (int i = 0; i < n; ++i) out.offsets[i + 1] = out.offsets[i] + s.degree[i];
-  out.neighbours.resize(out.offsets[n]);
-  {
-    std::vector<int>& fill = s.degree;  // reused as the fill cursor
-    for (int i = 0; i < n; ++i) fill[i] = out.offsets[i];
-    for (const auto& [a, b] : s.edges) {
-      out.neighbours[fill[a]++] = b;
-      out.neighbours[fill[b]++] = a;
-    }
-  }
+  if (!(s.from_flips && patch_neighbour_rows(s.row_offsets, s.row_neighbours, s.flipped, s.row_changes, out)))
+    neighbour_rows_from_edges(rt, n, out, s.degree, s.edges);
   triangulation_seconds_ += triangulation_timer.seconds();
 
   // --- per-cell clipping and integration, in parallel ---
@@ -552,6 +681,10 @@ void PowerDiagramEngine::evaluate(const std::vector<double>& weights, PowerEvalu
       }
     }
   });
+  if (s.committed) {
+    s.row_offsets = out.offsets;  // sorted by now
+    s.row_neighbours = out.neighbours;
+  }
   symmetric_coefficients(s.points, s.facet_lengths, out, s.degree);
   out.empty_cells = 0;
   for (int i = 0; i < n; ++i)
