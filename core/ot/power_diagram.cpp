@@ -494,7 +494,9 @@ void neighbour_rows_from_edges(const RegularTriangulation& rt, int n, PowerEvalu
 // The sorted neighbour rows after `flips` from the sorted rows (`offsets`, `neighbours`) of the
 // triangulation they started from. Near the solution a flip update changes a few hundred of
 // ~310k edges, and walking all edges of the triangulation (pointer chasing through the faces, a
-// scattered write per end) cost 5% of a face103k solve; this is two sequential copies. An edge
+// scattered write per end) cost 5% of a face103k solve; this is two sequential copies. (Reading
+// the changed rows from the triangulation around their vertices instead of sorting the changes
+// was measured 2-3x slower: 109-125 ms per face103k solve against 46-48.) An edge
 // flipped away and back by later flips nets out. `changes` is scratch. False when a removed edge
 // is not in its row (the rows are not the flips' start): `out` is then to be rebuilt.
 bool patch_neighbour_rows(const std::vector<int>& offsets, const std::vector<int>& neighbours, const std::vector<Flip>& flips,
@@ -625,7 +627,10 @@ void PowerDiagramEngine::evaluate(const std::vector<double>& weights, PowerEvalu
     triangulation_seconds_ += triangulation_timer.seconds();
     return;
   }
-  if (!(s.from_flips && patch_neighbour_rows(s.row_offsets, s.row_neighbours, s.flipped, s.row_changes, out)))
+  // Past about n/6 flips (the first damped steps) sorting their changes costs more than the walk:
+  // face103k, 31.5k flips: 13-14 ms patched, 8 ms walked; 12.6k flips: 6 ms patched.
+  const bool patch = s.from_flips && s.flipped.size() <= static_cast<std::size_t>(n / 6);
+  if (!(patch && patch_neighbour_rows(s.row_offsets, s.row_neighbours, s.flipped, s.row_changes, out)))
     neighbour_rows_from_edges(rt, n, out, s.degree, s.edges);
   triangulation_seconds_ += triangulation_timer.seconds();
 
