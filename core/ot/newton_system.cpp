@@ -1,10 +1,7 @@
 #include "core/ot/newton_system.h"
 
 #include <algorithm>
-#include <atomic>
 #include <cmath>
-#include <cstddef>
-#include <thread>
 
 #include <cholmod.h>
 #include <tbb/blocked_range.h>
@@ -50,38 +47,6 @@ double max_relative(const std::vector<double>& r, const std::vector<double>& nu)
   for (std::size_t i = 0; i + 1 < r.size(); ++i) worst = std::max(worst, std::abs(r[i]) / nu[i]);
   return worst;
 }
-
-// Writes zeros into the pages of a fresh buffer on a thread of its own, so that the kernel zero-fills
-// them there and not inside the first factorisation (CHOLMOD clears the factor's values before it
-// assembles them). On this VM clearing the 106 MB of face103k's factor values cost 0.19 s of CPU,
-// 15% of a solve's samples (perf), all on the solve's critical path; the second core is mostly
-// idle at that time (the first triangulation and AMD analysis are serial).
-class PageToucher {
- public:
-  PageToucher() = default;
-  PageToucher(const PageToucher&) = delete;
-  PageToucher& operator=(const PageToucher&) = delete;
-  ~PageToucher() { stop(); }
-
-  // Touches doubles [0, count) of `base` from the front; `base` must stay mapped until stop().
-  void start(double* base, std::size_t count) {
-    stop();
-    stopped_.store(false, std::memory_order_relaxed);
-    thread_ = std::thread([this, base, count] {
-      constexpr std::size_t kPage = 4096 / sizeof(double);
-      for (std::size_t k = 0; k < count && !stopped_.load(std::memory_order_relaxed); k += kPage) base[k] = 0.0;
-    });
-  }
-  // Returns once the thread wrote its last zero: whoever writes the buffer next may do so.
-  void stop() {
-    stopped_.store(true, std::memory_order_relaxed);
-    if (thread_.joinable()) thread_.join();
-  }
-
- private:
-  std::thread thread_;
-  std::atomic<bool> stopped_{true};
-};
 
 }  // namespace
 
@@ -136,7 +101,6 @@ struct NewtonSystem::Impl {
   cholmod_factor* factor = nullptr;
   // The numeric values of `factor` (see lend_values_buffer); CHOLMOD never frees it.
   linalg::HugePageBuffer factor_values;
-  PageToucher toucher;  // of factor_values, stopped before anything else uses them (declared after: destroyed first)
   linalg::FloatSupernodalFactor preconditioner;  // of `factor` while factor_valid and factor_rounded
   // `factor` holds the float values of `preconditioner`, no longer a double factor. Rounded at
   // the first PCG that uses the factor, not after each factorisation: the damped phase of the
@@ -168,7 +132,6 @@ void NewtonSystem::Impl::free_factor() {
 // because the freed block of the previous factor rarely fits the next, slightly larger one. The
 // 10% headroom absorbs the growth of the analysed pattern over a solve (6% on face103k).
 void NewtonSystem::Impl::lend_values_buffer() {
-  toucher.stop();
   if (factor) linalg::lend_factor_values(*factor, factor_values, 0.1);
 }
 
@@ -311,20 +274,6 @@ bool NewtonSystem::Impl::pcg(const PowerEvaluation& evaluation, const std::vecto
 
 NewtonSystem::NewtonSystem(bool frozen_factor) : impl_(std::make_unique<Impl>(frozen_factor)) {}
 NewtonSystem::~NewtonSystem() = default;
-
-// The factor's size is known only after the first analysis; its values take 99-128 doubles per
-// point on the three pipeline problems (face103k 128, aphrodite56k 99, Alex 99). The buffer is
-// mapped for kMaxValuesPerPoint (virtual memory: a page costs only once touched) and touched for
-// kTouchedValuesPerPoint, below all of them, so the peak memory does not grow; a factor beyond
-// the mapping gets a fresh buffer as before.
-void NewtonSystem::prepare(int n) {
-  constexpr std::size_t kMaxValuesPerPoint = 160, kTouchedValuesPerPoint = 96;
-  Impl& s = *impl_;
-  if (n < 2 || s.factor_values.size() > 0) return;
-  const std::size_t points = static_cast<std::size_t>(n);
-  if (!s.factor_values.reserve(kMaxValuesPerPoint * points, kMaxValuesPerPoint * points)) return;
-  s.toucher.start(s.factor_values.data(), kTouchedValuesPerPoint * points);
-}
 
 const NewtonSolveStats& NewtonSystem::stats() const { return impl_->stats; }
 bool NewtonSystem::last_was_pcg() const { return impl_->last_was_pcg; }

@@ -46,10 +46,6 @@ class NewtonSystem {
   bool solve(const PowerEvaluation& evaluation, const std::vector<double>& rhs, const std::vector<double>& nu,
              Accuracy accuracy, std::vector<double>& d, std::stop_token stop = {});
 
-  // Before the first solve of a Jacobian with n rows: starts zero-filling the factor's value
-  // buffer in the background (see PageToucher).
-  void prepare(int n);
-
   // Whether the last solve's answer came from PCG (an inexact direction).
   bool last_was_pcg() const;
   // The next solve factorises: the caller saw the last PCG direction make too little progress.

@@ -73,9 +73,7 @@ class NewtonLevel {
  public:
   NewtonLevel(const std::vector<Eigen::Vector2d>& points, const ConvexDomain& domain, std::vector<double> nu,
               bool frozen_factor)
-      : engine_(points, domain), nu_(std::move(nu)), n_(static_cast<int>(nu_.size())), system_(frozen_factor) {
-    system_.prepare(n_);
-  }
+      : engine_(points, domain), nu_(std::move(nu)), n_(static_cast<int>(nu_.size())), system_(frozen_factor) {}
 
   // Evaluates `weights` as the start; false (and nothing kept) when a cell is empty.
   bool start(std::vector<double> weights) {

@@ -499,39 +499,6 @@ TEST_CASE("newton system: PCG with a frozen factor meets the requested accuracy,
   CHECK(direct.stats().pcg_solves == 0);
 }
 
-TEST_CASE("newton system: prepare() zero-fills the factor's buffer in the background without changing any solve") {
-  // The prepared buffer (mapped larger than the factor, partly zero-filled by another thread) must
-  // serve the factorisation exactly like CHOLMOD's own or a freshly grown one. (A zero-fill still
-  // running during the factorisation is not caught reliably here: the fill runs ahead of CHOLMOD's
-  // writes and only touches one double per page.)
-  const auto points = random_points(20000, kDomain, 27);
-  const std::vector<double> nu(points.size(), kDomain.area() / static_cast<double>(points.size()));
-  detail::PowerDiagramEngine engine(points, kDomain);
-  detail::PowerEvaluation evaluation;
-  std::vector<double> w(points.size());
-  for (std::size_t i = 0; i < w.size(); ++i) w[i] = 1e-4 * points[i].x() * points[i].y();
-  engine.evaluate(w, evaluation);
-  REQUIRE(evaluation.empty_cells == 0);
-  std::vector<double> rhs(points.size());
-  for (std::size_t i = 0; i < rhs.size(); ++i) rhs[i] = nu[i] - evaluation.areas[i];
-  std::vector<double> plain_d, prepared_d, small_d;
-  detail::NewtonSystem plain(/*frozen_factor=*/true);
-  REQUIRE(plain.solve(evaluation, rhs, nu, {}, plain_d));
-  CHECK(max_relative_residual(evaluation, plain_d, rhs, nu) <= 1e-9);
-  detail::NewtonSystem prepared(/*frozen_factor=*/true);
-  prepared.prepare(static_cast<int>(points.size()));
-  REQUIRE(prepared.solve(evaluation, rhs, nu, {}, prepared_d));
-  CHECK(prepared_d == plain_d);
-  // Prepared for far fewer rows: the factor does not fit the mapping and gets its own buffer.
-  detail::NewtonSystem small(/*frozen_factor=*/true);
-  small.prepare(100);
-  REQUIRE(small.solve(evaluation, rhs, nu, {}, small_d));
-  CHECK(small_d == plain_d);
-  // Destroyed while still zero-filling: the destructor stops and joins the thread first.
-  detail::NewtonSystem abandoned(/*frozen_factor=*/true);
-  abandoned.prepare(static_cast<int>(points.size()));
-}
-
 TEST_CASE("newton system: the float-rounded factor preconditions its own Jacobian to float accuracy") {
   // PCG's preconditioner is the factor with its values rounded to float and applied by our own
   // supernodal sweeps: on the matrix it was factorised from, it is the inverse up to float
