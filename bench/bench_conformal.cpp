@@ -1,16 +1,13 @@
 // Conformal map onto a rectangle, timed with the load (read + validate + to_tri_mesh), one run per
 // mesh, printed as a markdown table with the path taken, iterations, errors and the process's peak
-// RSS. Usage: bench_conformal [--disk [--rounds]] [--trace] [FILES...]; with no file the two speed targets of
-// the issue (face_modelled_sub_103k.obj.gz, aphrodite_sub_221k.obj.gz) from ../shared/data/meshes. --disk
-// times map_to_disk instead (Newton iterations, curvature rounds and the map's distortion); --rounds
-// makes it skip the rectangle composite (DiskMapOptions::via_rectangle = false), for comparison.
-// bench_conformal --compare FILES... prints how far the two disk paths' maps are apart.
+// RSS. Usage: bench_conformal [--disk] [--trace] [FILES...]; with no file the two speed targets of the issue
+// (face_modelled_sub_103k.obj.gz, aphrodite_sub_221k.obj.gz) from ../shared/data/meshes. --disk
+// times map_to_disk instead (Newton iterations, curvature rounds and the map's distortion).
 // --trace adds, per mesh, the stage times and a table of the rectangle map's Newton iterations.
 #include <sys/resource.h>
 
 #include <algorithm>
 #include <chrono>
-#include <complex>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -45,24 +42,21 @@ otquad::TriMesh load(const std::string& file) {
   return otquad::to_tri_mesh(soup);
 }
 
-void bench_disk(const std::vector<std::string>& files, bool rounds) {
-  std::printf("| mesh | V | map s | cpu s | path | modulus | Newton its | rounds | kappa change | qc mean / p99 / max | log area std / max | spread u | centre offset | inverted | peak RSS MiB |\n");
-  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
-  otquad::DiskMapOptions options;
-  options.via_rectangle = !rounds;
+void bench_disk(const std::vector<std::string>& files) {
+  std::printf("| mesh | V | map s | cpu s | path | Newton its | rounds | kappa change | qc p99 / max | log area std / max | spread u | peak RSS MiB |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   for (const std::string& file : files) {
     try {
       const otquad::TriMesh mesh = load(file);
       const double cpu0 = cpu_seconds(), t0 = now();
-      const otquad::DiskMap map = otquad::map_to_disk(mesh, options);
+      const otquad::DiskMap map = otquad::map_to_disk(mesh);
       const double t1 = now(), cpu = cpu_seconds() - cpu0;
       const auto& r = map.report;
-      std::printf("| %s | %d | %.2f | %.2f | %s | %.3f | %d | %d | %.1e | %.4f / %.4f / %.3f | %.3f / %.3f | %.2f | %.1e | %d | %.0f |\n",
-                  fs::path(file).filename().c_str(), mesh.num_vertices(), t1 - t0, cpu, r.path.c_str(),
-                  r.rectangle_modulus, r.iterations, r.curvature_rounds, r.curvature_change, r.quasi_conformal.mean,
-                  r.quasi_conformal.p99, r.quasi_conformal.max, r.log_area_ratio.std,
-                  std::max(-r.log_area_ratio.min, r.log_area_ratio.max), r.log_scale_spread, r.centre_offset,
-                  r.inverted_triangles, peak_rss_mib());
+      std::printf("| %s | %d | %.2f | %.2f | %s | %d | %d | %.1e | %.4f / %.3f | %.3f / %.3f | %.2f | %.0f |\n",
+                  fs::path(file).filename().c_str(), mesh.num_vertices(), t1 - t0, cpu, r.path.c_str(), r.iterations,
+                  r.curvature_rounds, r.curvature_change, r.quasi_conformal.p99, r.quasi_conformal.max,
+                  r.log_area_ratio.std, std::max(-r.log_area_ratio.min, r.log_area_ratio.max), r.log_scale_spread,
+                  peak_rss_mib());
       if (!r.fallback_reason.empty()) std::printf("|  | fallback: %s |\n", r.fallback_reason.c_str());
       std::fflush(stdout);
     } catch (const std::exception& e) {
@@ -98,41 +92,13 @@ std::vector<std::string> default_files() {
   return files;
 }
 
-// --compare: how far the composite's disk map is from the curvature rounds' on the input vertices,
-// after the best rotation (both are centred, so a rotation is all that may differ in the limit).
-void compare_paths(const std::string& file) {
-  const otquad::TriMesh mesh = load(file);
-  otquad::DiskMapOptions rounds;
-  rounds.via_rectangle = false;
-  const otquad::DiskMap a = otquad::map_to_disk(mesh), b = otquad::map_to_disk(mesh, rounds);
-  using Complex = std::complex<double>;
-  auto at = [](const otquad::DiskMap& map, int v) { return Complex(map.uv[v].x(), map.uv[v].y()); };
-  const int n = mesh.num_vertices();
-  Complex cross = 0;
-  for (int v = 0; v < n; ++v) cross += at(a, v) * std::conj(at(b, v));
-  const Complex turn = cross / std::abs(cross);
-  std::vector<double> d(n);
-  for (int v = 0; v < n; ++v) d[v] = std::abs(at(a, v) - turn * at(b, v));
-  std::sort(d.begin(), d.end());
-  std::printf("| %s | %s | %s | %.2e | %.2e | %.2e | %.4f |\n", fs::path(file).filename().c_str(), a.report.path.c_str(),
-              b.report.path.c_str(), d.back(), d[n * 99 / 100], d[n / 2], std::arg(turn));
-  std::fflush(stdout);
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
   otquad::app::configure_process_memory(argv);
-  if (argc > 2 && std::string(argv[1]) == "--compare") {
-    std::printf("| mesh | path | compared with | max distance | p99 | median | rotation rad |\n|---|---|---|---|---|---|---|\n");
-    for (int i = 2; i < argc; ++i) compare_paths(argv[i]);
-    return 0;
-  }
   std::vector<std::string> files(argv + 1, argv + argc);
   const bool disk = !files.empty() && files.front() == "--disk";
   if (disk) files.erase(files.begin());
-  const bool rounds = disk && !files.empty() && files.front() == "--rounds";
-  if (rounds) files.erase(files.begin());
   const bool trace = !files.empty() && files.front() == "--trace";
   if (trace) files.erase(files.begin());
   if (files.empty()) files = default_files();
@@ -141,7 +107,7 @@ int main(int argc, char** argv) {
     return 1;
   }
   if (disk) {
-    bench_disk(files, rounds);
+    bench_disk(files);
     return 0;
   }
   std::printf("| mesh | V | load s | map s | total s | cpu s | path | corners | Newton its | factorisations | max angle err | modulus | qc mean / p95 | log area std | spread u | splits e/c/f | peak RSS MiB |\n");

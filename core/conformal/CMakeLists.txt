@@ -8,7 +8,6 @@ otquad_stage(otquad_conformal
   cetm_newton.cpp
   layout.cpp
   harmonic_fallback.cpp
-  rectangle_to_disk.cpp
   disk_map.cpp
 )
 target_link_libraries(otquad_conformal PUBLIC otquad_mesh PRIVATE otquad_linalg otquad_cholmod TBB::tbb)

@@ -5,7 +5,6 @@
 #include <complex>
 #include <limits>
 #include <numbers>
-#include <optional>
 
 #include <Eigen/Geometry>
 #include <Eigen/LU>
@@ -19,7 +18,6 @@
 #include "core/conformal/harmonic_fallback.h"
 #include "core/conformal/laplacian_system.h"
 #include "core/conformal/layout.h"
-#include "core/conformal/rectangle_to_disk.h"
 #include "core/conformal/refine.h"
 #include "core/conformal/triangle_metric.h"
 #include "core/mesh/parameterization_check.h"
@@ -320,160 +318,22 @@ CetmResult solve_curvature_rounds(const TriMesh& mesh, const EdgeTopology& topol
   return cetm;
 }
 
-// Appends to the reasons already given (the composite path's, when it was abandoned).
-void set_reason(DiskMapReport& report, const std::string& reason) {
-  report.fallback_reason += (report.fallback_reason.empty() ? "" : "; ") + reason;
-}
-
 std::string inverted_message(const std::vector<int>& bad) {
   return std::to_string(bad.size()) + " inverted or flat triangle(s) (first: face " + std::to_string(bad.front()) + ")";
 }
 
-// Edge-hop distance of every vertex from the boundary (`on_boundary`: depth 0).
-std::vector<int> depth_from_boundary(const TriMesh& mesh, const std::vector<char>& on_boundary) {
-  const int n = mesh.num_vertices();
-  std::vector<std::vector<int>> neighbours(n);
-  for (const auto& t : mesh.faces)
-    for (int k = 0; k < 3; ++k) neighbours[t[k]].push_back(t[(k + 1) % 3]), neighbours[t[(k + 1) % 3]].push_back(t[k]);
-  std::vector<int> depth(n, -1), queue;
-  for (int v = 0; v < n; ++v)
-    if (on_boundary[v]) depth[v] = 0, queue.push_back(v);
-  for (size_t head = 0; head < queue.size(); ++head)
-    for (int w : neighbours[queue[head]])
-      if (depth[w] < 0) depth[w] = depth[queue[head]] + 1, queue.push_back(w);
-  for (int& d : depth) d = std::max(d, 0);
-  return depth;
-}
+}  // namespace
 
-// Turns the disk so the rotation is the one the curvature-round path ends with: its layout
-// (layout_from_lengths) starts from the deepest face, best-shaped first, with the face's first
-// edge along +x, and the projection and centring barely turn that deep face (what is left is
-// ~0.003 rad on the shared meshes). The O-grid pulled back through the disk depends on the
-// rotation (where its four diagonals land): on aphrodite_56k with a 9:1 nose bump the two paths'
-// maps agree to 1.4e-3 once turned alike, but the composite's own rotation folded quads at 4 of 5
-// angles tried. (The O-grid there is marginal either way: the curvature rounds' map turned by
-// 0.0025 rad folds quads on aphrodite_56k with the bump and on aphrodite_sub_221k.)
-void rotate_like_layout(const TriMesh& mesh, const std::vector<char>& on_boundary, std::vector<Eigen::Vector2d>& uv) {
-  const std::vector<int> depth = depth_from_boundary(mesh, on_boundary);
-  int start = 0;
-  long best = -1;
-  for (int f = 0; f < mesh.num_faces(); ++f) {
-    const auto& t = mesh.faces[f];
-    std::array<double, 3> l;
-    for (int k = 0; k < 3; ++k) l[k] = (uv[t[(k + 1) % 3]] - uv[t[(k + 2) % 3]]).norm();
-    const TriangleAngles a = triangle_angles(l);
-    const double quality = a.degenerate ? -1.0 : std::min({a.angle[0], a.angle[1], a.angle[2]});
-    const long key = static_cast<long>(std::min({depth[t[0]], depth[t[1]], depth[t[2]]})) * 4 +
-                     (quality > 0.5 ? 3 : quality > 0.2 ? 2 : quality > 0 ? 1 : 0);
-    if (key > best) best = key, start = f;
-  }
-  const Eigen::Vector2d edge = uv[mesh.faces[start][1]] - uv[mesh.faces[start][0]];
-  const double angle = -std::atan2(edge.y(), edge.x()), c = std::cos(angle), s = std::sin(angle);
-  for (auto& p : uv) p = Eigen::Vector2d(c * p.x() - s * p.y(), s * p.x() + c * p.y());
-}
-
-// Four boundary vertices (in loop order, distinct), the nearest to the points a quarter of the
-// boundary's length apart from loop[0]; empty below four boundary vertices. The composite needs no good corner angles (the
-// corners end as ordinary points of the circle) and takes any modulus, so the rectangle map's
-// own corner choice (harmonic measure and a corner-angle search) is not needed: skipping it
-// saved ~1 s of ~6 on aphrodite_sub_221k (map_to_disk 5.8-6.4 -> 4.8-5.2 s, load ~4).
-std::optional<std::array<int, 4>> quarter_corners(const TriMesh& mesh) {
-  const std::vector<int> loop = boundary_loop(mesh);
-  const int n = static_cast<int>(loop.size());
-  if (n < 4) return std::nullopt;
-  std::vector<double> arc(n + 1, 0.0);
-  for (int i = 0; i < n; ++i) arc[i + 1] = arc[i] + (mesh.positions[loop[(i + 1) % n]] - mesh.positions[loop[i]]).norm();
-  std::array<int, 4> index{0, 0, 0, 0};
-  for (int k = 1; k < 4; ++k) {
-    const double target = arc[n] * k / 4.0;
-    int i = index[k - 1] + 1;
-    while (i < n - (4 - k) && arc[i] < target) ++i;
-    if (i > index[k - 1] + 1 && target - arc[i - 1] < arc[i] - target) --i;  // the nearer vertex
-    index[k] = i;
-  }
-  std::array<int, 4> corners;
-  for (int k = 0; k < 4; ++k) corners[k] = loop[index[k]];
-  return corners;
-}
-
-enum class Composite { mapped, rectangle_failed, check_failed };
-
-// The rectangle map composed with the analytic rectangle -> disk map, then Moebius-centred. Unless
-// mapped (reason in report.fallback_reason): the rectangle map is not conformal (it fell back to a
-// harmonic map) or threw, or the composite fails a check; `out` is then to be discarded.
-Composite map_via_rectangle(const TriMesh& input, const DiskMapOptions& options, const ConformalOptions& rectangle_options,
-                       const ProgressSink& progress, const std::stop_token& stop, DiskMap& out) {
-  DiskMapReport& report = out.report;
-  const std::string failed = std::string("rectangle+elliptic (") + (rectangle_options.corners ? "given" : "automatic") +
-                             " corners): ";
-  RectangleMap rectangle;
-  try {
-    rectangle = map_to_rectangle(input, rectangle_options, progress, stop);
-  } catch (const InputError& e) {
-    report.fallback_reason = failed + "rectangle map: " + e.what();
-    return Composite::rectangle_failed;
-  } catch (const SolverError& e) {
-    report.fallback_reason = failed + "rectangle map: " + e.what();
-    return Composite::rectangle_failed;
-  }
-  const ConformalReport& r = rectangle.report;
-  report.iterations = r.iterations;
-  report.max_angle_error = r.max_angle_error;
-  report.rectangle_modulus = r.modulus;
-  report.split_ears = r.split_ears;
-  report.split_chords = r.split_chords;
-  report.split_flat = r.split_flat;
-  if (r.path != "cetm-newton") {
-    report.fallback_reason = failed + "the rectangle map took its " + r.path + " path, not conformal (" +
-                             r.fallback_reason + ")";
-    return Composite::rectangle_failed;
-  }
-  throw_if_stopped(stop);
-  const RectangleToDisk to_disk(rectangle.width, rectangle.height);
-  std::vector<Eigen::Vector2d> uv(rectangle.uv.size());
-  for (size_t v = 0; v < uv.size(); ++v) uv[v] = to_disk(rectangle.uv[v]);
-  const std::vector<int> loop = boundary_loop(rectangle.mesh);
-  std::vector<char> on_boundary(uv.size(), 0);
-  for (int v : loop) {
-    on_boundary[v] = 1;
-    uv[v].normalize();  // on the circle to rounding already (the sides map onto it)
-  }
-  if (increasing_angles(uv, loop).empty()) {
-    report.fallback_reason = failed + "the boundary's image is not in increasing angle order";
-    return Composite::check_failed;
-  }
-  for (size_t v = 0; v < uv.size(); ++v)
-    if (!on_boundary[v] && !(uv[v].norm() < 1.0)) {
-      report.fallback_reason = failed + "interior vertex " + std::to_string(v) + " mapped onto or outside the circle";
-      return Composite::check_failed;
-    }
-  if (options.centre) {
-    const auto [shift, offset] = centre_by_moebius(uv, vertex_areas(rectangle.mesh), on_boundary);
-    report.mobius_shift = shift;
-    report.centre_offset = offset;
-  }
-  rotate_like_layout(rectangle.mesh, on_boundary, uv);
-  if (const auto bad = non_positive_faces(rectangle.mesh.faces, uv); !bad.empty()) {
-    report.fallback_reason = failed + inverted_message(bad);
-    return Composite::check_failed;
-  }
-  report.path = "rectangle+elliptic";
-  out.mesh = std::move(rectangle.mesh);
-  out.num_input_vertices = input.num_vertices();
-  out.added_vertex_parents = std::move(rectangle.added_vertex_parents);
-  out.added_vertex_weights = std::move(rectangle.added_vertex_weights);
-  out.uv = std::move(uv);
-  out.boundary = loop;
-  return Composite::mapped;
-}
-
-// CETM Newton with the boundary curvature re-set in rounds, radial projection, Moebius centring and
-// a harmonic interior; Floater's map when that fails. Fills `out` (the report's fallback_reason may
-// already hold why the composite path was abandoned: it is kept).
-void map_by_curvature_rounds(const TriMesh& input, const DiskMapOptions& options, const ProgressSink& progress,
-                             const std::stop_token& stop, DiskMap& out) {
+DiskMap map_to_disk(const TriMesh& input, const DiskMapOptions& options, const ProgressSink& progress,
+                    std::stop_token stop) {
+  const Timer timer;
+  const SerialCholmod serial_cholmod;
+  DiskMap out;
   DiskMapReport& report = out.report;
   out.num_input_vertices = input.num_vertices();
+  if (boundary_loop(input).empty())
+    throw InputError("boundary-loops", "the mesh has no boundary (a disk has one boundary loop)");
+
   out.mesh = input;
   TriMesh& mesh = out.mesh;
   std::vector<double> u0;  // warm start per vertex (empty: zero)
@@ -519,7 +379,7 @@ void map_by_curvature_rounds(const TriMesh& input, const DiskMapOptions& options
   // harmonic interior re-solve reuses the analysis once more.
   std::unique_ptr<LaplacianSystem> system;
   if (options.force_fallback) {
-    set_reason(report, "fallback forced by the options");
+    report.fallback_reason = "fallback forced by the options";
   } else {
     CetmResult cetm;
     std::vector<double> metric = lengths0;  // lengths the curvature is measured in
@@ -546,9 +406,9 @@ void map_by_curvature_rounds(const TriMesh& input, const DiskMapOptions& options
     }
     report.max_angle_error = cetm.max_angle_error;
     if (!cetm.converged) {
-      set_reason(report, "Newton: " + cetm.failure);
+      report.fallback_reason = "Newton: " + cetm.failure;
     } else if (cetm.degenerate_faces > 0) {
-      set_reason(report, "Newton: " + std::to_string(cetm.degenerate_faces) + " triangle(s) degenerate in the flat metric");
+      report.fallback_reason = "Newton: " + std::to_string(cetm.degenerate_faces) + " triangle(s) degenerate in the flat metric";
     } else {
       uv = layout_from_lengths(mesh, topology, cetm.lengths);
       // Centre and scale the boundary polygon to the unit disk's area, then project radially.
@@ -561,14 +421,14 @@ void map_by_curvature_rounds(const TriMesh& input, const DiskMapOptions& options
         centroid += cross * (p + q) / 6.0;
       }
       if (!(area > 0)) {
-        set_reason(report, "layout: the boundary polygon is not counter-clockwise");
+        report.fallback_reason = "layout: the boundary polygon is not counter-clockwise";
       } else {
         centroid /= area;
         const double radius = std::sqrt(area / std::numbers::pi);
         for (auto& p : uv) p = (p - centroid) / radius;
         const std::vector<double> phi = increasing_angles(uv, loop);
         if (phi.empty()) {
-          set_reason(report, "layout: the boundary is not star-shaped about its centroid");
+          report.fallback_reason = "layout: the boundary is not star-shaped about its centroid";
         } else {
           for (size_t i = 0; i < loop.size(); ++i) uv[loop[i]] = {std::cos(phi[i]), std::sin(phi[i])};
           if (options.centre) {
@@ -597,7 +457,7 @@ void map_by_curvature_rounds(const TriMesh& input, const DiskMapOptions& options
               report.path = "cetm-newton+mean-value";
               mapped = true;
             } else {
-              set_reason(report, "mean-value interior: " + inverted_message(bad));
+              report.fallback_reason = "mean-value interior: " + inverted_message(bad);
             }
           }
         }
@@ -631,51 +491,9 @@ void map_by_curvature_rounds(const TriMesh& input, const DiskMapOptions& options
 
   out.uv = std::move(uv);
   out.boundary = loop;
-}
-
-}  // namespace
-
-DiskMap map_to_disk(const TriMesh& input, const DiskMapOptions& options, const ProgressSink& progress,
-                    std::stop_token stop) {
-  const Timer timer;
-  const SerialCholmod serial_cholmod;
-  if (boundary_loop(input).empty())
-    throw InputError("boundary-loops", "the mesh has no boundary (a disk has one boundary loop)");
-  if (input.num_faces() == 1)
-    throw InputError("too-small", "the mesh is a single triangle");
-  DiskMap out;
-  bool mapped = false;
-  if (options.via_rectangle && !options.force_fallback) {
-    // Quarter corners first (cheap); their corner can land where the composite inverts a sliver
-    // along a side (human_face_5k), so then the rectangle map's own corners (good corner angles).
-    std::vector<ConformalOptions> attempts{options.rectangle};
-    if (!options.rectangle.corners) {
-      attempts.front().corners = quarter_corners(input);
-      attempts.push_back(options.rectangle);
-    }
-    std::string reasons;
-    // A rectangle map that is not conformal with one set of corners is not retried: its Newton
-    // fails on the mesh's triangles (camelhead_11k), and the curvature rounds are the next try.
-    for (const ConformalOptions& attempt : attempts) {
-      out = DiskMap{};
-      const Composite outcome = map_via_rectangle(input, options, attempt, progress, stop, out);
-      if (!out.report.fallback_reason.empty())
-        reasons += (reasons.empty() ? "" : "; ") + out.report.fallback_reason;
-      mapped = outcome == Composite::mapped;
-      if (outcome != Composite::check_failed) break;
-    }
-    out.report.fallback_reason = reasons;
-  }
-  if (!mapped) {
-    DiskMapReport abandoned;
-    abandoned.fallback_reason = std::move(out.report.fallback_reason);
-    out = DiskMap{};
-    out.report = std::move(abandoned);
-    map_by_curvature_rounds(input, options, progress, stop, out);
-  }
-  out.report.inverted_triangles = 0;
-  fill_distortion(out.mesh, out.uv, out.report);
-  out.report.seconds = timer.seconds();
+  report.inverted_triangles = 0;
+  fill_distortion(mesh, out.uv, report);
+  report.seconds = timer.seconds();
   return out;
 }
 

@@ -8,13 +8,6 @@
 // (radial projection), Moebius-centred, and its interior re-solved as a harmonic map of the flat
 // metric with that boundary, so the result is on the circle and bijective (checked exactly).
 // Fallback: Floater's mean-value map with the boundary on the circle by arc length.
-//
-// Faster, and tried first: conformal maps compose, so the rectangle map (map_to_rectangle: one
-// Newton solve) followed by the analytic map of its rectangle onto the disk (RectangleToDisk) and
-// the same Moebius centring is a conformal map onto the disk as well. Used only when the
-// rectangle map took its conformal (Newton) path and the composite passes the same checks
-// (boundary on the circle in increasing angle, interior inside, no triangle inverted, checked
-// exactly); otherwise the curvature rounds run and report.fallback_reason says why.
 #include <array>
 #include <stop_token>
 #include <string>
@@ -24,7 +17,6 @@
 
 #include "core/common/progress.h"
 #include "core/common/stats.h"
-#include "core/conformal/rectangle_map.h"
 #include "core/mesh/tri_mesh.h"
 
 namespace otquad {
@@ -41,22 +33,14 @@ struct DiskMapOptions {
   double curvature_tolerance = 1e-3;
   bool centre = true;                 // Moebius normalisation: area-weighted centre of S near 0
   bool force_fallback = false;        // skip Newton (tests of the fallback path)
-  bool via_rectangle = true;          // try the rectangle map composed with RectangleToDisk first
-  // That rectangle map's options. Without corners: first four boundary vertices a quarter of the
-  // boundary length apart (map_to_rectangle's automatic choice seeks good corner angles for a
-  // rectangle grid, which the composite does not need, and costs ~1 s at 221k vertices), then,
-  // if that composite fails a check, the automatic corners.
-  ConformalOptions rectangle;
 };
 
 struct DiskMapReport {
-  std::string path;             // "rectangle+elliptic" (the rectangle map composed with the analytic
-                                // map), "cetm-newton" (curvature rounds, interior re-solved by
-                                // cotan weights of the flat metric), "cetm-newton+mean-value"
-                                // (mean-value weights of the flat metric: cotan folded) or
-                                // "floater" (fallback)
-  std::string fallback_reason;  // why a path was abandoned ("; "-joined; empty when the first held)
-  int iterations = 0;           // Newton iterations over all solves (of the rectangle map too)
+  std::string path;             // "cetm-newton" (interior re-solved by cotan weights of the flat
+                                // metric), "cetm-newton+mean-value" (mean-value weights of the
+                                // flat metric: cotan folded) or "floater" (fallback)
+  std::string fallback_reason;  // why Newton was abandoned (empty when it succeeded)
+  int iterations = 0;           // Newton iterations over all solves
   int curvature_rounds = 0;     // Newton solves with re-set boundary curvature
   double curvature_change = 0;  // last max |kappa change| / mean kappa, Moebius drift removed
   double max_angle_error = 0;   // radians, of the last Newton metric (0 on the fallback path)
@@ -65,9 +49,7 @@ struct DiskMapReport {
   Summary quasi_conformal;      // per triangle, ratio of singular values of the affine map (>= 1)
   Summary log_area_ratio;       // per triangle, log(param area / surface area), areas normalised
   double log_scale_spread = 0;  // max u - min u, u = log(param / surface vertex area) / 2 of the final map
-  double rectangle_modulus = 0; // width / height of the rectangle map (0 when not used)
   int split_ears = 0;           // boundary vertices with one triangle: opposite edge split
-  int split_chords = 0;         // interior edges joining a rectangle side's vertices: split
   int split_flat = 0;           // edges split because a triangle became flat in the metric
   int inverted_triangles = 0;   // after the final map, checked exactly (0 on success)
   double seconds = 0;

@@ -1,14 +1,12 @@
 #include <doctest/doctest.h>
 
 #include <cmath>
-#include <complex>
 #include <cstdio>
 #include <filesystem>
 #include <numbers>
 
 #include "core/common/errors.h"
 #include "core/conformal/disk_map.h"
-#include "core/conformal/rectangle_to_disk.h"
 #include "core/mesh/mesh_io.h"
 #include "core/mesh/parameterization_check.h"
 #include "core/mesh/topology.h"
@@ -51,24 +49,18 @@ void check_disk(const DiskMap& map) {
 
 TEST_CASE("map_to_disk: a flat round disk maps to a similarity of itself") {
   const TriMesh disk = testing::disk_mesh(12);
-  for (const bool via_rectangle : {false, true}) {
-    CAPTURE(via_rectangle);
-    DiskMapOptions options;
-    options.via_rectangle = via_rectangle;
-    const DiskMap map = map_to_disk(disk, options);
-    check_disk(map);
-    CHECK(map.report.path == (via_rectangle ? "rectangle+elliptic" : "cetm-newton"));
-    CHECK(map.report.fallback_reason.empty());
-    if (!via_rectangle) CHECK(map.report.split_ears == 0);
-    CHECK(map.report.max_angle_error < 1e-10);
-    CHECK(map.report.quasi_conformal.mean < 1.01);
-    // A similarity: |uv| equals the input radius (the map is centred, the input disk is symmetric).
-    double worst = 0;
-    for (int v = 0; v < disk.num_vertices(); ++v)
-      worst = std::max(worst, std::abs(map.uv[v].norm() - disk.positions[v].head<2>().norm()));
-    CHECK(worst < 0.02);
-    CHECK(map.report.centre_offset < 1e-4);
-  }
+  const DiskMap map = map_to_disk(disk);
+  check_disk(map);
+  CHECK(map.report.path == "cetm-newton");
+  CHECK(map.report.split_ears == 0);
+  CHECK(map.report.max_angle_error < 1e-10);
+  CHECK(map.report.quasi_conformal.mean < 1.01);
+  // A similarity: |uv| equals the input radius (the map is centred, the input disk is symmetric).
+  double worst = 0;
+  for (int v = 0; v < disk.num_vertices(); ++v)
+    worst = std::max(worst, std::abs(map.uv[v].norm() - disk.positions[v].head<2>().norm()));
+  CHECK(worst < 0.02);
+  CHECK(map.report.centre_offset < 1e-4);
 }
 
 TEST_CASE("map_to_disk: a flat square and a curved height field") {
@@ -79,9 +71,7 @@ TEST_CASE("map_to_disk: a flat square and a curved height field") {
       for (int v : t) ++faces_at[v];
     int ears = 0;
     for (int v : boundary_loop(square)) ears += faces_at[v] == 1;
-    DiskMapOptions options;
-    options.via_rectangle = false;
-    const DiskMap map = map_to_disk(square, options);
+    const DiskMap map = map_to_disk(square);
     check_disk(map);
     CHECK(map.report.path.rfind("cetm-newton", 0) == 0);
     CHECK(map.report.max_angle_error < 1e-10);
@@ -95,17 +85,12 @@ TEST_CASE("map_to_disk: a flat square and a curved height field") {
     const TriMesh mesh = testing::height_field_mesh(24, 16, 1.5, 1.0, [](double x, double y) {
       return 0.3 * std::sin(3 * x) * std::cos(2 * y);
     });
-    for (const bool via_rectangle : {false, true}) {
-      CAPTURE(via_rectangle);
-      DiskMapOptions options;
-      options.via_rectangle = via_rectangle;
-      const DiskMap map = map_to_disk(mesh, options);
-      check_disk(map);
-      CHECK(map.report.path.rfind(via_rectangle ? "rectangle+elliptic" : "cetm-newton", 0) == 0);
-      // Strongly curved for its resolution (the vertex-scaling metric is only discretely conformal).
-      CHECK(map.report.quasi_conformal.mean < 1.15);
-      CHECK(map.report.centre_offset < 1e-3);
-    }
+    const DiskMap map = map_to_disk(mesh);
+    check_disk(map);
+    CHECK(map.report.path.rfind("cetm-newton", 0) == 0);
+    // Strongly curved for its resolution (the vertex-scaling metric is only discretely conformal).
+    CHECK(map.report.quasi_conformal.mean < 1.15);
+    CHECK(map.report.centre_offset < 1e-3);
   }
 }
 
@@ -116,7 +101,6 @@ TEST_CASE("map_to_disk: the accelerated curvature rounds converge far below the 
     return 0.3 * std::sin(3 * x) * std::cos(2 * y);
   });
   DiskMapOptions options;
-  options.via_rectangle = false;
   options.curvature_tolerance = 1e-7;
   const DiskMap map = map_to_disk(mesh, options);
   check_disk(map);
@@ -125,9 +109,7 @@ TEST_CASE("map_to_disk: the accelerated curvature rounds converge far below the 
   CHECK(map.report.curvature_change <= 1e-7);
   CHECK(map.report.max_angle_error < 1e-10);
   // Default tolerance: the same map to within the projection's slack, in fewer Newton steps.
-  DiskMapOptions loose_options;
-  loose_options.via_rectangle = false;
-  const DiskMap loose = map_to_disk(mesh, loose_options);
+  const DiskMap loose = map_to_disk(mesh);
   CHECK(loose.report.iterations < map.report.iterations);
   CHECK(loose.report.curvature_change <= DiskMapOptions{}.curvature_tolerance);
   double worst = 0;
@@ -174,103 +156,9 @@ TEST_CASE("map_to_disk: every shared disk mesh") {
                 r.quasi_conformal.p95, r.quasi_conformal.max, r.log_area_ratio.std, r.log_scale_spread,
                 r.mobius_shift, r.split_ears, r.split_flat, r.seconds, r.fallback_reason.c_str());
     check_disk(map);
-    if (r.path.rfind("cetm-newton", 0) == 0 || r.path == "rectangle+elliptic") {
+    if (r.path.rfind("cetm-newton", 0) == 0) {
       CHECK(r.max_angle_error < 1e-10);
       CHECK(r.quasi_conformal.mean < 1.1);
     }
   }
-}
-
-namespace {
-
-// max |a[v] - e^(i alpha) b[v]| over the first n vertices, alpha the least-squares rotation: two
-// centred conformal maps onto the disk differ by a rotation only.
-double distance_up_to_rotation(const std::vector<Eigen::Vector2d>& a, const std::vector<Eigen::Vector2d>& b, int n) {
-  std::complex<double> cross = 0;
-  for (int v = 0; v < n; ++v) cross += std::complex<double>(a[v].x(), a[v].y()) * std::conj(std::complex<double>(b[v].x(), b[v].y()));
-  const std::complex<double> turn = cross / std::abs(cross);
-  double worst = 0;
-  for (int v = 0; v < n; ++v)
-    worst = std::max(worst, std::abs(std::complex<double>(a[v].x(), a[v].y()) - turn * std::complex<double>(b[v].x(), b[v].y())));
-  return worst;
-}
-
-}  // namespace
-
-TEST_CASE("map_to_disk: a planar square through the rectangle is the square's own elliptic map") {
-  const TriMesh square = testing::grid_mesh(24, 24, 1.0, 1.0);
-  const DiskMap map = map_to_disk(square);
-  check_disk(map);
-  REQUIRE(map.report.path == "rectangle+elliptic");
-  CHECK(map.report.rectangle_modulus == doctest::Approx(1.0).epsilon(1e-3));
-  CHECK(map.report.centre_offset < 1e-4);
-  // The square's corners open from pi/2 to pi (the map is ~z^2 there), which no piecewise-linear
-  // map follows on the corner triangles: the curvature rounds pay the same.
-  DiskMapOptions rounds_options;
-  rounds_options.via_rectangle = false;
-  const DiskMap rounds = map_to_disk(square, rounds_options);
-  MESSAGE("square: quasi-conformal mean composite " << map.report.quasi_conformal.mean << ", rounds "
-          << rounds.report.quasi_conformal.mean << "; max " << map.report.quasi_conformal.max << ", "
-          << rounds.report.quasi_conformal.max);
-  CHECK(map.report.quasi_conformal.mean <= rounds.report.quasi_conformal.mean + 5e-3);
-  const RectangleToDisk exact(1.0, 1.0);
-  std::vector<Eigen::Vector2d> expected(square.num_vertices());
-  for (int v = 0; v < square.num_vertices(); ++v) expected[v] = exact(square.positions[v].head<2>());
-  const double error = distance_up_to_rotation(map.uv, expected, square.num_vertices());
-  // The flat square is its own rectangle map (u = 0 meets every target angle), so the only error
-  // is Newton's and rounding's.
-  MESSAGE("square: max distance to the analytic map " << error);
-  CHECK(error < 1e-8);
-}
-
-TEST_CASE("map_to_disk: on a bumpy disk the composite agrees with the curvature rounds") {
-  TriMesh bumpy = testing::disk_mesh(14);
-  for (auto& p : bumpy.positions) p.z() = 0.5 * std::exp(-6 * (std::pow(p.x() - 0.3, 2) + p.y() * p.y()));
-  const DiskMap composite = map_to_disk(bumpy);
-  check_disk(composite);
-  REQUIRE(composite.report.path == "rectangle+elliptic");
-  CHECK(composite.report.quasi_conformal.mean < 1.05);
-  CHECK(composite.report.centre_offset < 1e-4);
-  CHECK(composite.report.curvature_rounds == 0);
-  DiskMapOptions rounds_options;
-  rounds_options.via_rectangle = false;
-  const DiskMap rounds = map_to_disk(bumpy, rounds_options);
-  REQUIRE(rounds.report.path.rfind("cetm-newton", 0) == 0);
-  // Both are discretisations of the one centred conformal map (up to a rotation of the disk).
-  const double error = distance_up_to_rotation(composite.uv, rounds.uv, bumpy.num_vertices());
-  MESSAGE("bumpy disk: max distance between the two paths " << error);
-  CHECK(error < 0.02);
-  // The composite is turned the way the curvature rounds' layout ends (the O-grid depends on it).
-  double direct = 0;
-  for (int v = 0; v < bumpy.num_vertices(); ++v) direct = std::max(direct, (composite.uv[v] - rounds.uv[v]).norm());
-  MESSAGE("bumpy disk: without the rotation " << direct);
-  CHECK(direct < 0.03);
-}
-
-TEST_CASE("map_to_disk: falls back to the curvature rounds when the rectangle map is not conformal") {
-  const TriMesh mesh = testing::height_field_mesh(16, 12, 1.0, 1.0, [](double x, double y) { return x * y; });
-  DiskMapOptions options;
-  options.rectangle.force_fallback = true;  // the rectangle map then takes its harmonic path
-  const DiskMap map = map_to_disk(mesh, options);
-  check_disk(map);
-  CHECK(map.report.path.rfind("cetm-newton", 0) == 0);
-  CHECK(map.report.fallback_reason.find("rectangle+elliptic") == 0);
-  CHECK(map.report.fallback_reason.find("harmonic") != std::string::npos);
-  CHECK(map.report.curvature_rounds > 0);
-  CHECK(map.report.rectangle_modulus == 0);
-  // The refinement is the curvature rounds' own, not the abandoned rectangle map's.
-  CHECK(map.num_input_vertices + static_cast<int>(map.added_vertex_parents.size()) == map.mesh.num_vertices());
-}
-
-TEST_CASE("map_to_disk: when the quarter corners' composite inverts, the automatic corners are tried") {
-  // On the bundled face the quarter corner near (0, H) leaves a sliver along a side whose inner
-  // vertex ends outside the side's chord on the circle; the rectangle map's own corners do not.
-  const TriMesh mesh = to_tri_mesh(read_polygon_soup(testing::bundled_data_dir() + "/human_face_5k.obj"));
-  const DiskMap map = map_to_disk(mesh);
-  check_disk(map);
-  CHECK(map.report.path == "rectangle+elliptic");
-  CHECK(map.report.fallback_reason.find("(given corners): ") != std::string::npos);
-  CHECK(map.report.fallback_reason.find("inverted") != std::string::npos);
-  CHECK(map.report.fallback_reason.find("(automatic corners)") == std::string::npos);
-  CHECK(map.report.quasi_conformal.mean < 1.05);
 }
