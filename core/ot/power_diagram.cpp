@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <atomic>
 #include <cstddef>
 #include <cstdint>
 #include <numbers>
@@ -465,8 +464,8 @@ void symmetric_coefficients(const std::vector<Eigen::Vector2d>& points, const st
   }
 }
 
-// The neighbour graph in CSR (rows unsorted) by a serial walk over the edges: for triangulations
-// of dimension below 2, whose faces are not triangles.
+// The neighbour graph in CSR (rows unsorted) by a serial walk over the edges: after a rebuild,
+// or flips too many for patch_neighbour_rows to be faster.
 void neighbour_rows_from_edges(const RegularTriangulation& rt, int n, PowerEvaluation& out, std::vector<int>& degree,
                                std::vector<std::pair<int, int>>& edges) {
   degree.assign(n, 0);
