@@ -20,6 +20,7 @@
 #include <CGAL/spatial_sort.h>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <tbb/partitioner.h>
 
 #include "core/common/timer.h"
 #include "core/ot/power_diagram_engine.h"
@@ -249,24 +250,24 @@ struct PowerDiagramEngine::Impl {
 
 namespace {
 
-// Points get their new weights in place (each vertex is written by one task only).
+// Points get their new weights in place.
 void set_weights(const std::vector<RegularTriangulation::Vertex_handle>& handles,
                  const std::vector<Kernel::Point_2>& points, const std::vector<double>& weights) {
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, handles.size(), 8192), [&](const auto& range) {
-    for (std::size_t i = range.begin(); i != range.end(); ++i)
-      handles[i]->set_point(WeightedPoint(points[i], weights[i]));
-  });
+  for (std::size_t i = 0; i < handles.size(); ++i) handles[i]->set_point(WeightedPoint(points[i], weights[i]));
 }
 
 // The interior edges whose opposite vertex conflicts with the face (the flip candidates of
 // update_by_flips), as bit i of failing[k] for the edge (faces[k], i); each edge is tested once,
 // from the face with the lower address. A read-only pass over the faces, so it runs in parallel:
 // testing all ~310k edges serially cost 20-30 ms per evaluation at 103k points whatever the
-// number of flips, which near the solution is a few hundred.
+// number of flips, which near the solution is a few hundred. Measured per pass (load 2.6-2.7,
+// 3 runs each): face103k 14.6-23.8 ms parallel, 22.4-30.8 serial; a random 20k bump problem
+// 2.6-3.4 ms against 3.4-4.4. Fixed chunks of 8192 faces: on the shared machine the second
+// thread often starts late, and then holds at most one chunk the first one has to wait for.
 void mark_failing_edges(const RegularTriangulation& rt, const std::vector<RegularTriangulation::Face_handle>& faces,
                         std::vector<std::uint8_t>& failing) {
   failing.assign(faces.size(), 0);
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, faces.size(), 4096), [&](const auto& range) {
+  const auto mark = [&](const tbb::blocked_range<std::size_t>& range) {
     for (std::size_t k = range.begin(); k != range.end(); ++k) {
       const RegularTriangulation::Face_handle f = faces[k];
       if (rt.is_infinite(f)) continue;
@@ -278,7 +279,8 @@ void mark_failing_edges(const RegularTriangulation& rt, const std::vector<Regula
       }
       failing[k] = bits;
     }
-  });
+  };
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, faces.size(), 8192), mark, tbb::simple_partitioner());
 }
 
 // Moves the triangulation `rt` (all points visible) to the new weights by Lawson flips: every
