@@ -65,9 +65,6 @@ std::vector<double> normalised(std::vector<double> nu, double area) {
   return nu;
 }
 
-// What a Newton step's linear model aims at (see run()).
-enum class Residual { log_area, sqrt_area, plain };
-
 // Damped Newton on one level's points. `start` evaluates the starting weights; `run` iterates.
 class NewtonLevel {
  public:
@@ -97,18 +94,15 @@ class NewtonLevel {
   bool run(double tolerance, int max_iterations, const Timer& clock, std::stop_token stop, OnStep&& on_step) {
     std::vector<double> rhs(n_), direction, trial_weights(n_);
     double alpha_prev = 0.5;
-    // Until the first full step, aim at the log of the areas (log_area_residual), then at their
-    // square roots (sqrt_area_residual); the plain residual only when such a step got nowhere.
-    Residual residual = Residual::log_area;
+    // Until the first full step, aim at the log of the areas (see log_area_residual).
+    bool log_phase = true;
     while (errors_.max_rel > tolerance) {
       throw_if_stopped(stop);
       if (iterations_ >= max_iterations) return false;
       ++iterations_;
 
-      if (residual == Residual::log_area)
+      if (log_phase)
         log_area_residual(rhs);
-      else if (residual == Residual::sqrt_area)
-        sqrt_area_residual(rhs);
       else
         for (int i = 0; i < n_; ++i) rhs[i] = nu_[i] - current_.areas[i];
       Timer solve_timer;
@@ -144,11 +138,10 @@ class NewtonLevel {
       double alpha = first_trial_step(std::min(1.0, 2.0 * alpha_prev), rhs);
       int halvings = 0, empty_met = 0;
       constexpr int kMaxHalvings = 30;
-      // The log and square-root steps are heuristics: when their line search gets nowhere, fall
-      // back to KMT's own direction (aphrodite_56k with a 9:1 bump: no admissible log step at
-      // iteration 3).
+      // The log step is a heuristic: when its line search gets nowhere, fall back to KMT's own
+      // direction (aphrodite_56k with a 9:1 bump: no admissible log step at iteration 3).
       constexpr int kMaxLogHalvings = 10;
-      bool abandon_step = false;
+      bool abandon_log_step = false;
       while (true) {
         throw_if_stopped(stop);  // a trial costs an evaluation: 50 ms at 100k points
         for (int i = 0; i < n_; ++i) trial_weights[i] = weights_[i] + alpha * direction[i];
@@ -162,8 +155,8 @@ class NewtonLevel {
           errors_ = trial_errors;
           break;
         }
-        if (residual != Residual::plain && halvings + 1 > kMaxLogHalvings) {
-          abandon_step = true;
+        if (log_phase && halvings + 1 > kMaxLogHalvings) {
+          abandon_log_step = true;
           break;
         }
         if (++halvings > kMaxHalvings) {
@@ -180,8 +173,8 @@ class NewtonLevel {
         }
         alpha *= 0.5;
       }
-      if (abandon_step) {
-        residual = Residual::plain;
+      if (abandon_log_step) {
+        log_phase = false;
         --iterations_;  // the iteration is redone with the plain residual
         system_.refactorize_next();
         continue;
@@ -191,16 +184,15 @@ class NewtonLevel {
       // tiny steps for 200 iterations.
       if (system_.last_was_pcg() && alpha < 1.0 && alpha <= alpha_prev) system_.refactorize_next();
       alpha_prev = alpha;
-      // After the first full step the square-root residual to the end. The log step's linear
-      // model undershoots a cell that must still grow a lot (1 + log(nu/A) instead of nu/A: on
-      // face103k the first full step leaves cells at 0.026 of their target, and three more full
-      // log steps took them to 0.075, 0.28, 0.74), the plain one overshoots it (its next full
-      // step raised the max error from 0.97 to 4.0), because a cell's area grows about
-      // quadratically along a step (its sides move linearly). See sqrt_area_residual. Measured
-      // against log steps until a full step left the max error below 0.5, then plain (Newton
-      // iterations / evaluations, 1e-3 and 1e-6): face103k 10/12 -> 8/10 and 11/13 -> 9/11,
-      // aphrodite56k 10/13 -> 9/12 and 11/14 -> 10/13, Alex the same 6/7 and 7/8.
-      if (alpha == 1.0 && residual == Residual::log_area) residual = Residual::sqrt_area;
+      // Near the solution the plain residual: its PCG accuracy targets are the tuned ones, and the
+      // log step measured no faster there (face103k: the same 10 iterations kept to the end).
+      // "Near" is a full step that left every cell within kLogPhaseExitError of its target: on
+      // face103k the first full step leaves a max error of 0.97 (cells at 0.026 of their target),
+      // and the plain residual's next full step raised it to 4.0 and needed a halved step and a
+      // factorisation after it; staying with the log step there: 12 instead of 13 evaluations,
+      // 3 instead of 4 factorisations. Alex and aphrodite56k: the same iterations.
+      constexpr double kLogPhaseExitError = 0.5;
+      if (alpha == 1.0 && errors_.max_rel < kLogPhaseExitError) log_phase = false;
       weights_.swap(trial_weights);
       std::swap(current_, trial_);
 
@@ -277,23 +269,6 @@ class NewtonLevel {
     }
     const double shift = -weighted / total;
     for (int i = 0; i < n_; ++i) rhs[i] = a[i] * (rhs[i] + shift);
-  }
-
-  // rhs_i = 2 (sqrt(A_i nu_i) - A_i) + c A_i: J d = rhs is Newton's step for sqrt(A) =
-  // sqrt(nu) (d sqrt(A_i) = d A_i / (2 sqrt(A_i))). The same root as the plain residual, so
-  // quadratic convergence near it, but a linear model that follows a growing cell's area, about
-  // quadratic in the step, far better than A = nu does. c makes the rhs sum to zero, as for the
-  // log residual.
-  void sqrt_area_residual(std::vector<double>& rhs) const {
-    const std::vector<double>& a = current_.areas;
-    double sum = 0, total = 0;
-    for (int i = 0; i < n_; ++i) {
-      rhs[i] = 2.0 * (std::sqrt(a[i] * nu_[i]) - a[i]);
-      sum += rhs[i];
-      total += a[i];
-    }
-    const double shift = -sum / total;
-    for (int i = 0; i < n_; ++i) rhs[i] += shift * a[i];
   }
 
   PowerDiagramEngine engine_;
