@@ -2,11 +2,13 @@
 #include <doctest/doctest.h>
 
 #include <algorithm>
+#include <cstdlib>
 #include <optional>
 #include <string>
 
 #include "core/mesh/mesh_io.h"
 #include "core/pipeline/pipeline.h"
+#include "core/quad/quad_mesh.h"
 #include "tests/pipeline/pipeline_checks.h"
 #include "tests/support/test_data.h"
 
@@ -204,6 +206,25 @@ TEST_CASE("pipeline: human_brain_48k rectangle, 9:1 bump, 4000 quads: no folded 
                           << r.report.quality.scaled_jacobian.min);
   // Two quads across ridges stayed folded before fold repair's wide neighbourhoods.
   CHECK(r.report.quality.non_positive_jacobian == 0);
+  CHECK(r.report.density_fidelity.slope == doctest::Approx(-1.0).epsilon(0.1));
+  CHECK(r.report.density_fidelity.r_squared >= 0.9);
+}
+
+// The requested 65 x 62 grid leaves one quad folded across a crease narrower than a quad (min
+// scaled Jacobian -0.094, 141 degrees of warp) that no fold-repair round undoes; the pipeline then
+// tries the grid one column and one row finer, which cross the crease elsewhere.
+TEST_CASE("pipeline: aphrodite_sub_221k rectangle, 9:1 bump: a finer grid where the requested one stays folded") {
+  const auto run = rectangle_run("pipeline aphrodite_sub crease", "aphrodite_sub_221k.obj.gz", 8.0, 1e-3);
+  if (!run) return;
+  const PipelineResult& r = run->result;
+  testing::check_result(r, run->spec, false);
+  const auto requested = grid_resolution(run->spec.quads.target_count,
+                                         r.report.domain.width() / r.report.domain.height());
+  MESSAGE("grid " << r.report.nx << " x " << r.report.ny << " (requested " << requested[0] << " x " << requested[1]
+                  << "), folded quads " << r.report.quality.non_positive_jacobian);
+  CHECK(r.report.quality.non_positive_jacobian == 0);
+  CHECK(r.report.nx * r.report.ny != requested[0] * requested[1]);
+  CHECK(std::abs(r.report.nx - requested[0]) + std::abs(r.report.ny - requested[1]) == 1);
   CHECK(r.report.density_fidelity.slope == doctest::Approx(-1.0).epsilon(0.1));
   CHECK(r.report.density_fidelity.r_squared >= 0.9);
 }
