@@ -300,13 +300,13 @@ struct LayoutStages {
   std::vector<char> on_boundary;
   std::function<void(std::vector<Eigen::Vector2d>&)> snap_boundary;
   BoundarySlide slide_boundary;  // for untangle: a chord point back onto the boundary
-  std::function<QuadMesh(const std::vector<Eigen::Vector2d>&, PullbackStats*)> pull_back;
+  using PullBack = std::function<QuadMesh(const std::vector<Eigen::Vector2d>&, PullbackStats*)>;
+  PullBack pull_back;
   std::function<NodeConstraints(const QuadMesh&)> smoothing_constraints;
   // Other templates of about the requested size, tried in order when quads stay folded (the
-  // template's cells have equal area, so any of them keeps the density promise); `use_alternative(k)`
-  // records that alternative k was kept.
-  std::vector<std::function<QuadMesh(const std::vector<Eigen::Vector2d>&, PullbackStats*)>> alternative_pull_backs;
-  std::function<void(int)> use_alternative;
+  // template's cells have equal area, so any of them keeps the density promise). The quad mesh
+  // kept says which ran (QuadMesh::nx, ny).
+  std::vector<PullBack> alternative_pull_backs;
 };
 
 void throw_unless_converged(const OtResult& ot, const PipelineSpec& spec, double final_error) {
@@ -410,18 +410,15 @@ void transport_and_pull_back(const LayoutStages& stages, const PipelineSpec& spe
     std::optional<QuadSmoothingReport> smoothing;
     long folded = 0;
     double min_scaled_jacobian = 0;
-    int alternative = -1;  // index into stages.alternative_pull_backs, -1 for the requested template
     // Fewer folded quads, then (on a tie) the less inverted worst quad.
     bool better_than(const Candidate& other) const {
       return folded != other.folded ? folded < other.folded : min_scaled_jacobian > other.min_scaled_jacobian;
     }
   };
-  auto quads_through = [&](std::vector<Eigen::Vector2d> param, int alternative = -1) {
+  auto quads_through = [&](std::vector<Eigen::Vector2d> param, const LayoutStages::PullBack& pull_back) {
     Candidate c;
     c.uv = std::move(param);
-    c.alternative = alternative;
-    c.quads = alternative < 0 ? stages.pull_back(c.uv, &c.pullback)
-                              : stages.alternative_pull_backs[alternative](c.uv, &c.pullback);
+    c.quads = pull_back(c.uv, &c.pullback);
     if (spec.quads.smoothing) {
       throw_if_stopped(stop);
       report_progress(progress, {"smoothing", 0, 0});
@@ -439,20 +436,20 @@ void transport_and_pull_back(const LayoutStages& stages, const PipelineSpec& spe
   // The stretch repair removes most folds, but where it moves a wide sheared patch the grid
   // lands differently and can fold elsewhere (human_brain_48k with the bump: 10 -> 13), so when
   // folds remain the unrepaired map gets its own pull-back and the better one is kept.
-  Candidate chosen = quads_through(repaired(uv));
+  Candidate chosen = quads_through(repaired(uv), stages.pull_back);
   if (chosen.folded > 0) {
-    Candidate plain = quads_through(std::move(uv));
+    Candidate plain = quads_through(std::move(uv), stages.pull_back);
     if (plain.better_than(chosen)) chosen = std::move(plain);
   }
   // Where a grid line crosses a crease narrower than a quad, the fold can sit beyond what local
   // node moves repair, but a grid one line finer crosses the crease elsewhere: aphrodite_sub_221k
   // with the 9:1 bump, 65 x 62 grid, 1 folded quad; 66 x 62, 65 x 63 and 64 x 62: none.
-  for (size_t k = 0; k < stages.alternative_pull_backs.size() && chosen.folded > 0; ++k) {
+  for (const LayoutStages::PullBack& alternative : stages.alternative_pull_backs) {
+    if (chosen.folded == 0) break;
     throw_if_stopped(stop);
-    Candidate other = quads_through(chosen.uv, static_cast<int>(k));
+    Candidate other = quads_through(chosen.uv, alternative);
     if (other.better_than(chosen)) chosen = std::move(other);
   }
-  if (chosen.alternative >= 0) stages.use_alternative(chosen.alternative);
   uv = std::move(chosen.uv);
   result.quads = std::move(chosen.quads);
   report.pullback = chosen.pullback;
@@ -575,25 +572,19 @@ void run_rectangle_stages(RectanglePrepared& prepared, const PipelineSpec& spec,
     if (std::find(corners.begin(), corners.end(), v) != corners.end()) return std::nullopt;
     return p;
   };
-  stages.pull_back = [&, nx = nx, ny = ny](const std::vector<Eigen::Vector2d>& uv, PullbackStats* stats) {
-    return pull_back_grid(map.mesh, uv, domain, map.sides, nx, ny, stats);
+  auto grid_pull_back = [&](int gx, int gy) -> LayoutStages::PullBack {
+    return [&, gx, gy](const std::vector<Eigen::Vector2d>& uv, PullbackStats* stats) {
+      return pull_back_grid(map.mesh, uv, domain, map.sides, gx, gy, stats);
+    };
   };
+  stages.pull_back = grid_pull_back(nx, ny);
   // Only when the spec leaves the grid to target_count (an explicit resolution is kept as asked):
   // one column, then one row more.
-  const std::array<std::array<int, 2>, 2> alternatives{{{nx + 1, ny}, {nx, ny + 1}}};
-  if (!spec.quads.resolution) {
-    for (const auto& [ax, ay] : alternatives)
-      stages.alternative_pull_backs.push_back([&, ax = ax, ay = ay](const std::vector<Eigen::Vector2d>& uv,
-                                                                    PullbackStats* stats) {
-        return pull_back_grid(map.mesh, uv, domain, map.sides, ax, ay, stats);
-      });
-    stages.use_alternative = [&report, alternatives](int k) {
-      report.nx = alternatives[k][0];
-      report.ny = alternatives[k][1];
-    };
-  }
+  if (!spec.quads.resolution) stages.alternative_pull_backs = {grid_pull_back(nx + 1, ny), grid_pull_back(nx, ny + 1)};
   stages.smoothing_constraints = [&](const QuadMesh& quads) { return rectangle_constraints(quads, domain); };
   transport_and_pull_back(stages, spec, progress, stop, snapshots, result);
+  report.nx = result.quads.nx;  // an alternative grid may have been kept
+  report.ny = result.quads.ny;
 }
 
 // The rectangle layout: conformal map onto a rectangle with four boundary corners, then its stages.
