@@ -55,7 +55,7 @@ ProgressSink stderr_progress(bool quiet) {
 }  // namespace
 
 int run_command(const Args& args) {
-  const ParsedArgs a(args, {"--spec", "-o", "--report", "--trace", "--svg", "--snapshots"}, {"--quiet"});
+  const ParsedArgs a(args, {"--spec", "-o", "--report", "--trace", "--svg", "--snapshots"}, {"--quiet", "--strict"});
   const std::string mesh_path = a.only_positional("mesh file");
   const std::string output = a.required("-o");
   if (!is_supported_quad_output(output))
@@ -102,6 +102,14 @@ int run_command(const Args& args) {
               r.ot_resolution == "coarse" ? " (coarse)" : "", r.ot_iterations, r.ot_final_max_rel_error,
               r.density_fidelity.slope, r.density_fidelity.r_squared,
               r.quality.scaled_jacobian.min, r.quality.min_angle_deg.min, r.quality.max_angle_deg.max, r.seconds.total);
+  for (const std::string& warning : r.warnings) std::fprintf(stderr, "otquad run: warning: %s\n", warning.c_str());
+  // A batch pipeline that must not pass an invalid element on asks for --strict: the mesh and
+  // report are still written, for a person to look at.
+  if (a.has("--strict") && r.quality.non_positive_jacobian > 0) {
+    std::fprintf(stderr, "otquad run: --strict: %ld folded quad(s) in %s, exit 2\n", r.quality.non_positive_jacobian,
+                 output.c_str());
+    return 2;
+  }
   return 0;
 }
 

@@ -19,9 +19,10 @@ commands:
   conformal MESH -o OUT.obj [--corners a,b,c,d] [--report R.json]
       conformal map onto a rectangle, written as per-vertex texture coordinates
   run MESH --spec SPEC.json -o OUT.{obj,vtk,msh,inp} [--report R.json] [--trace T.json]
-          [--svg DIR] [--snapshots K]
+          [--svg DIR] [--snapshots K] [--quiet] [--strict]
       the whole pipeline: conformal map, optimal transport, quad mesh (the spec's "layout"
-      picks the rectangle grid or the disk O-grid)
+      picks the rectangle grid or the disk O-grid); problems the mesh still has are printed
+      as warnings; --strict exits 2 when a quad is folded (the mesh is written all the same)
   ot --dump PROBLEM.txt MESH --spec SPEC.json
       write the bare OT problem (the domain: "x0 y0 x1 y1" for the rectangle layout, or
       "polygon N" and N vertex lines for the O-grid's disk; then "x y mass" per point)

@@ -191,6 +191,7 @@ json to_json(const PipelineReport& r) {
       {"density_fidelity",
        {{"slope", r.density_fidelity.slope}, {"intercept", r.density_fidelity.intercept},
         {"r_squared", r.density_fidelity.r_squared}, {"quads", r.density_fidelity.quads}}},
+      {"warnings", r.warnings},
   };
   if (r.smoothing) {
     out["quads"]["smoothing"] = to_json(*r.smoothing);

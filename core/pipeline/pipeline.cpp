@@ -18,6 +18,7 @@
 #include "core/pipeline/fidelity.h"
 #include "core/pipeline/layout_choice.h"
 #include "core/pipeline/quad_equidistribution.h"
+#include "core/pipeline/report_warnings.h"
 #include "core/quad/ogrid.h"
 #include "core/quad/ogrid_pullback.h"
 #include "core/quad/param_locator.h"
@@ -722,6 +723,7 @@ PipelineResult run_pipeline(const PolygonSoup& soup, const PipelineSpec& spec,
   result.report.layout_reason = choice.reason;
   result.report.seconds.check = input.seconds;
   result.report.seconds.total = total.seconds();
+  result.report.warnings = report_warnings(result.report);
   return result;
 }
 

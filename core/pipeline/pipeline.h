@@ -69,6 +69,7 @@ struct AreaFidelity {
 };
 
 // Regression of log(quad surface area) on log(rho at the quad): the promise is slope -1, R^2 1.
+inline constexpr double kDensitySlopeTolerance = 0.1, kDensityMinRSquared = 0.9;
 struct DensityFidelity {
   double slope = 0, intercept = 0, r_squared = 0;
   long quads = 0;
@@ -99,6 +100,7 @@ struct PipelineReport {
   std::optional<QuadSmoothingReport> smoothing;  // when the post-pass ran
   QuadQuality quality;
   DensityFidelity density_fidelity;
+  std::vector<std::string> warnings;  // report_warnings (core/pipeline/report_warnings.h)
 };
 
 struct PipelineTrace {
