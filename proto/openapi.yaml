@@ -116,7 +116,7 @@ paths:
   /v1/jobs/{id}:
     parameters: [{$ref: '#/components/parameters/JobId'}]
     get:
-      summary: The job's state, progress (stage, Newton iteration, current error), timings, failure, links
+      summary: The job's state, progress (stage, Newton iteration, current error), timings, failure, links; a succeeded job also its report's warnings
       responses:
         '200':
           description: The job

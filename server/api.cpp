@@ -26,6 +26,21 @@ HttpResponse json_response(int status, const json& body) {
   return r;
 }
 
+// A succeeded job's problems in words (the report's "warnings"), so a client polling the job
+// sees them without fetching the report. A report that cannot be read (the fake runner of the
+// service tests writes none) gives an empty list.
+json report_warnings(const std::filesystem::path& report_path) {
+  std::error_code ec;
+  if (!std::filesystem::exists(report_path, ec)) return json::array();
+  try {
+    const json report = json::parse(read_file(report_path));
+    if (auto it = report.find("warnings"); it != report.end() && it->is_array()) return *it;
+  } catch (const std::exception& e) {
+    spdlog::warn("report {} unreadable: {}", report_path.string(), e.what());
+  }
+  return json::array();
+}
+
 std::vector<std::string> split_path(const std::string& path) {
   std::vector<std::string> out;
   std::size_t i = 0;
@@ -351,7 +366,9 @@ HttpResponse Api::get_job(const std::string& id, const std::string& owner) {
   if (!job) return error;
   std::optional<JobProgress> live;
   if (job->state == JobState::running) live = ctx_.events.live_progress(id);
-  return json_response(200, job_json(*job, live));
+  nlohmann::json body = job_json(*job, live);
+  if (job->state == JobState::succeeded) body["warnings"] = report_warnings(ctx_.artifacts.job_dir(id) / "report.json");
+  return json_response(200, body);
 }
 
 HttpResponse Api::list_jobs(const HttpRequest& request, const std::string& owner) {

@@ -55,7 +55,7 @@ RunSummary fake_runner(const Job& job, const fs::path& dir, const otquad::Progre
   }
   for (const char* f : {"obj", "vtk", "msh", "inp"})
     write_file_atomic(dir / (std::string("result.") + f), std::string("fake ") + f + "\n");
-  write_file_atomic(dir / "report.json", R"({"num_quads": 4})");
+  write_file_atomic(dir / "report.json", R"json({"num_quads": 4, "warnings": ["1 of 4 quads are folded (fake)"]})json");
   write_file_atomic(dir / "trace.json", R"({"ot": []})");
   return {iterations, 4};
 }
@@ -183,6 +183,8 @@ TEST_CASE("app: submit, poll, result in each format, trace, report, list") {
   CHECK(done["progress"]["iteration"] == 3);
   CHECK(done["timings"]["running_s"].is_number());
   CHECK(otquad::testing::schema_errors("job", done).empty());
+  CHECK(done["warnings"] == json::array({"1 of 4 quads are folded (fake)"}));  // the report's, in the job
+  CHECK(job.find("warnings") == job.end());  // not before it succeeded
   for (const char* f : {"obj", "vtk", "msh", "inp"}) {
     auto res = c.Get("/v1/jobs/" + id + "/result?format=" + f);
     REQUIRE(res);

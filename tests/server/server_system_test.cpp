@@ -270,6 +270,7 @@ TEST_CASE("system: submit the sample, poll, stream events, download every format
   auto report_errors = schema_errors("report", report);
   CHECK_MESSAGE(report_errors.empty(), (report_errors.empty() ? "" : report_errors.front()));
   CHECK(report["quads"]["count"] > 0);
+  CHECK(done["warnings"] == report["warnings"]);
   json trace = body(c.Get("/v1/jobs/" + id + "/trace"));
   auto trace_errors = schema_errors("trace", trace);
   CHECK_MESSAGE(trace_errors.empty(), (trace_errors.empty() ? "" : trace_errors.front()));
