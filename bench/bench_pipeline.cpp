@@ -220,6 +220,9 @@ int main(int argc, char** argv) {
                 r.area_fidelity.after_ot.std, r.quality.scaled_jacobian.min, r.quality.non_positive_jacobian,
                 r.quality.min_angle_deg.min, r.quality.max_angle_deg.max, bench::peak_rss_mib(), r.ot_points, quad_log_area_std(result));
     if (diagnostics) {
+      std::printf("  quality gates: %ld of %d quads fail (scaled Jacobian < 0.3: %ld, angle < 30: %ld, > 150: %ld)\n",
+                  r.quality.failing_any_gate, r.num_quads, r.quality.below_sj_0_3, r.quality.angle_below_30,
+                  r.quality.angle_above_150);
       std::printf("  equidistribution: %d steps, quad std %.4f -> %.4f, %.3f s\n", r.equidistribution.steps,
                   r.equidistribution.std_before, r.equidistribution.std_after, r.equidistribution.seconds);
       diagnose(result);
