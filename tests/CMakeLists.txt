@@ -26,4 +26,5 @@ add_subdirectory(render)
 add_subdirectory(pipeline)
 if(OTQUAD_BUILD_SERVER)
   add_subdirectory(server)
+  add_subdirectory(cli)  # borrows the server tests' schema check
 endif()
