@@ -157,3 +157,14 @@ TEST_CASE("cli: ot --dump writes the bare problem and ot-solve solves it") {
   REQUIRE(trace.is_object());
   CHECK_MESSAGE(trace.dump().find("max_rel_error") != std::string::npos, trace.dump().substr(0, 300));
 }
+
+TEST_CASE("cli: an OT that cannot reach its tolerance is a solver failure: exit 2 saying what and where") {
+  Scratch s("solver");
+  write_text(s.dir / "spec.json", R"({"solver": {"tolerance": 1e-9, "max_iterations": 1}})");
+  const Outcome r = run_otquad("run " + quoted(kSample) + " --spec " + quoted(s.dir / "spec.json") + " -o " +
+                               quoted(s.dir / "q.obj") + " --quiet");
+  CHECK(r.exit_code == 2);
+  CHECK_MESSAGE(r.output.find("ot stage failed") != std::string::npos, r.output);
+  CHECK_MESSAGE(r.output.find("solver.max_iterations") != std::string::npos, r.output);
+  CHECK_FALSE(fs::exists(s.dir / "q.obj"));
+}
