@@ -522,9 +522,7 @@ void run_ogrid_layout(const PolygonSoup& soup, const TriMesh& mesh, const std::v
   for (int v : map.boundary) stages.on_boundary[v] = 1;
 
   const auto [n, m] = ogrid_resolution(spec.quads.target_count);
-  const OGridTemplate grid = make_ogrid(n, m);
-  report.ogrid_n = n;
-  report.ogrid_m = m;
+  OGridTemplate grid = make_ogrid(n, m);
   report.domain = stages.problem.domain.bounds();
   stages.snap_boundary = [&](std::vector<Eigen::Vector2d>& uv) {
     snap_to_circle(uv, map.boundary, Eigen::Vector2d::Zero(), radius);
@@ -535,11 +533,28 @@ void run_ogrid_layout(const PolygonSoup& soup, const TriMesh& mesh, const std::v
   stages.pull_back = [&](const std::vector<Eigen::Vector2d>& uv, PullbackStats* stats) {
     return pull_back_ogrid(map.mesh, uv, map.boundary, grid, radius, stats);
   };
+  // As the rectangle's other grids where quads stay folded: one ring layer more or less, one cell
+  // more or less along the square (cowhead_15k's noisy variant, uniform rho: 1 folded quad on
+  // 36 x 19 and on 36 x 20 and 37 x 19; none on 36 x 18). Each template's cells have equal area,
+  // so the density promise holds for any of them.
+  for (const auto [dn, dm] : {std::array{0, 1}, std::array{1, 0}, std::array{0, -1}, std::array{-1, 0}}) {
+    const int tn = n + dn, tm = m + dm;
+    if (tn < 1 || tm < std::max(1.0, std::ceil(0.15 * tn))) continue;  // make_ogrid's bounds
+    stages.alternative_pull_backs.push_back([&, tn, tm](const std::vector<Eigen::Vector2d>& uv, PullbackStats* stats) {
+      return pull_back_ogrid(map.mesh, uv, map.boundary, make_ogrid(tn, tm), radius, stats);
+    });
+  }
   stages.smoothing_constraints = [&](const QuadMesh& quads) {
     return disk_constraints(quads, Eigen::Vector2d::Zero(), radius);
   };
   throw_if_squeezed(map.mesh, input_vertex, stages.problem.points, stages.problem.domain);
   transport_and_pull_back(stages, spec, progress, stop, snapshots, result);
+  // Which template the kept mesh came from: (n + 1)^2 + 4 n m nodes and n^2 + 4 n m quads.
+  const int kept_n = static_cast<int>(result.quads.nodes.size() - result.quads.quads.size() - 1) / 2;
+  const int kept_m = (static_cast<int>(result.quads.quads.size()) - kept_n * kept_n) / (4 * kept_n);
+  if (kept_n != grid.n || kept_m != grid.m) grid = make_ogrid(kept_n, kept_m);
+  report.ogrid_n = grid.n;
+  report.ogrid_m = grid.m;
   result.boundary = map.boundary;
   result.ogrid = grid;
   result.disk_radius = radius;
@@ -580,8 +595,12 @@ void run_rectangle_stages(RectanglePrepared& prepared, const PipelineSpec& spec,
   };
   stages.pull_back = grid_pull_back(nx, ny);
   // Only when the spec leaves the grid to target_count (an explicit resolution is kept as asked):
-  // one column, then one row more.
-  if (!spec.quads.resolution) stages.alternative_pull_backs = {grid_pull_back(nx + 1, ny), grid_pull_back(nx, ny + 1)};
+  // one column, then one row more, then one column and one row less.
+  if (!spec.quads.resolution) {
+    stages.alternative_pull_backs = {grid_pull_back(nx + 1, ny), grid_pull_back(nx, ny + 1)};
+    if (nx > 1) stages.alternative_pull_backs.push_back(grid_pull_back(nx - 1, ny));
+    if (ny > 1) stages.alternative_pull_backs.push_back(grid_pull_back(nx, ny - 1));
+  }
   stages.smoothing_constraints = [&](const QuadMesh& quads) { return rectangle_constraints(quads, domain); };
   transport_and_pull_back(stages, spec, progress, stop, snapshots, result);
   report.nx = result.quads.nx;  // an alternative grid may have been kept

@@ -8,6 +8,7 @@
 
 #include "core/mesh/mesh_io.h"
 #include "core/pipeline/pipeline.h"
+#include "core/quad/ogrid.h"
 #include "core/quad/quad_mesh.h"
 #include "tests/pipeline/pipeline_checks.h"
 #include "tests/support/test_data.h"
@@ -227,6 +228,29 @@ TEST_CASE("pipeline: aphrodite_sub_221k rectangle, 9:1 bump: a finer grid where 
   CHECK(std::abs(r.report.nx - requested[0]) + std::abs(r.report.ny - requested[1]) == 1);
   CHECK(r.report.density_fidelity.slope == doctest::Approx(-1.0).epsilon(0.1));
   CHECK(r.report.density_fidelity.r_squared >= 0.9);
+}
+
+// Without the post-passes cowhead_15k's O-grid keeps ~100 folded quads on any template, so the
+// other templates one line off get pulled back too, and one with fewer folds is kept: the report
+// and the kept template must then name it (not the requested one).
+TEST_CASE("pipeline: cowhead_15k O-grid without post-passes: another template where the requested one stays folded") {
+  const auto data = testing::shared_data_or_skip("pipeline cowhead O-grid templates");
+  if (!data) return;
+  const PolygonSoup soup = read_polygon_soup(*data + "/meshes/cowhead_15k.obj");
+  PipelineSpec spec = testing::bump_spec(soup, 0.0, 4000);
+  spec.layout = Layout::ogrid;
+  spec.quads.smoothing = false;
+  const PipelineResult r = run_pipeline(soup, spec);
+  const auto [n, m] = ogrid_resolution(spec.quads.target_count);
+  REQUIRE(r.ogrid.has_value());
+  MESSAGE("template " << r.report.ogrid_n << " x " << r.report.ogrid_m << " (requested " << n << " x " << m
+                      << "), folded quads " << r.report.quality.non_positive_jacobian);
+  CHECK(r.report.quality.non_positive_jacobian > 0);  // the case this test is about
+  CHECK(std::abs(r.report.ogrid_n - n) + std::abs(r.report.ogrid_m - m) == 1);
+  CHECK(r.ogrid->n == r.report.ogrid_n);
+  CHECK(r.ogrid->m == r.report.ogrid_m);
+  CHECK(r.report.num_quads == r.report.ogrid_n * r.report.ogrid_n + 4 * r.report.ogrid_n * r.report.ogrid_m);
+  testing::check_ogrid_result(r, spec, 0.95);  // the quads are the kept template's, pulled back
 }
 
 // camelhead_11k's rectangle left 3 folded quads at 4000 quads (uniform rho) before the stretch
