@@ -345,6 +345,11 @@ std::string file_vertex_name(const LayoutStages& stages, int v) { return file_ve
 // Wall-time budget of the quality post-pass; measured 0.04-15 s on the shared scans at 2000-4000
 // quads under load (bench_smoothing), so a bad scan cannot hold a worker for long.
 constexpr double kSmoothingSeconds = 20;
+// Wall-time budget of all pull-backs of one layout with their post-passes (the plain map's and the
+// other grids' where quads stay folded): a later one gets what is left, and none is started once
+// it is spent. Without it a scan whose folds no grid removes spent 242 s in the quad stages
+// (human_brain_48k's 8:1 stretched variant, both layouts of "auto" with two grids each, load ~5).
+constexpr double kQuadStageSeconds = 45;
 
 // OT, vertex placement, boundary snapping, untangling, pull-back and the report's measures.
 void transport_and_pull_back(const LayoutStages& stages, const PipelineSpec& spec, const ProgressSink& progress,
@@ -426,7 +431,7 @@ void transport_and_pull_back(const LayoutStages& stages, const PipelineSpec& spe
       const ParamLocator locator(mesh, c.uv);
       c.equidistribution = equidistribute_quads(c.quads, locator, stages.rho, stages.smoothing_constraints(c.quads));
       QuadSmoothingOptions options;
-      options.time_limit_seconds = kSmoothingSeconds;
+      options.time_limit_seconds = std::clamp(kQuadStageSeconds - quad_timer.seconds(), 1.0, kSmoothingSeconds);
       c.smoothing = smooth_quads(c.quads, locator, stages.smoothing_constraints(c.quads), options);
     }
     const QuadGateSummary gates = summarize_gates(c.quads);
@@ -438,7 +443,8 @@ void transport_and_pull_back(const LayoutStages& stages, const PipelineSpec& spe
   // lands differently and can fold elsewhere (human_brain_48k with the bump: 10 -> 13), so when
   // folds remain the unrepaired map gets its own pull-back and the better one is kept.
   Candidate chosen = quads_through(repaired(uv), stages.pull_back);
-  if (chosen.folded > 0) {
+  auto time_left = [&] { return quad_timer.seconds() < kQuadStageSeconds; };
+  if (chosen.folded > 0 && time_left()) {
     Candidate plain = quads_through(std::move(uv), stages.pull_back);
     if (plain.better_than(chosen)) chosen = std::move(plain);
   }
@@ -446,7 +452,7 @@ void transport_and_pull_back(const LayoutStages& stages, const PipelineSpec& spe
   // node moves repair, but a grid one line finer crosses the crease elsewhere: aphrodite_sub_221k
   // with the 9:1 bump, 65 x 62 grid, 1 folded quad; 66 x 62, 65 x 63 and 64 x 62: none.
   for (const LayoutStages::PullBack& alternative : stages.alternative_pull_backs) {
-    if (chosen.folded == 0) break;
+    if (chosen.folded == 0 || !time_left()) break;
     throw_if_stopped(stop);
     Candidate other = quads_through(chosen.uv, alternative);
     if (other.better_than(chosen)) chosen = std::move(other);
