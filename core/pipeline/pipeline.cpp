@@ -449,7 +449,7 @@ void transport_and_pull_back(const LayoutStages& stages, const PipelineSpec& spe
     if (plain.better_than(chosen)) chosen = std::move(plain);
   }
   // Where a grid line crosses a crease narrower than a quad, the fold can sit beyond what local
-  // node moves repair, but a grid one line finer crosses the crease elsewhere: aphrodite_sub_221k
+  // node moves repair, but a grid one line off crosses the crease elsewhere: aphrodite_sub_221k
   // with the 9:1 bump, 65 x 62 grid, 1 folded quad; 66 x 62, 65 x 63 and 64 x 62: none.
   for (const LayoutStages::PullBack& alternative : stages.alternative_pull_backs) {
     if (chosen.folded == 0 || !time_left()) break;
