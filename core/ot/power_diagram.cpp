@@ -15,6 +15,7 @@
 #include <CGAL/Regular_triangulation_vertex_base_2.h>
 #include <CGAL/Spatial_sort_traits_adapter_2.h>
 #include <CGAL/Triangulation_data_structure_2.h>
+#include <CGAL/Triangulation_face_base_with_info_2.h>
 #include <CGAL/Triangulation_vertex_base_with_info_2.h>
 #include <CGAL/property_map.h>
 #include <CGAL/spatial_sort.h>
@@ -34,7 +35,8 @@ namespace {
 using Kernel = CGAL::Exact_predicates_inexact_constructions_kernel;
 using VertexBase = CGAL::Triangulation_vertex_base_with_info_2<int, Kernel,
                                                                CGAL::Regular_triangulation_vertex_base_2<Kernel>>;
-using FaceBase = CGAL::Regular_triangulation_face_base_2<Kernel>;
+// A face's info is its index in PowerDiagramEngine::Impl::faces (see FaceRecord).
+using FaceBase = CGAL::Triangulation_face_base_with_info_2<int, Kernel, CGAL::Regular_triangulation_face_base_2<Kernel>>;
 using Tds = CGAL::Triangulation_data_structure_2<VertexBase, FaceBase>;
 
 // Epick with a floating-point (semi-static) filter in front of the 4-point power test. CGAL 5.5
@@ -46,30 +48,40 @@ using Tds = CGAL::Triangulation_data_structure_2<VertexBase, FaceBase>;
 // times the permanent has a certain sign. Anything closer (degenerate and near-degenerate
 // configurations: co-circular points, collinear sides) and tiny magnitudes (underflow) go to
 // CGAL's exact predicate.
+//
+// The filter's verdict: +1 (ON_POSITIVE_SIDE) or -1 when the double evaluation certifies the sign
+// of the power test of t against the oriented power circle of (p, q, r), else 0 (ask CGAL).
+inline int filtered_power_side(double px, double py, double pw, double qx, double qy, double qw, double rx, double ry,
+                               double rw, double tx, double ty, double tw) {
+  const double dpx = px - tx, dpy = py - ty;
+  const double dqx = qx - tx, dqy = qy - ty;
+  const double drx = rx - tx, dry = ry - ty;
+  const double sp = dpx * dpx + dpy * dpy, sq = dqx * dqx + dqy * dqy, sr = drx * drx + dry * dry;
+  const double dpz = sp - pw + tw, dqz = sq - qw + tw, drz = sr - rw + tw;
+  const double det = dpx * (dqy * drz - dqz * dry) - dqx * (dpy * drz - dpz * dry) + drx * (dpy * dqz - dpz * dqy);
+  const double atw = std::abs(tw);
+  const double zp = sp + std::abs(pw) + atw, zq = sq + std::abs(qw) + atw, zr = sr + std::abs(rw) + atw;
+  const double permanent = std::abs(dpx) * (std::abs(dqy) * zr + zq * std::abs(dry)) +
+                           std::abs(dqx) * (std::abs(dpy) * zr + zp * std::abs(dry)) +
+                           std::abs(drx) * (std::abs(dpy) * zq + zp * std::abs(dqy));
+  const double bound = 1e-14 * permanent;
+  if (permanent > 1e-200 && permanent < 1e200) {
+    if (det > bound) return 1;
+    if (det < -bound) return -1;
+  }
+  return 0;
+}
+
 struct FilteredTraits : Kernel {
   struct Power_side_of_oriented_power_circle_2 {
     using result_type = CGAL::Oriented_side;
     using Weighted_point = Kernel::Weighted_point_2;
     CGAL::Oriented_side operator()(const Weighted_point& p, const Weighted_point& q, const Weighted_point& r,
                                    const Weighted_point& t) const {
-      const double tx = t.x(), ty = t.y(), tw = t.weight();
-      const double dpx = p.x() - tx, dpy = p.y() - ty;
-      const double dqx = q.x() - tx, dqy = q.y() - ty;
-      const double drx = r.x() - tx, dry = r.y() - ty;
-      const double sp = dpx * dpx + dpy * dpy, sq = dqx * dqx + dqy * dqy, sr = drx * drx + dry * dry;
-      const double dpz = sp - p.weight() + tw, dqz = sq - q.weight() + tw, drz = sr - r.weight() + tw;
-      const double det = dpx * (dqy * drz - dqz * dry) - dqx * (dpy * drz - dpz * dry) + drx * (dpy * dqz - dpz * dqy);
-      const double atw = std::abs(tw);
-      const double zp = sp + std::abs(p.weight()) + atw, zq = sq + std::abs(q.weight()) + atw,
-                   zr = sr + std::abs(r.weight()) + atw;
-      const double permanent = std::abs(dpx) * (std::abs(dqy) * zr + zq * std::abs(dry)) +
-                               std::abs(dqx) * (std::abs(dpy) * zr + zp * std::abs(dry)) +
-                               std::abs(drx) * (std::abs(dpy) * zq + zp * std::abs(dqy));
-      const double bound = 1e-14 * permanent;
-      if (permanent > 1e-200 && permanent < 1e200) {
-        if (det > bound) return CGAL::ON_POSITIVE_SIDE;
-        if (det < -bound) return CGAL::ON_NEGATIVE_SIDE;
-      }
+      const int side = filtered_power_side(p.x(), p.y(), p.weight(), q.x(), q.y(), q.weight(), r.x(), r.y(),
+                                           r.weight(), t.x(), t.y(), t.weight());
+      if (side > 0) return CGAL::ON_POSITIVE_SIDE;
+      if (side < 0) return CGAL::ON_NEGATIVE_SIDE;
       return Kernel().power_side_of_oriented_power_circle_2_object()(p, q, r, t);
     }
     CGAL::Oriented_side operator()(const Weighted_point& p, const Weighted_point& q, const Weighted_point& t) const {
@@ -88,6 +100,15 @@ using WeightedPoint = RegularTriangulation::Weighted_point;
 struct Flip {
   RegularTriangulation::Vertex_handle first, second;
   int old_a, old_b;
+};
+
+// A face of a triangulation as plain indices, so that the pass over all edges in
+// mark_failing_edges reads small arrays instead of chasing face and vertex pointers (at 103k
+// points that pass was nearly all of a flip update near the solution: 21 ms of 22). Kept in step
+// with the faces through flips by refresh_records.
+struct FaceRecord {
+  int vertex[3];    // point indices; -1 for the infinite vertex
+  int opposite[3];  // the point of the neighbour across edge i; -1 for the infinite vertex
 };
 
 // A convex polygon in coordinates local to its site; edge k runs from vertex k to k+1 and
@@ -231,6 +252,8 @@ struct PowerDiagramEngine::Impl {
   // All faces of tri[t] (infinite ones too), for parallel passes over them. Flips and their undo
   // rewrite two faces in place, so the list stays valid until the next rebuild of tri[t].
   std::vector<RegularTriangulation::Face_handle> faces[2];
+  std::vector<FaceRecord> records[2];  // of faces[t], index for index
+  std::vector<RegularTriangulation::Face_handle> touched;  // faces flipped since records were refreshed
   std::vector<std::uint8_t> failing;  // per face of tri[current], see mark_failing_edges
   int current = 0;
   // How the last triangulate() got its answer: by flips from tri[current] (`flipped` holds them),
@@ -256,26 +279,75 @@ void set_weights(const std::vector<RegularTriangulation::Vertex_handle>& handles
   for (std::size_t i = 0; i < handles.size(); ++i) handles[i]->set_point(WeightedPoint(points[i], weights[i]));
 }
 
+FaceRecord face_record(const RegularTriangulation& rt, RegularTriangulation::Face_handle f) {
+  FaceRecord r{};
+  for (int i = 0; i < 3; ++i) {
+    const RegularTriangulation::Vertex_handle v = f->vertex(i);
+    r.vertex[i] = rt.is_infinite(v) ? -1 : v->info();
+    const RegularTriangulation::Face_handle g = f->neighbor(i);
+    const RegularTriangulation::Vertex_handle o = g->vertex(g->index(f));
+    r.opposite[i] = rt.is_infinite(o) ? -1 : o->info();
+  }
+  return r;
+}
+
+// After a rebuild: numbers the faces (their info) in the order of `faces` and records them all.
+void record_all_faces(const RegularTriangulation& rt, const std::vector<RegularTriangulation::Face_handle>& faces,
+                      std::vector<FaceRecord>& records) {
+  for (std::size_t k = 0; k < faces.size(); ++k) faces[k]->info() = static_cast<int>(k);
+  records.resize(faces.size());
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, faces.size(), 8192), [&](const tbb::blocked_range<std::size_t>& range) {
+    for (std::size_t k = range.begin(); k != range.end(); ++k) records[k] = face_record(rt, faces[k]);
+  });
+}
+
+// After flips (or their undo): re-records the flipped faces and their neighbours, whose
+// opposite vertices the flips changed; clears `touched`.
+void refresh_records(const RegularTriangulation& rt, std::vector<RegularTriangulation::Face_handle>& touched,
+                     std::vector<FaceRecord>& records) {
+  for (const RegularTriangulation::Face_handle f : touched) {
+    records[f->info()] = face_record(rt, f);
+    for (int i = 0; i < 3; ++i) records[f->neighbor(i)->info()] = face_record(rt, f->neighbor(i));
+  }
+  touched.clear();
+}
+
 // The interior edges whose opposite vertex conflicts with the face (the flip candidates of
 // update_by_flips), as bit i of failing[k] for the edge (faces[k], i); each edge is tested once,
-// from the face with the lower address. A read-only pass over the faces, so it runs in parallel:
+// from the face whose own vertex opposite the edge has the lower index. A read-only pass over the
+// faces, so it runs in parallel:
 // testing all ~310k edges serially cost 20-30 ms per evaluation at 103k points whatever the
 // number of flips, which near the solution is a few hundred. Measured per pass (load 2.6-2.7,
 // 3 runs each): face103k 14.6-23.8 ms parallel, 22.4-30.8 serial; a random 20k bump problem
 // 2.6-3.4 ms against 3.4-4.4. Fixed chunks of 8192 faces: on the shared machine the second
 // thread often starts late, and then holds at most one chunk the first one has to wait for.
+// The test reads the face records and the points' coordinates and weights from their arrays and
+// evaluates the power test's floating-point filter itself (the very arithmetic of FilteredTraits,
+// so the verdicts are the same); only what the filter leaves open goes to CGAL through the faces.
+// Walking the faces' and vertices' pointers instead cost 20-22 ms per pass on face103k, the
+// records 6-19 ms (mostly 11-13), with the same instruction count (callgrind): the walk waited
+// on memory (load 4-5.6 on the 2 cores). record_all_faces costs 13-38 ms per rebuild.
 void mark_failing_edges(const RegularTriangulation& rt, const std::vector<RegularTriangulation::Face_handle>& faces,
-                        std::vector<std::uint8_t>& failing) {
+                        const std::vector<FaceRecord>& records, const std::vector<Eigen::Vector2d>& points,
+                        const std::vector<double>& weights, std::vector<std::uint8_t>& failing) {
   failing.assign(faces.size(), 0);
   const auto mark = [&](const tbb::blocked_range<std::size_t>& range) {
     for (std::size_t k = range.begin(); k != range.end(); ++k) {
-      const RegularTriangulation::Face_handle f = faces[k];
-      if (rt.is_infinite(f)) continue;
+      const FaceRecord& f = records[k];
+      if (f.vertex[0] < 0 || f.vertex[1] < 0 || f.vertex[2] < 0) continue;
+      const Eigen::Vector2d &p = points[f.vertex[0]], &q = points[f.vertex[1]], &r = points[f.vertex[2]];
+      const double pw = weights[f.vertex[0]], qw = weights[f.vertex[1]], rw = weights[f.vertex[2]];
       std::uint8_t bits = 0;
       for (int i = 0; i < 3; ++i) {
-        const RegularTriangulation::Face_handle g = f->neighbor(i);
-        if (rt.is_infinite(g) || !(&*f < &*g)) continue;
-        if (rt.power_test(f, g->vertex(g->index(f))->point(), true) == CGAL::ON_POSITIVE_SIDE) bits |= 1u << i;
+        const int t = f.opposite[i];
+        if (t < 0 || t < f.vertex[i]) continue;
+        int side = filtered_power_side(p.x(), p.y(), pw, q.x(), q.y(), qw, r.x(), r.y(), rw, points[t].x(),
+                                       points[t].y(), weights[t]);
+        if (side == 0) {
+          const RegularTriangulation::Face_handle fh = faces[k], gh = fh->neighbor(i);
+          side = rt.power_test(fh, gh->vertex(gh->index(fh))->point(), true) == CGAL::ON_POSITIVE_SIDE ? 1 : -1;
+        }
+        if (side > 0) bits |= 1u << i;
       }
       failing[k] = bits;
     }
@@ -294,9 +366,10 @@ void mark_failing_edges(const RegularTriangulation& rt, const std::vector<Regula
 // `flipped` records the flips, for undo_flips and patch_neighbour_rows.
 bool update_by_flips(RegularTriangulation& rt, const std::vector<RegularTriangulation::Vertex_handle>& handles,
                      const std::vector<RegularTriangulation::Face_handle>& faces,
-                     const std::vector<Kernel::Point_2>& points, const std::vector<double>& weights,
+                     const std::vector<FaceRecord>& records, const std::vector<Kernel::Point_2>& points,
+                     const std::vector<Eigen::Vector2d>& coordinates, const std::vector<double>& weights,
                      std::vector<std::uint8_t>& failing, std::vector<RegularTriangulation::Edge>& stack,
-                     std::vector<Flip>& flipped) {
+                     std::vector<Flip>& flipped, std::vector<RegularTriangulation::Face_handle>& touched) {
   using Face_handle = RegularTriangulation::Face_handle;
   flipped.clear();
   set_weights(handles, points, weights);
@@ -318,7 +391,7 @@ bool update_by_flips(RegularTriangulation& rt, const std::vector<RegularTriangul
     }
   }
   stack.clear();
-  mark_failing_edges(rt, faces, failing);
+  mark_failing_edges(rt, faces, records, coordinates, weights, failing);
   for (std::size_t k = 0; k < faces.size(); ++k)
     if (failing[k])
       for (int i = 0; i < 3; ++i)
@@ -346,6 +419,8 @@ bool update_by_flips(RegularTriangulation& rt, const std::vector<RegularTriangul
     flipped.push_back({f->vertex(i), g->vertex(g->index(f)), f->vertex(RegularTriangulation::ccw(i))->info(),
                        f->vertex(RegularTriangulation::cw(i))->info()});
     rt.flip(f, i);
+    touched.push_back(f);
+    touched.push_back(g);
     if (++flips > max_flips) return false;
     for (int k = 0; k < 3; ++k) {
       stack.emplace_back(f, k);
@@ -362,12 +437,15 @@ bool update_by_flips(RegularTriangulation& rt, const std::vector<RegularTriangul
 // corrupted the triangulation in about one test run in three).
 bool undo_flips(RegularTriangulation& rt, const std::vector<RegularTriangulation::Vertex_handle>& handles,
                 const std::vector<Kernel::Point_2>& points, const std::vector<double>& weights,
-                const std::vector<Flip>& flipped) {
+                const std::vector<Flip>& flipped, std::vector<RegularTriangulation::Face_handle>& touched) {
   for (auto it = flipped.rbegin(); it != flipped.rend(); ++it) {
     RegularTriangulation::Face_handle f;
     int i = 0;
     if (!rt.is_edge(it->first, it->second, f, i)) return false;
+    const RegularTriangulation::Face_handle g = f->neighbor(i);
     rt.flip(f, i);
+    touched.push_back(f);
+    touched.push_back(g);
   }
   set_weights(handles, points, weights);
   return true;
@@ -584,14 +662,18 @@ const RegularTriangulation& PowerDiagramEngine::Impl::triangulate(const std::vec
   const int n = static_cast<int>(s.points.size());
   if (s.reusable) {
     RegularTriangulation& rt = s.tri[s.current];
-    if (update_by_flips(rt, s.handles[s.current], s.faces[s.current], s.cgal_points, weights, s.failing, s.stack,
-                        s.flipped)) {
+    const bool flipped = update_by_flips(rt, s.handles[s.current], s.faces[s.current], s.records[s.current],
+                                         s.cgal_points, s.points, weights, s.failing, s.stack, s.flipped, s.touched);
+    if (flipped) refresh_records(rt, s.touched, s.records[s.current]);
+    if (flipped) {
       ++s.flip_updates;
       s.from_flips = s.committed = true;
       s.current_weights = weights;
       return rt;
     }
-    s.reusable = undo_flips(rt, s.handles[s.current], s.cgal_points, s.current_weights, s.flipped);
+    s.reusable = undo_flips(rt, s.handles[s.current], s.cgal_points, s.current_weights, s.flipped, s.touched);
+    if (s.reusable) refresh_records(rt, s.touched, s.records[s.current]);
+    s.touched.clear();
   }
   ++s.rebuilds;
   const int other = s.reusable ? 1 - s.current : s.current;
@@ -599,6 +681,7 @@ const RegularTriangulation& PowerDiagramEngine::Impl::triangulate(const std::vec
   rebuild(rt, s.handles[other], s.cgal_points, weights, s.order);
   s.faces[other].clear();
   for (auto f = rt.all_faces_begin(); f != rt.all_faces_end(); ++f) s.faces[other].push_back(f);
+  record_all_faces(rt, s.faces[other], s.records[other]);
   s.from_flips = s.committed = false;
   if (rt.dimension() == 2 && rt.number_of_hidden_vertices() == 0 && static_cast<int>(rt.number_of_vertices()) == n) {
     s.current = other;
