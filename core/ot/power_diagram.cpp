@@ -268,7 +268,8 @@ struct PowerDiagramEngine::Impl {
   std::vector<Flip> flipped;
   int rebuilds = 0, flip_updates = 0;
 
-  const RegularTriangulation& triangulate(const std::vector<double>& weights);
+  // nullptr when `reject_hidden` and the flips proved a point hidden (tri[current] unchanged).
+  const RegularTriangulation* triangulate(const std::vector<double>& weights, bool reject_hidden);
 };
 
 namespace {
@@ -355,6 +356,13 @@ void mark_failing_edges(const RegularTriangulation& rt, const std::vector<Regula
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, faces.size(), 8192), mark, tbb::simple_partitioner());
 }
 
+// How update_by_flips ended.
+enum class FlipOutcome {
+  regular,      // `rt` is the regular triangulation of the new weights
+  stuck,        // a flip it needs is not a 2-2 flip: rebuild to know the answer
+  hides_point,  // stuck at a quad whose reflex corner the new weights hide (see update_by_flips)
+};
+
 // Moves the triangulation `rt` (all points visible) to the new weights by Lawson flips: every
 // edge whose opposite vertex conflicts with its face (CGAL's perturbed power test, so the result
 // is exactly the triangulation a rebuild would give) is flipped, and the four edges around it
@@ -364,7 +372,14 @@ void mark_failing_edges(const RegularTriangulation& rt, const std::vector<Regula
 // (Edelsbrunner-Shah 1996: flipping is only guaranteed for incremental insertion). Near the
 // solution the weights change little and few edges flip, so this costs a fraction of a rebuild.
 // `flipped` records the flips, for undo_flips and patch_neighbour_rows.
-bool update_by_flips(RegularTriangulation& rt, const std::vector<RegularTriangulation::Vertex_handle>& handles,
+// An edge ab that fails the power test (lifted d below the plane of lifted a, b, c) in a quad
+// (a, d, b, c) with a reflex corner, say a inside the triangle c d b, proves a hidden: were a on
+// the lower hull of the four lifted points, the hull would be the fan of triangles around a, abc
+// among them, with d above its plane. So such a stop is reported as hides_point: a line-search
+// trial that is rejected for a hidden point anyway needs no rebuild to learn it. On the bench
+// problems and the random series every rebuild after a stuck update hid points (face103k: 14;
+// 0.13-0.16 s per rebuild at load 4-5).
+FlipOutcome update_by_flips(RegularTriangulation& rt, const std::vector<RegularTriangulation::Vertex_handle>& handles,
                      const std::vector<RegularTriangulation::Face_handle>& faces,
                      const std::vector<FaceRecord>& records, const std::vector<Kernel::Point_2>& points,
                      const std::vector<Eigen::Vector2d>& coordinates, const std::vector<double>& weights,
@@ -387,7 +402,7 @@ bool update_by_flips(RegularTriangulation& rt, const std::vector<RegularTriangul
       const auto& v = hull[k]->point();
       const auto& w = hull[(k + 1) % m]->point();
       if (orientation(u.point(), v.point(), w.point()) == CGAL::COLLINEAR && power_side(u, w, v) != CGAL::ON_POSITIVE_SIDE)
-        return false;
+        return FlipOutcome::stuck;
     }
   }
   stack.clear();
@@ -415,19 +430,21 @@ bool update_by_flips(RegularTriangulation& rt, const std::vector<RegularTriangul
     const auto& b = f->vertex(RegularTriangulation::cw(i))->point().point();
     const auto& c = f->vertex(i)->point().point();
     const auto& d = opposite.point();
-    if (orientation(c, d, a) != CGAL::RIGHT_TURN || orientation(c, d, b) != CGAL::LEFT_TURN) return false;
+    const CGAL::Orientation side_a = orientation(c, d, a), side_b = orientation(c, d, b);
+    if (side_a != CGAL::RIGHT_TURN || side_b != CGAL::LEFT_TURN)
+      return side_a == side_b && side_a != CGAL::COLLINEAR ? FlipOutcome::hides_point : FlipOutcome::stuck;
     flipped.push_back({f->vertex(i), g->vertex(g->index(f)), f->vertex(RegularTriangulation::ccw(i))->info(),
                        f->vertex(RegularTriangulation::cw(i))->info()});
     rt.flip(f, i);
     touched.push_back(f);
     touched.push_back(g);
-    if (++flips > max_flips) return false;
+    if (++flips > max_flips) return FlipOutcome::stuck;
     for (int k = 0; k < 3; ++k) {
       stack.emplace_back(f, k);
       stack.emplace_back(g, k);
     }
   }
-  return true;
+  return FlipOutcome::regular;
 }
 
 // Returns `rt` to the triangulation it was before update_by_flips (a flip is its own inverse on
@@ -657,23 +674,29 @@ int PowerDiagramEngine::rebuilds() const { return impl_->rebuilds; }
 
 // The regular triangulation for `weights`: by flips from the current one when possible, else
 // rebuilt (and then current when it hides no point).
-const RegularTriangulation& PowerDiagramEngine::Impl::triangulate(const std::vector<double>& weights) {
+const RegularTriangulation* PowerDiagramEngine::Impl::triangulate(const std::vector<double>& weights,
+                                                                   bool reject_hidden) {
   Impl& s = *this;
   const int n = static_cast<int>(s.points.size());
   if (s.reusable) {
     RegularTriangulation& rt = s.tri[s.current];
-    const bool flipped = update_by_flips(rt, s.handles[s.current], s.faces[s.current], s.records[s.current],
-                                         s.cgal_points, s.points, weights, s.failing, s.stack, s.flipped, s.touched);
-    if (flipped) refresh_records(rt, s.touched, s.records[s.current]);
-    if (flipped) {
+    const FlipOutcome outcome = update_by_flips(rt, s.handles[s.current], s.faces[s.current], s.records[s.current],
+                                                s.cgal_points, s.points, weights, s.failing, s.stack, s.flipped,
+                                                s.touched);
+    if (outcome == FlipOutcome::regular) {
+      refresh_records(rt, s.touched, s.records[s.current]);
       ++s.flip_updates;
       s.from_flips = s.committed = true;
       s.current_weights = weights;
-      return rt;
+      return &rt;
     }
     s.reusable = undo_flips(rt, s.handles[s.current], s.cgal_points, s.current_weights, s.flipped, s.touched);
     if (s.reusable) refresh_records(rt, s.touched, s.records[s.current]);
     s.touched.clear();
+    if (outcome == FlipOutcome::hides_point && reject_hidden) {
+      s.from_flips = s.committed = false;
+      return nullptr;
+    }
   }
   ++s.rebuilds;
   const int other = s.reusable ? 1 - s.current : s.current;
@@ -688,7 +711,7 @@ const RegularTriangulation& PowerDiagramEngine::Impl::triangulate(const std::vec
     s.reusable = s.committed = true;
     s.current_weights = weights;
   }
-  return rt;
+  return &rt;
 }
 
 void PowerDiagramEngine::evaluate(const std::vector<double>& weights, PowerEvaluation& out, bool reject_hidden) {
@@ -697,10 +720,9 @@ void PowerDiagramEngine::evaluate(const std::vector<double>& weights, PowerEvalu
   Timer triangulation_timer;
 
   // --- regular triangulation: combinatorics only ---
-  const RegularTriangulation& rt = s.triangulate(weights);
-  s.present.assign(n, 0);
-  for (auto v = rt.finite_vertices_begin(); v != rt.finite_vertices_end(); ++v) s.present[v->info()] = 1;
-  out.hidden_points = n - static_cast<int>(rt.number_of_vertices());
+  const RegularTriangulation* triangulation = s.triangulate(weights, reject_hidden);
+  // nullptr: the flips proved some point hidden, how many is not known (1 stands for "some").
+  out.hidden_points = triangulation ? n - static_cast<int>(triangulation->number_of_vertices()) : 1;
   if (reject_hidden && out.hidden_points > 0) {
     out.empty_cells = out.hidden_points;
     out.areas.assign(n, 0.0);
@@ -711,6 +733,9 @@ void PowerDiagramEngine::evaluate(const std::vector<double>& weights, PowerEvalu
     triangulation_seconds_ += triangulation_timer.seconds();
     return;
   }
+  const RegularTriangulation& rt = *triangulation;
+  s.present.assign(n, 0);
+  for (auto v = rt.finite_vertices_begin(); v != rt.finite_vertices_end(); ++v) s.present[v->info()] = 1;
   // Past about n/6 flips (the first damped steps) sorting their changes costs more than the walk:
   // face103k, 31.5k flips: 13-14 ms patched, 8 ms walked; 12.6k flips: 6 ms patched.
   const bool patch = s.from_flips && s.flipped.size() <= static_cast<std::size_t>(n / 6);

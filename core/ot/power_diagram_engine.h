@@ -38,6 +38,8 @@ class PowerDiagramEngine {
   // domain. `out` is reused between calls to avoid re-allocation.
   // `reject_hidden`: when a point is hidden, stop after the triangulation (`out` then only has
   // hidden_points = empty_cells > 0 and zero areas): a line-search trial that is rejected anyway.
+  // Such a trial may then count 1 hidden point for "at least one": when the flip update from the
+  // last triangulation proves a point hidden, it is not rebuilt to count them.
   void evaluate(const std::vector<double>& weights, PowerEvaluation& out, bool reject_hidden = false);
 
   // Cumulative wall time of all evaluations so far.

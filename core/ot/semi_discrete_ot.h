@@ -48,7 +48,9 @@ struct OtIteration {
   double step = 0;                  // accepted step length alpha
   int halvings = 0;                 // line-search halvings before acceptance
   double min_cell_over_target = 0;  // min_i area_i / nu_i after the step
-  int empty_cells = 0;              // empty/hidden cells met by rejected trials
+  // Empty/hidden cells met by rejected trials; a trial whose flip update proved some point hidden
+  // counts 1 (it is not rebuilt to count them).
+  int empty_cells = 0;
   double seconds = 0;               // wall time since the solve started
 };
 

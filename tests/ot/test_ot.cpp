@@ -216,8 +216,14 @@ TEST_CASE("power cells: after a trial that hides a point, the next weights are r
   CHECK(e.hidden_points == 0);
   engine.evaluate(heavy, e, /*reject_hidden=*/true);
   CHECK(e.hidden_points > 0);
+  // The flips get stuck at a quad whose reflex corner is hidden: proof enough, no rebuild.
   const int rebuilds = engine.rebuilds();
-  CHECK(rebuilds == 2);
+  CHECK(rebuilds == 1);
+  {
+    detail::PowerDiagramEngine reference(points, kDomain);
+    reference.evaluate(heavy, fresh_evaluation);
+    CHECK(fresh_evaluation.hidden_points > 0);
+  }
   engine.evaluate(nearby, e);
   CHECK(engine.rebuilds() == rebuilds);
   detail::PowerDiagramEngine fresh(points, kDomain);
@@ -242,6 +248,9 @@ TEST_CASE("power cells: after a trial that hides a point, the next weights are r
     }
     engine.evaluate(trial, e, /*reject_hidden=*/true);
     hiding_trials += e.hidden_points > 0;
+    detail::PowerDiagramEngine trial_reference(points, kDomain);
+    trial_reference.evaluate(trial, fresh_evaluation);
+    CHECK((e.hidden_points > 0) == (fresh_evaluation.hidden_points > 0));  // a proven hidden point is one
     engine.evaluate(next, e);
     detail::PowerDiagramEngine reference(points, kDomain);
     reference.evaluate(next, fresh_evaluation);
