@@ -302,13 +302,17 @@ void record_all_faces(const RegularTriangulation& rt, const std::vector<RegularT
   });
 }
 
-// After flips (or their undo): re-records the flipped faces and their neighbours, whose
-// opposite vertices the flips changed; clears `touched`.
+// After flips (or their undo): re-records the flipped faces, and in each of their neighbours the
+// vertex across the shared edge (the neighbours' own vertices are unchanged unless they were
+// flipped too, and then they are re-recorded themselves); clears `touched`.
 void refresh_records(const RegularTriangulation& rt, std::vector<RegularTriangulation::Face_handle>& touched,
                      std::vector<FaceRecord>& records) {
   for (const RegularTriangulation::Face_handle f : touched) {
-    records[f->info()] = face_record(rt, f);
-    for (int i = 0; i < 3; ++i) records[f->neighbor(i)->info()] = face_record(rt, f->neighbor(i));
+    const FaceRecord& r = records[f->info()] = face_record(rt, f);
+    for (int i = 0; i < 3; ++i) {
+      const RegularTriangulation::Face_handle g = f->neighbor(i);
+      records[g->info()].opposite[g->index(f)] = r.vertex[i];
+    }
   }
   touched.clear();
 }
