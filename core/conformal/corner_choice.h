@@ -1,6 +1,7 @@
 #pragma once
 // choose_rectangle_corners (rectangle_map.h) with the pieces map_to_rectangle shares with Newton.
 #include <array>
+#include <memory>
 #include <string>
 
 #include "core/conformal/laplacian_system.h"
@@ -15,6 +16,24 @@ namespace otquad::conformal_detail {
 // first step must not use that factor (forget_factorization). `corner_scale` > 0, mesh units.
 std::array<int, 4> choose_corners(const TriMesh& mesh, const EdgeTopology& topology, LaplacianSystem& system,
                                   double corner_scale, std::string* method);
+
+// choose_corners in two parts: the constructor makes the passes over the mesh (boundary curve, and
+// for the harmonic-measure rule the centre and the Dirichlet problem's values in `system`), which
+// need no factorization and so can run while another core prepares Newton's Hessian; choose()
+// then factorizes `system` when needed and picks the corners. `mesh`, `topology` and `system`
+// must outlive the object.
+class CornerChoice {
+ public:
+  CornerChoice(const TriMesh& mesh, const EdgeTopology& topology, LaplacianSystem& system, double corner_scale);
+  ~CornerChoice();
+  CornerChoice(const CornerChoice&) = delete;
+  CornerChoice& operator=(const CornerChoice&) = delete;
+  std::array<int, 4> choose(std::string* method);
+
+ private:
+  struct State;
+  std::unique_ptr<State> state_;
+};
 
 // boundary_corner_angle_deg of four boundary vertices (one pass over the mesh instead of four).
 std::array<double, 4> corner_angles_deg(const TriMesh& mesh, const std::array<int, 4>& corners, double arc);

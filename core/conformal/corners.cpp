@@ -4,6 +4,7 @@
 #include <complex>
 #include <cstdio>
 #include <numbers>
+#include <optional>
 #include <queue>
 
 #include <Eigen/Geometry>
@@ -56,30 +57,30 @@ BoundaryCurve boundary_curve(const TriMesh& mesh, bool with_turn) {
   c.loop = boundary_loop(mesh);
   const int n = static_cast<int>(c.loop.size());
   if (n == 0) return c;
-  std::vector<double> angle_sum(mesh.num_vertices(), std::numbers::pi);
-  if (with_turn) {
-    std::fill(angle_sum.begin(), angle_sum.end(), 0.0);
-    for (const auto& t : mesh.faces) {
-      std::array<double, 3> l;
-      for (int k = 0; k < 3; ++k) l[k] = (mesh.positions[t[(k + 1) % 3]] - mesh.positions[t[(k + 2) % 3]]).norm();
-      const auto a = conformal_detail::triangle_angles(l);
-      for (int k = 0; k < 3; ++k) angle_sum[t[k]] += a.angle[k];
-    }
-  }
   c.index.assign(mesh.num_vertices(), -1);
   for (int i = 0; i < n; ++i) c.index[c.loop[i]] = i;
+  // Only the faces at the boundary matter (a pass over all faces' angles cost ~0.1 s at 221k
+  // vertices on the corner choice's critical path); per loop vertex, in face order as before.
+  std::vector<double> angle_sum(n, with_turn ? 0.0 : std::numbers::pi);
   c.normal.assign(n, Eigen::Vector3d::Zero());
   for (const auto& t : mesh.faces) {
+    if (c.index[t[0]] < 0 && c.index[t[1]] < 0 && c.index[t[2]] < 0) continue;
     const Eigen::Vector3d normal =
         (mesh.positions[t[1]] - mesh.positions[t[0]]).cross(mesh.positions[t[2]] - mesh.positions[t[0]]);
     for (int v : t)
       if (c.index[v] >= 0) c.normal[c.index[v]] += normal;
+    if (!with_turn) continue;
+    std::array<double, 3> l;
+    for (int k = 0; k < 3; ++k) l[k] = (mesh.positions[t[(k + 1) % 3]] - mesh.positions[t[(k + 2) % 3]]).norm();
+    const auto a = conformal_detail::triangle_angles(l);
+    for (int k = 0; k < 3; ++k)
+      if (c.index[t[k]] >= 0) angle_sum[c.index[t[k]]] += a.angle[k];
   }
   c.turn.resize(n);
   c.arc.resize(n);
   c.edge.resize(n);
   for (int i = 0; i < n; ++i) {
-    c.turn[i] = std::numbers::pi - angle_sum[c.loop[i]];
+    c.turn[i] = std::numbers::pi - angle_sum[i];
     c.edge[i] = (mesh.positions[c.loop[(i + 1) % n]] - mesh.positions[c.loop[i]]).norm();
     if (i > 0) c.arc[i] = c.arc[i - 1] + c.edge[i - 1];
   }
@@ -222,43 +223,59 @@ int central_vertex(const TriMesh& mesh, const EdgeTopology& topology, const std:
   return best;
 }
 
+// The Dirichlet problem of the harmonic measure seen from the surface's centre, set up in a
+// system (see harmonic_positions) but not yet factorized: setting it up needs passes over the
+// mesh only, which map_to_rectangle runs while the other core still prepares Newton's Hessian.
+struct HarmonicMeasureProblem {
+  std::vector<char> on_boundary;  // per mesh vertex
+  int centre = -1;
+  std::vector<double> weights;    // per edge; empty when there is no free interior centre
+};
+
+HarmonicMeasureProblem harmonic_measure_problem(const TriMesh& mesh, const EdgeTopology& topology,
+                                                LaplacianSystem& system, const BoundaryCurve& c) {
+  HarmonicMeasureProblem problem;
+  problem.on_boundary.assign(mesh.num_vertices(), 0);
+  for (int v : c.loop) problem.on_boundary[v] = 1;
+  problem.centre = central_vertex(mesh, topology, problem.on_boundary);
+  if (problem.centre < 0 || system.column()[problem.centre] < 0) return problem;
+  // The Green's function of the centre, zero on the boundary; its flux into each boundary vertex
+  // is the harmonic measure there. The boundary is held at zero by a penalty on its diagonal (a
+  // relative 1e-10 of the flux stays there), which keeps Newton's sparsity pattern.
+  problem.weights = conformal_detail::clamped_cotan_weights(mesh, topology);
+  const std::vector<double>& w = problem.weights;
+  system.clear();
+  double largest = 0;
+  for (size_t e = 0; e < w.size(); ++e) system.add_edge(static_cast<int>(e), w[e]), largest = std::max(largest, w[e]);
+  for (int v : c.loop) system.add_diagonal(v, 1e10 * largest);
+  return problem;
+}
+
 // Per loop vertex, the harmonic measure of the boundary seen from the centre, accumulated along the
 // loop (mid-interval: position[i] is the measure before loop vertex i plus half its own), in [0, 1).
 // Harmonic measure from p is arc length on the circle after the conformal map of the disk that
-// sends p to 0 (divided by 2 pi).
-std::vector<double> harmonic_positions(const TriMesh& mesh, const EdgeTopology& topology, LaplacianSystem& system,
-                                       const BoundaryCurve& c) {
+// sends p to 0 (divided by 2 pi). Uniform when `problem` has no centre or the factorization fails.
+std::vector<double> harmonic_positions(const HarmonicMeasureProblem& problem, const EdgeTopology& topology,
+                                       LaplacianSystem& system, const BoundaryCurve& c) {
   const int n = static_cast<int>(c.loop.size());
-  std::vector<char> on_boundary(mesh.num_vertices(), 0);
-  for (int v : c.loop) on_boundary[v] = 1;
-  const int centre = central_vertex(mesh, topology, on_boundary);
-
   std::vector<double> measure(n, 1.0 / n);
   const auto& column = system.column();
-  if (centre >= 0 && column[centre] >= 0) {
-    // The Green's function of the centre, zero on the boundary; its flux into each boundary vertex
-    // is the harmonic measure there. The boundary is held at zero by a penalty on its diagonal (a
-    // relative 1e-10 of the flux stays there), which keeps Newton's sparsity pattern.
-    const std::vector<double> w = conformal_detail::clamped_cotan_weights(mesh, topology);
-    system.clear();
-    double largest = 0;
-    for (size_t e = 0; e < w.size(); ++e) system.add_edge(static_cast<int>(e), w[e]), largest = std::max(largest, w[e]);
-    for (int v : c.loop) system.add_diagonal(v, 1e10 * largest);
-    if (system.factorize() >= 0) {
-      Eigen::VectorXd rhs = Eigen::VectorXd::Zero(system.size());
-      rhs[column[centre]] = 1.0;
-      const Eigen::VectorXd g = system.solve(rhs);
-      std::vector<double> flux(n, 0.0);
-      for (size_t e = 0; e < w.size(); ++e) {
-        const auto [a, b] = topology.edge_vertices[e];
-        if (on_boundary[a] && !on_boundary[b]) flux[c.index[a]] += w[e] * g[column[b]];
-        if (on_boundary[b] && !on_boundary[a]) flux[c.index[b]] += w[e] * g[column[a]];
-      }
-      double total = 0;
-      for (int i = 0; i < n; ++i) total += std::max(flux[i], 0.0);
-      if (total > 0 && std::isfinite(total))
-        for (int i = 0; i < n; ++i) measure[i] = std::max(flux[i], 0.0) / total;
+  const std::vector<double>& w = problem.weights;
+  const std::vector<char>& on_boundary = problem.on_boundary;
+  if (!w.empty() && system.factorize() >= 0) {
+    Eigen::VectorXd rhs = Eigen::VectorXd::Zero(system.size());
+    rhs[column[problem.centre]] = 1.0;
+    const Eigen::VectorXd g = system.solve(rhs);
+    std::vector<double> flux(n, 0.0);
+    for (size_t e = 0; e < w.size(); ++e) {
+      const auto [a, b] = topology.edge_vertices[e];
+      if (on_boundary[a] && !on_boundary[b]) flux[c.index[a]] += w[e] * g[column[b]];
+      if (on_boundary[b] && !on_boundary[a]) flux[c.index[b]] += w[e] * g[column[a]];
     }
+    double total = 0;
+    for (int i = 0; i < n; ++i) total += std::max(flux[i], 0.0);
+    if (total > 0 && std::isfinite(total))
+      for (int i = 0; i < n; ++i) measure[i] = std::max(flux[i], 0.0) / total;
   }
   std::vector<double> position(n);
   double sum = 0;
@@ -284,11 +301,11 @@ double quadrilateral_modulus(const std::array<double, 4>& t) {
 }
 
 // Rule 2 (see choose_rectangle_corners): returns loop indices and describes the choice.
-std::array<int, 4> corners_by_harmonic_measure(const TriMesh& mesh, const EdgeTopology& topology,
-                                               LaplacianSystem& system, const BoundaryCurve& c, double scale,
+// `position`: harmonic_positions.
+std::array<int, 4> corners_by_harmonic_measure(const TriMesh& mesh, const BoundaryCurve& c,
+                                               const std::vector<double>& position, double scale,
                                                std::string* detail) {
   const int n = static_cast<int>(c.loop.size());
-  const std::vector<double> position = harmonic_positions(mesh, topology, system, c);
   // The corner quad's angle follows the boundary angle at one to two quad edges (see bench_corners):
   // per loop vertex, the one of the two farther from 90 degrees, and that distance.
   std::vector<double> angle(n), badness(n);
@@ -397,22 +414,48 @@ std::array<int, 4> choose_rectangle_corners(const TriMesh& mesh, std::string* me
 
 namespace conformal_detail {
 
-std::array<int, 4> choose_corners(const TriMesh& mesh, const EdgeTopology& topology, LaplacianSystem& system,
-                                  double corner_scale, std::string* method) {
-  const BoundaryCurve c = boundary_curve(mesh, true);
+struct CornerChoice::State {
+  const TriMesh& mesh;
+  const EdgeTopology& topology;
+  LaplacianSystem& system;
+  double corner_scale;
+  BoundaryCurve curve;
+  std::optional<std::array<int, 4>> at_turns;  // loop indices of rule 1's corners
+  HarmonicMeasureProblem harmonic;             // rule 2's, when rule 1 found none
+};
+
+CornerChoice::CornerChoice(const TriMesh& mesh, const EdgeTopology& topology, LaplacianSystem& system,
+                           double corner_scale)
+    : state_(std::make_unique<State>(State{mesh, topology, system, corner_scale, boundary_curve(mesh, true), {}, {}})) {
+  const BoundaryCurve& c = state_->curve;
   if (c.loop.size() < 4)
     throw InputError("invalid-corners", "the boundary has " + std::to_string(c.loop.size()) +
                                             " vertices; four distinct corners need at least 4");
+  state_->at_turns = corners_at_turns(c).corners;
+  if (!state_->at_turns) state_->harmonic = harmonic_measure_problem(mesh, topology, system, c);
+}
+
+CornerChoice::~CornerChoice() = default;
+
+std::array<int, 4> CornerChoice::choose(std::string* method) {
+  const State& s = *state_;
+  const BoundaryCurve& c = s.curve;
   std::array<int, 4> at;
-  if (const ClearCorners turns = corners_at_turns(c); turns.corners) {
-    at = *turns.corners;
+  if (s.at_turns) {
+    at = *s.at_turns;
     if (method) *method = "boundary-turns";
   } else {
     std::string detail;
-    at = corners_by_harmonic_measure(mesh, topology, system, c, corner_scale, &detail);
+    const std::vector<double> position = harmonic_positions(s.harmonic, s.topology, s.system, c);
+    at = corners_by_harmonic_measure(s.mesh, c, position, s.corner_scale, &detail);
     if (method) *method = "harmonic-measure+corner-angles" + detail;
   }
   return {c.loop[at[0]], c.loop[at[1]], c.loop[at[2]], c.loop[at[3]]};
+}
+
+std::array<int, 4> choose_corners(const TriMesh& mesh, const EdgeTopology& topology, LaplacianSystem& system,
+                                  double corner_scale, std::string* method) {
+  return CornerChoice(mesh, topology, system, corner_scale).choose(method);
 }
 
 std::array<double, 4> corner_angles_deg(const TriMesh& mesh, const std::array<int, 4>& corners, double arc) {

@@ -4,6 +4,8 @@
 #include <cmath>
 
 #include <Eigen/SparseLU>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
 
 #include "core/common/errors.h"
 #include "core/conformal/laplacian_system.h"
@@ -65,11 +67,24 @@ std::pair<std::vector<double>, double> harmonic_coordinate(const TriMesh& mesh, 
 }  // namespace
 
 std::vector<double> clamped_cotan_weights(const TriMesh& mesh, const EdgeTopology& topology) {
-  std::vector<double> w(topology.edge_vertices.size(), 0.0);
-  for (int f = 0; f < mesh.num_faces(); ++f) {
-    const TriangleAngles a = triangle_angles(face_lengths(mesh, f));
-    for (int k = 0; k < 3; ++k) w[topology.face_edges[f][k]] += 0.5 * a.cot[k];
-  }
+  // Per face in parallel, then per edge from its (at most two) faces: a sum of two terms is the
+  // same in either order, so the weights equal a serial scatter over the faces to the last bit.
+  const int m = mesh.num_faces();
+  std::vector<std::array<double, 3>> cot(m);
+  tbb::parallel_for(tbb::blocked_range<int>(0, m, 8192), [&](const tbb::blocked_range<int>& range) {
+    for (int f = range.begin(); f < range.end(); ++f) cot[f] = triangle_cotangents(face_lengths(mesh, f));
+  });
+  const int num_edges = static_cast<int>(topology.edge_vertices.size());
+  std::vector<double> w(num_edges, 0.0);
+  tbb::parallel_for(tbb::blocked_range<int>(0, num_edges, 8192), [&](const tbb::blocked_range<int>& range) {
+    for (int e = range.begin(); e < range.end(); ++e)
+      for (int f : topology.edge_faces[e]) {
+        if (f < 0) continue;
+        const auto& fe = topology.face_edges[f];
+        for (int k = 0; k < 3; ++k)
+          if (fe[k] == e) w[e] += 0.5 * cot[f][k];
+      }
+  });
   double mean = 0;
   for (double x : w) mean += std::abs(x);
   mean /= std::max<size_t>(w.size(), 1);

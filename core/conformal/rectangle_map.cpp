@@ -67,6 +67,13 @@ std::vector<double> scaled_lengths(const TriMesh& mesh, const EdgeTopology& topo
   return lengths;
 }
 
+// Whether the edge opposite some (face, corner) of `flat_corners` is on the boundary.
+bool splits_boundary_edge(const EdgeTopology& topology, const std::vector<std::array<int, 2>>& flat_corners) {
+  return std::any_of(flat_corners.begin(), flat_corners.end(), [&](const std::array<int, 2>& fc) {
+    return topology.edge_faces[topology.face_edges[fc[0]][fc[1]]][1] < 0;
+  });
+}
+
 std::string inverted_message(const std::vector<int>& bad) {
   return std::to_string(bad.size()) + " inverted or flat triangle(s) in the layout (first: face " +
          std::to_string(bad.front()) + ")";
@@ -115,9 +122,13 @@ RectangleMap map_to_rectangle(const TriMesh& input, const ConformalOptions& opti
       assemble_initial_hessian(input, topology, lengths0, *system);
     });
     std::unique_ptr<LaplacianSystem> corner_system;
+    std::unique_ptr<CornerChoice> corner_choice;
     try {
       corner_system = make_cetm_system(input, topology, fixed_vertex);
       corner_system->analyse_pattern();
+      // Its passes over the mesh while Newton's Hessian is still being assembled: they sat between
+      // that and the corner factorization on the critical path.
+      corner_choice = std::make_unique<CornerChoice>(input, topology, *corner_system, report.corner_scale);
     } catch (...) {
       wait_and_rethrow();
     }
@@ -128,7 +139,7 @@ RectangleMap map_to_rectangle(const TriMesh& input, const ConformalOptions& opti
       system->factorize();
     });
     try {
-      corners = choose_corners(input, topology, *corner_system, report.corner_scale, &report.corner_method);
+      corners = corner_choice->choose(&report.corner_method);
     } catch (...) {
       wait_and_rethrow();
     }
@@ -207,13 +218,21 @@ RectangleMap map_to_rectangle(const TriMesh& input, const ConformalOptions& opti
       // A triangle (nearly) flat in the conformal metric cannot be laid out: split it, then re-solve
       // from the old u.
       const std::vector<EdgeSplit> splits = flat_corner_splits(mesh, topology, cetm.flat_corners, cetm.lengths);
+      const bool boundary_split = splits_boundary_edge(topology, cetm.flat_corners);
       u0 = cetm.u;
       std::vector<double> weights;
       const auto parents = split_edges(mesh, splits, &weights);
       report.split_flat += static_cast<int>(parents.size());
       record_added(parents, weights);
-      sides = make_disk_sides(mesh.num_vertices(), boundary_loop(mesh), corners);
-      split_elements();
+      if (boundary_split) {
+        sides = make_disk_sides(mesh.num_vertices(), boundary_loop(mesh), corners);
+        split_elements();
+      } else {
+        // Interior vertices only: the boundary and its sides stay, and no ear or chord can appear
+        // (every new edge has the new interior vertex at one end), so the boundary walk and the
+        // ear and chord scan are skipped.
+        extend_roles(sides, mesh.num_vertices());
+      }
       rebuild();
     }
     report.seconds_newton = newton_timer.seconds();

@@ -52,4 +52,23 @@ inline TriangleAngles triangle_angles(const std::array<double, 3>& lengths) {
   return t;
 }
 
+// triangle_angles(lengths).cot without the arc tangents (the same arithmetic, so the same values):
+// for the cotangent weights of a fixed metric.
+inline std::array<double, 3> triangle_cotangents(const std::array<double, 3>& lengths) {
+  const double longest = std::max({lengths[0], lengths[1], lengths[2]});
+  if (!(longest > 0) || !std::isfinite(longest)) return {0, 0, 0};
+  const std::array<double, 3> l = {lengths[0] / longest, lengths[1] / longest, lengths[2] / longest};
+  const double s = 0.5 * (l[0] + l[1] + l[2]);
+  const std::array<double, 3> d = {0.5 * (l[1] + l[2] - l[0]), 0.5 * (l[0] + l[2] - l[1]),
+                                   0.5 * (l[0] + l[1] - l[2])};
+  if (d[0] <= 0 || d[1] <= 0 || d[2] <= 0) return {0, 0, 0};
+  const double area4 = 4.0 * std::sqrt(s * d[0] * d[1] * d[2]);
+  std::array<double, 3> cot;
+  for (int k = 0; k < 3; ++k) {
+    const int i = (k + 1) % 3, j = (k + 2) % 3;
+    cot[k] = 2.0 * (s * d[k] - d[i] * d[j]) / area4;
+  }
+  return cot;
+}
+
 }  // namespace otquad::conformal_detail
