@@ -171,14 +171,15 @@ RectangleMap map_to_rectangle(const TriMesh& input, const ConformalOptions& opti
 
   const double surface_area = total_area(mesh);  // splits do not change it
   std::vector<double> target;
-  auto rebuild = [&] {
-    if (mesh.num_vertices() != input.num_vertices()) topology = build_edge_topology(mesh);
+  // `faces_before`: the faces `topology` is of.
+  auto rebuild = [&](const std::vector<std::array<int, 3>>& faces_before) {
+    if (mesh.faces != faces_before) topology = refreshed_topology(topology, faces_before, mesh);
     target.assign(mesh.num_vertices(), 2.0 * std::numbers::pi);
     for (int v = 0; v < mesh.num_vertices(); ++v)
       if (sides.is_corner(v)) target[v] = 0.5 * std::numbers::pi;
       else if (sides.is_boundary(v)) target[v] = std::numbers::pi;
   };
-  rebuild();
+  rebuild(input.faces);
 
   std::vector<Eigen::Vector2d> uv;
   RectangleFit fit;
@@ -221,6 +222,7 @@ RectangleMap map_to_rectangle(const TriMesh& input, const ConformalOptions& opti
       const bool boundary_split = splits_boundary_edge(topology, cetm.flat_corners);
       u0 = cetm.u;
       std::vector<double> weights;
+      const std::vector<std::array<int, 3>> faces_before = mesh.faces;
       const auto parents = split_edges(mesh, splits, &weights);
       report.split_flat += static_cast<int>(parents.size());
       record_added(parents, weights);
@@ -233,7 +235,7 @@ RectangleMap map_to_rectangle(const TriMesh& input, const ConformalOptions& opti
         // ear and chord scan are skipped.
         extend_roles(sides, mesh.num_vertices());
       }
-      rebuild();
+      rebuild(faces_before);
     }
     report.seconds_newton = newton_timer.seconds();
     const Timer layout_timer;

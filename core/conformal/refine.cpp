@@ -163,4 +163,82 @@ std::vector<EdgeSplit> flat_corner_splits(const TriMesh& mesh, const EdgeTopolog
   return splits;
 }
 
+EdgeTopology refreshed_topology(const EdgeTopology& old, const std::vector<std::array<int, 3>>& old_faces,
+                                const TriMesh& mesh) {
+  const int m_old = static_cast<int>(old_faces.size()), m = mesh.num_faces();
+  std::vector<int> changed;  // faces of `mesh` whose vertices differ from before (ascending)
+  std::vector<char> is_changed(m, 0);
+  for (int f = 0; f < m; ++f)
+    if (f >= m_old || mesh.faces[f] != old_faces[f]) changed.push_back(f), is_changed[f] = 1;
+  auto edge_of = [&](const std::array<int, 3>& t, int k) {
+    const int a = t[(k + 1) % 3], b = t[(k + 2) % 3];
+    return std::array<int, 2>{std::min(a, b), std::max(a, b)};
+  };
+  // The edges the changed faces had and have: only their face lists can differ.
+  std::vector<std::array<int, 2>> touched;
+  for (int f : changed) {
+    for (int k = 0; k < 3; ++k) touched.push_back(edge_of(mesh.faces[f], k));
+    if (f < m_old)
+      for (int k = 0; k < 3; ++k) touched.push_back(edge_of(old_faces[f], k));
+  }
+  std::sort(touched.begin(), touched.end());
+  touched.erase(std::unique(touched.begin(), touched.end()), touched.end());
+  // Per touched edge, its faces now: the unchanged ones it had, and the changed faces holding it.
+  std::vector<std::vector<int>> touched_faces(touched.size());
+  auto touched_index = [&](const std::array<int, 2>& e) {
+    return static_cast<int>(std::lower_bound(touched.begin(), touched.end(), e) - touched.begin());
+  };
+  for (size_t i = 0; i < touched.size(); ++i) {
+    const auto it = std::lower_bound(old.edge_vertices.begin(), old.edge_vertices.end(), touched[i]);
+    if (it == old.edge_vertices.end() || *it != touched[i]) continue;
+    for (int f : old.edge_faces[it - old.edge_vertices.begin()])
+      if (f >= 0 && !is_changed[f]) touched_faces[i].push_back(f);
+  }
+  for (int f : changed)
+    for (int k = 0; k < 3; ++k) touched_faces[touched_index(edge_of(mesh.faces[f], k))].push_back(f);
+
+  // Merge the old edges still in use with the new ones, both sorted by (a, b).
+  EdgeTopology out;
+  const int e_old = static_cast<int>(old.edge_vertices.size());
+  std::vector<int> renumbered(e_old, -1);
+  out.edge_vertices.reserve(e_old + touched.size());
+  out.edge_faces.reserve(e_old + touched.size());
+  auto emit_touched = [&](size_t i) {
+    std::vector<int>& faces = touched_faces[i];
+    if (faces.empty()) return -1;  // no longer an edge (a split edge)
+    std::sort(faces.begin(), faces.end());
+    out.edge_vertices.push_back(touched[i]);
+    out.edge_faces.push_back({faces[0], faces.size() > 1 ? faces[1] : -1});
+    return static_cast<int>(out.edge_vertices.size()) - 1;
+  };
+  size_t next_touched = 0;
+  for (int e = 0; e < e_old; ++e) {
+    const auto& ev = old.edge_vertices[e];
+    while (next_touched < touched.size() && touched[next_touched] < ev) emit_touched(next_touched++);
+    if (next_touched < touched.size() && touched[next_touched] == ev) {
+      renumbered[e] = emit_touched(next_touched++);
+    } else {
+      renumbered[e] = static_cast<int>(out.edge_vertices.size());
+      out.edge_vertices.push_back(ev);
+      out.edge_faces.push_back(old.edge_faces[e]);
+    }
+  }
+  while (next_touched < touched.size()) emit_touched(next_touched++);
+
+  out.face_edges.resize(m);
+  for (int f = 0; f < m; ++f) {
+    if (!is_changed[f]) {
+      for (int k = 0; k < 3; ++k) out.face_edges[f][k] = renumbered[old.face_edges[f][k]];
+      continue;
+    }
+    for (int k = 0; k < 3; ++k) {
+      const auto e = edge_of(mesh.faces[f], k);
+      out.face_edges[f][k] =
+          static_cast<int>(std::lower_bound(out.edge_vertices.begin(), out.edge_vertices.end(), e) -
+                           out.edge_vertices.begin());
+    }
+  }
+  return out;
+}
+
 }  // namespace otquad::conformal_detail

@@ -39,4 +39,12 @@ std::vector<EdgeSplit> flat_corner_splits(const TriMesh& mesh, const EdgeTopolog
                                           const std::vector<std::array<int, 2>>& flat_corners,
                                           const std::vector<double>& lengths);
 
+// build_edge_topology(mesh) from `old`, the topology of the mesh before splits whose faces were
+// `old_faces` (split_ears_and_chords and split_edges only append vertices and faces and rewrite
+// split faces in place): the edges of unchanged faces keep their faces and are renumbered, only
+// the changed faces' edges are looked at. The same arrays as a rebuild, in a few linear passes
+// instead of the bucket sort (0.18-0.22 s at 221k vertices, load 4-5).
+EdgeTopology refreshed_topology(const EdgeTopology& old, const std::vector<std::array<int, 3>>& old_faces,
+                                const TriMesh& mesh);
+
 }  // namespace otquad::conformal_detail

@@ -8,6 +8,7 @@
 
 #include "core/common/errors.h"
 #include "core/conformal/rectangle_map.h"
+#include "core/conformal/refine.h"
 #include "core/mesh/mesh_io.h"
 #include "core/mesh/parameterization_check.h"
 #include "core/mesh/topology.h"
@@ -332,5 +333,34 @@ TEST_CASE("map_to_rectangle: every shared disk mesh") {
       CHECK(r.max_angle_error < 1e-10);
       CHECK(r.quasi_conformal.mean < kDecentMeanQc);
     }
+  }
+}
+
+TEST_CASE("refreshed_topology: the same arrays as rebuilding the topology after splits") {
+  using conformal_detail::EdgeSplit;
+  auto same = [](const EdgeTopology& a, const EdgeTopology& b) {
+    return a.edge_vertices == b.edge_vertices && a.face_edges == b.face_edges && a.edge_faces == b.edge_faces;
+  };
+  for (TriMesh mesh : {testing::grid_mesh(7, 5, 1.4, 1.0), testing::disk_mesh(6)}) {
+    EdgeTopology topology = build_edge_topology(mesh);
+    const int m0 = mesh.num_faces();
+    for (int round = 0; round < 3; ++round) {
+      // Interior and boundary edges, some sharing a face (split one after the other), one twice.
+      std::vector<EdgeSplit> splits;
+      for (int e = round; e < static_cast<int>(topology.edge_vertices.size()); e += 9)
+        splits.push_back({topology.edge_vertices[e][0], topology.edge_vertices[e][1], 0.3});
+      splits.push_back(splits.front());
+      const std::vector<std::array<int, 3>> faces_before = mesh.faces;
+      const auto parents = conformal_detail::split_edges(mesh, splits, nullptr);
+      REQUIRE(parents.size() + 1 == splits.size());
+      const EdgeTopology refreshed = conformal_detail::refreshed_topology(topology, faces_before, mesh);
+      CHECK(same(refreshed, build_edge_topology(mesh)));
+      topology = refreshed;
+    }
+    CHECK(mesh.num_faces() > m0);
+    int boundary = 0;
+    for (const auto& ef : topology.edge_faces) boundary += ef[1] < 0;
+    CHECK(boundary > 0);
+    CHECK(same(conformal_detail::refreshed_topology(topology, mesh.faces, mesh), topology));  // nothing changed
   }
 }
