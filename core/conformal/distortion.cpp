@@ -7,6 +7,7 @@
 #include <Eigen/Dense>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_invoke.h>
 
 namespace otquad::conformal_detail {
 
@@ -49,7 +50,11 @@ MapDistortion measure_distortion(const TriMesh& mesh, const std::vector<Eigen::V
   tbb::parallel_for(tbb::blocked_range<int>(0, m, 8192), [&](const tbb::blocked_range<int>& range) {
     for (int f = range.begin(); f < range.end(); ++f) log_ratio[f] = std::log((area2[f] / total2) / (area3[f] / total3));
   });
-  return {summarize(std::move(qc)), summarize(std::move(log_ratio))};
+  // Each summary sorts its 2 x #V values: side by side.
+  MapDistortion out;
+  tbb::parallel_invoke([&] { out.quasi_conformal = summarize(std::move(qc)); },
+                       [&] { out.log_area_ratio = summarize(std::move(log_ratio)); });
+  return out;
 }
 
 double area_scale_spread(const TriMesh& mesh, const std::vector<Eigen::Vector2d>& uv) {

@@ -6,6 +6,7 @@
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_invoke.h>
 
 #include "core/conformal/triangle_metric.h"
 
@@ -43,15 +44,20 @@ std::vector<Eigen::Vector2d> layout_from_lengths(const TriMesh& mesh, const Edge
   const int n = mesh.num_vertices(), m = mesh.num_faces();
   std::vector<TriangleAngles> angles(m);
   std::vector<double> quality(m);
-  tbb::parallel_for(tbb::blocked_range<int>(0, m, 8192), [&](const tbb::blocked_range<int>& range) {
-    for (int f = range.begin(); f < range.end(); ++f) {
-      const auto& fe = topology.face_edges[f];
-      angles[f] = triangle_angles({lengths[fe[0]], lengths[fe[1]], lengths[fe[2]]});
-      quality[f] =
-          angles[f].degenerate ? -1.0 : std::min({angles[f].angle[0], angles[f].angle[1], angles[f].angle[2]});
-    }
-  });
-  const std::vector<int> depth = depth_from_boundary(mesh, topology);
+  std::vector<int> depth;
+  // The serial breadth-first search beside the angles (a third of their time at 221k vertices).
+  tbb::parallel_invoke(
+      [&] {
+        tbb::parallel_for(tbb::blocked_range<int>(0, m, 8192), [&](const tbb::blocked_range<int>& range) {
+          for (int f = range.begin(); f < range.end(); ++f) {
+            const auto& fe = topology.face_edges[f];
+            angles[f] = triangle_angles({lengths[fe[0]], lengths[fe[1]], lengths[fe[2]]});
+            quality[f] = angles[f].degenerate ? -1.0
+                                              : std::min({angles[f].angle[0], angles[f].angle[1], angles[f].angle[2]});
+          }
+        });
+      },
+      [&] { depth = depth_from_boundary(mesh, topology); });
   int start = 0;
   long best = -1;
   for (int f = 0; f < m; ++f) {

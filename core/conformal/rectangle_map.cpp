@@ -7,6 +7,7 @@
 
 #include <Eigen/Geometry>
 #include <Eigen/LU>
+#include <tbb/parallel_invoke.h>
 #include <tbb/task_group.h>
 
 #include "core/common/errors.h"
@@ -89,9 +90,11 @@ RectangleMap map_to_rectangle(const TriMesh& input, const ConformalOptions& opti
   ConformalReport& report = out.report;
   out.num_input_vertices = input.num_vertices();
 
-  const std::vector<int> loop = boundary_loop(input);
+  std::vector<int> loop;
+  EdgeTopology topology;
+  // Both walk the whole mesh, serially, before anything else can start.
+  tbb::parallel_invoke([&] { loop = boundary_loop(input); }, [&] { topology = build_edge_topology(input); });
   if (loop.empty()) throw InputError("boundary-loops", "the mesh has no boundary (a disk has one boundary loop)");
-  EdgeTopology topology = build_edge_topology(input);
   const int fixed_vertex = loop[0];
   std::unique_ptr<LaplacianSystem> system;
   std::array<int, 4> corners;
