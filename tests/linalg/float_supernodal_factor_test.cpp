@@ -258,3 +258,78 @@ TEST_CASE("lend_factor_values: CHOLMOD factorises into the buffer, and again in 
   cholmod_free_factor(&lent, &cholmod.common);
   cholmod_free_factor(&own, &cholmod.common);
 }
+
+TEST_CASE("FloatSupernodalFactor: the sweeps split over two threads give the serial result to the last bit") {
+  RandomSpd a(150, 120, 19);
+  Cholmod cholmod;
+  cholmod_factor* serial_factor = cholmod.factorized(a);
+  cholmod_factor* split_factor = cholmod_copy_factor(serial_factor, &cholmod.common);
+  REQUIRE(split_factor != nullptr);
+  cholmod_factor* measured_factor = cholmod_copy_factor(serial_factor, &cholmod.common);  // before rounding
+  REQUIRE(measured_factor != nullptr);
+  FloatSupernodalFactor serial, split;
+  split.set_threads(FloatSupernodalFactor::Threads::two);
+  serial.assign(*serial_factor);
+  split.assign(*split_factor);
+  CHECK(serial.split().top_begin == 0);
+  // The grid's elimination tree has two large independent parts, so the split is taken, and the
+  // second range's updates of the top part (the log replay) are exercised.
+  const TwoWaySplit s = split.split();
+  const int count = static_cast<int>(serial_factor->nsuper);
+  REQUIRE(s.b_begin > 0);
+  CHECK(s.b_begin < s.top_begin);
+  CHECK(s.top_begin <= count);
+  for (SweepKernel kernel : {SweepKernel::baseline, SweepKernel::avx2}) {
+    serial.set_kernel(kernel);
+    split.set_kernel(kernel);
+    for (unsigned seed : {23u, 29u, 31u}) {
+      const std::vector<double> b = random_vector(a.n, seed);
+      std::vector<double> x_serial(a.n), x_split(a.n);
+      serial.apply(b.data(), x_serial.data());
+      split.apply(b.data(), x_split.data());
+      CHECK(x_split == x_serial);
+    }
+  }
+  // Measured: serial and split applications interleave (whichever is faster, and probes of the
+  // other), all with the serial result.
+  FloatSupernodalFactor measured;
+  measured.set_threads(FloatSupernodalFactor::Threads::measured);
+  measured.assign(*measured_factor);
+  serial.set_kernel(SweepKernel::automatic);
+  const std::vector<double> b = random_vector(a.n, 41);
+  std::vector<double> x_serial(a.n), x_measured(a.n);
+  serial.apply(b.data(), x_serial.data());
+  int equal = 0;
+  for (int k = 0; k < 20; ++k) {
+    measured.apply(b.data(), x_measured.data());
+    equal += x_measured == x_serial;
+  }
+  CHECK(equal == 20);
+  cholmod_free_factor(&measured_factor, &cholmod.common);
+  cholmod_free_factor(&split_factor, &cholmod.common);
+  cholmod_free_factor(&serial_factor, &cholmod.common);
+}
+
+TEST_CASE("split_supernodes: ranges of whole subtrees with no parent of the first inside the second") {
+  RandomSpd a(90, 80, 37);
+  Cholmod cholmod;
+  cholmod_factor* factor = cholmod.factorized(a);
+  FloatSupernodalFactor m;
+  m.set_threads(FloatSupernodalFactor::Threads::measured);
+  m.assign(*factor);
+  const TwoWaySplit s = m.split();
+  REQUIRE(s.b_begin > 0);
+  const int* super = static_cast<const int*>(factor->super);
+  const int* pi = static_cast<const int*>(factor->pi);
+  const int* rows = static_cast<const int*>(factor->s);
+  const int b_first = super[s.b_begin], top_first = super[s.top_begin];
+  int crossing = 0, a_to_top = 0;
+  for (int k = 0; k < s.b_begin; ++k)  // every row of a first-range supernode outside it is in the top
+    for (int p = pi[k] + (super[k + 1] - super[k]); p < pi[k + 1]; ++p) {
+      crossing += rows[p] >= b_first && rows[p] < top_first;
+      a_to_top += rows[p] >= top_first;
+    }
+  CHECK(crossing == 0);
+  CHECK(a_to_top > 0);
+  cholmod_free_factor(&factor, &cholmod.common);
+}
