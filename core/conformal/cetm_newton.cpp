@@ -157,11 +157,14 @@ class CetmProblem {
   }
 
   std::vector<double> lengths(const std::vector<double>& u) const {
-    std::vector<double> out(lengths0_.size());
-    for (size_t e = 0; e < out.size(); ++e) {
-      const auto [a, b] = topology_.edge_vertices[e];
-      out[e] = lengths0_[e] * std::exp(0.5 * (u[a] + u[b]));
-    }
+    const int num_edges = static_cast<int>(lengths0_.size());
+    std::vector<double> out(num_edges);
+    tbb::parallel_for(tbb::blocked_range<int>(0, num_edges, kGrain), [&](const tbb::blocked_range<int>& range) {
+      for (int e = range.begin(); e < range.end(); ++e) {
+        const auto [a, b] = topology_.edge_vertices[e];
+        out[e] = lengths0_[e] * std::exp(0.5 * (u[a] + u[b]));
+      }
+    });
     return out;
   }
 
@@ -183,6 +186,28 @@ class CetmProblem {
   std::vector<int> flat_run_;           // per face, consecutive accepted iterates it was flat in
   std::vector<int> corner_start_, corners_;  // per vertex, its corners 3 f + k (compressed rows)
 };
+
+// The (face, corner) pairs with an angle above pi - kNearFlatAngle under `lengths`, in face order.
+std::vector<std::array<int, 2>> flat_corners(const TriMesh& mesh, const EdgeTopology& topology,
+                                             const std::vector<double>& lengths) {
+  const int m = mesh.num_faces();
+  std::vector<char> flat(m);  // bit k: corner k (the angles in parallel, the list in face order)
+  tbb::parallel_for(tbb::blocked_range<int>(0, m, kGrain), [&](const tbb::blocked_range<int>& range) {
+    for (int f = range.begin(); f < range.end(); ++f) {
+      const auto& fe = topology.face_edges[f];
+      const TriangleAngles a = triangle_angles({lengths[fe[0]], lengths[fe[1]], lengths[fe[2]]});
+      char bits = 0;
+      for (int k = 0; k < 3; ++k)
+        if (a.angle[k] > std::numbers::pi - kNearFlatAngle) bits |= static_cast<char>(1 << k);
+      flat[f] = bits;
+    }
+  });
+  std::vector<std::array<int, 2>> out;
+  for (int f = 0; f < m; ++f)
+    for (int k = 0; k < 3; ++k)
+      if (flat[f] & (1 << k)) out.push_back({f, k});
+  return out;
+}
 
 }  // namespace
 
@@ -323,12 +348,7 @@ CetmResult solve_cetm(const TriMesh& mesh, const EdgeTopology& topology, const s
   result.max_angle_error = ev.max_error;
   result.degenerate_faces = ev.degenerate_faces;
   result.lengths = problem.lengths(u);
-  for (int f = 0; f < mesh.num_faces(); ++f) {
-    const auto& fe = topology.face_edges[f];
-    const TriangleAngles a = triangle_angles({result.lengths[fe[0]], result.lengths[fe[1]], result.lengths[fe[2]]});
-    for (int k = 0; k < 3; ++k)
-      if (a.angle[k] > std::numbers::pi - kNearFlatAngle) result.flat_corners.push_back({f, k});
-  }
+  result.flat_corners = flat_corners(mesh, topology, result.lengths);
   result.u = std::move(u);
   return result;
 }
