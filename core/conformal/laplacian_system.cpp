@@ -58,9 +58,6 @@ struct LaplacianSystem::Solver {
   cholmod_dense* y = nullptr;
   cholmod_dense* e = nullptr;
 
-  // PCG's sweeps are Newton's largest serial part; the other core idles meanwhile (unless
-  // another process uses it: measured).
-  Solver() { rounded.set_threads(linalg::FloatSupernodalFactor::Threads::measured); }
   ~Solver() {
     cholmod_free_dense(&x, &llt.common());
     cholmod_free_dense(&y, &llt.common());

@@ -1,2 +1,2 @@
 otquad_stage(otquad_linalg huge_page_buffer.cpp lent_factor_values.cpp float_supernodal_factor.cpp)
-target_link_libraries(otquad_linalg PRIVATE otquad_cholmod TBB::tbb)
+target_link_libraries(otquad_linalg PRIVATE otquad_cholmod)

@@ -25,16 +25,6 @@ void forward_sweep(SweepKernel kernel, const FloatSupernode* nodes, int count, d
 void backward_sweep(SweepKernel kernel, const FloatSupernode* nodes, int count, double* work, double* t,
                     double* below);
 
-// The sweeps split over two threads: supernodes [0, b_begin) and [b_begin, top_begin) update
-// disjoint columns (the supernodes are in postorder, so these are unions of whole subtrees whose
-// parents lie outside the other range), then [top_begin, count) runs alone. split_supernodes
-// picks the b_begin minimising max(work A, work B) + work top (work: values read); {count, count}
-// when there is no split.
-struct TwoWaySplit {
-  int b_begin = 0, top_begin = 0;
-};
-TwoWaySplit split_supernodes(const FloatSupernode* nodes, int count);
-
 // The frozen factor as PCG's preconditioner. A PCG iteration is two sweeps over L, bound by
 // memory bandwidth, and relaxed supernodes hold many explicit zeros: float halves the bytes read.
 // The preconditioner is M = L~ L~^T for the rounded L~, a fixed SPD operator, so PCG's theory
@@ -53,33 +43,12 @@ class FloatSupernodalFactor {
   void apply(const double* r, double* out);
   int size() const { return static_cast<int>(work_.size()); }
   void set_kernel(SweepKernel kernel) { kernel_ = kernel; }
-  // From the next assign(): whether each sweep's two independent parts (TwoWaySplit, taken when
-  // both are at least 1/8 of the factor) run on two threads (TBB). The result is the same to the
-  // last bit either way. `measured` times both ways as apply() runs and takes the faster (on a
-  // shared machine the second core may be busy: then the split is slower than serial), trying
-  // the other way every kProbeInterval applications. `one` by default: the OT's callers keep
-  // their serial sweeps.
-  enum class Threads { one, two, measured };
-  void set_threads(Threads threads) { threads_ = threads; }
-  // The split apply() may use ({0, 0}: none, always serial).
-  TwoWaySplit split() const { return split_; }
 
  private:
-  static constexpr int kProbeInterval = 8;
-  void apply_split();
-  bool use_split();
-
-
   std::vector<FloatSupernode> nodes_;
   const int* perm_ = nullptr;
   std::vector<double> work_, local_, below_;
   SweepKernel kernel_ = SweepKernel::automatic;
-  Threads threads_ = Threads::one;
-  TwoWaySplit split_;
-  double seconds_[2] = {0, 0};  // last time of a serial [0] and a split [1] apply (0: none yet)
-  int applications_ = 0;
-  int top_column_ = 0;  // first column of the top range
-  std::vector<double> local_b_, below_b_, log_;  // the second range's scratch, its top updates
 };
 
 }  // namespace otquad::linalg
