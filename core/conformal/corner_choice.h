@@ -19,9 +19,9 @@ std::array<int, 4> choose_corners(const TriMesh& mesh, const EdgeTopology& topol
 
 // choose_corners in two parts: the constructor makes the passes over the mesh (boundary curve, and
 // for the harmonic-measure rule the centre and the Dirichlet problem's values in `system`), which
-// need no factorization and so can run while another core prepares Newton's Hessian; choose()
-// then factorizes `system` when needed and picks the corners. `mesh`, `topology` and `system`
-// must outlive the object.
+// need no factorization, so a caller can place them where a core is free; choose() then
+// factorizes `system` when needed and picks the corners. `mesh`, `topology` and `system` must
+// outlive the object.
 class CornerChoice {
  public:
   CornerChoice(const TriMesh& mesh, const EdgeTopology& topology, LaplacianSystem& system, double corner_scale);

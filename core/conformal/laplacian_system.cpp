@@ -195,17 +195,32 @@ LaplacianSystem::LaplacianSystem(const std::vector<std::array<int, 2>>& edge_ver
     : edge_vertices_(edge_vertices), column_(std::move(column)), ordering_(std::move(ordering)),
       solver_(std::make_unique<Solver>()) {
   for (int c : column_) num_free_ = std::max(num_free_, c + 1);
-  std::vector<Eigen::Triplet<double>> triplets;
-  triplets.reserve(column_.size() + edge_vertices_.size());
+  // The compressed lower triangle built directly (rows sorted per column, as setFromTriplets
+  // leaves them): the triplets' copy and transposition cost ~2x more at 221k vertices, on the
+  // critical path before the minimum degree ordering.
+  std::vector<int> outer(num_free_ + 1, 0);
   for (int c : column_)
-    if (c >= 0) triplets.emplace_back(c, c, 1.0);
+    if (c >= 0) ++outer[c + 1];
   for (const auto& [a, b] : edge_vertices_) {
     const int ca = column_[a], cb = column_[b];
-    if (ca >= 0 && cb >= 0) triplets.emplace_back(std::max(ca, cb), std::min(ca, cb), 1.0);
+    if (ca >= 0 && cb >= 0) ++outer[std::min(ca, cb) + 1];
   }
+  for (int c = 0; c < num_free_; ++c) outer[c + 1] += outer[c];
   matrix_.resize(num_free_, num_free_);
-  matrix_.setFromTriplets(triplets.begin(), triplets.end());
-  matrix_.makeCompressed();
+  matrix_.resizeNonZeros(outer[num_free_]);
+  int* inner = matrix_.innerIndexPtr();
+  {
+    std::vector<int> fill(outer.begin(), outer.end() - 1);
+    for (int c : column_)
+      if (c >= 0) inner[fill[c]++] = c;
+    for (const auto& [a, b] : edge_vertices_) {
+      const int ca = column_[a], cb = column_[b];
+      if (ca >= 0 && cb >= 0) inner[fill[std::min(ca, cb)]++] = std::max(ca, cb);
+    }
+  }
+  for (int c = 0; c < num_free_; ++c) std::sort(inner + outer[c], inner + outer[c + 1]);
+  std::copy(outer.begin(), outer.end(), matrix_.outerIndexPtr());
+  std::fill(matrix_.valuePtr(), matrix_.valuePtr() + outer[num_free_], 1.0);
 
   // Value positions, found once so each refill is a plain scatter.
   auto index_of = [&](int row, int col) -> long {

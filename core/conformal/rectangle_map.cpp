@@ -125,13 +125,9 @@ RectangleMap map_to_rectangle(const TriMesh& input, const ConformalOptions& opti
       assemble_initial_hessian(input, topology, lengths0, *system);
     });
     std::unique_ptr<LaplacianSystem> corner_system;
-    std::unique_ptr<CornerChoice> corner_choice;
     try {
       corner_system = make_cetm_system(input, topology, fixed_vertex);
       corner_system->analyse_pattern();
-      // Its passes over the mesh while Newton's Hessian is still being assembled: they sat between
-      // that and the corner factorization on the critical path.
-      corner_choice = std::make_unique<CornerChoice>(input, topology, *corner_system, report.corner_scale);
     } catch (...) {
       wait_and_rethrow();
     }
@@ -142,7 +138,12 @@ RectangleMap map_to_rectangle(const TriMesh& input, const ConformalOptions& opti
       system->factorize();
     });
     try {
-      corners = corner_choice->choose(&report.corner_method);
+      // The corner choice's passes over the mesh (boundary curve, centre, the Dirichlet values)
+      // once Newton's factorization is under way rather than before it starts: that side also
+      // makes its symbolic analysis (aphrodite_sub_221k, load 2.6: 0.74 s, against 0.09 s of
+      // passes plus 0.69 s for the corner factorization and solve).
+      CornerChoice corner_choice(input, topology, *corner_system, report.corner_scale);
+      corners = corner_choice.choose(&report.corner_method);
     } catch (...) {
       wait_and_rethrow();
     }

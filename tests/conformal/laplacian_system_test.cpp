@@ -177,3 +177,27 @@ TEST_CASE("LaplacianSystem: a failed factorization into the lent values leaves t
   Eigen::VectorXd rhs = Eigen::VectorXd::LinSpaced(system->size(), -1.0, 1.0);
   CHECK((system->multiply(system->solve(rhs)) - rhs).norm() < 1e-12 * rhs.norm());
 }
+
+TEST_CASE("LaplacianSystem: the directly built pattern holds every entry where setFromTriplets puts it") {
+  // add_edge writes through the positions found in the pattern: a wrong or unsorted pattern
+  // misplaces values, and the product then differs from the matrix assembled by Eigen.
+  const TriMesh mesh = testing::disk_mesh(5);
+  const EdgeTopology topology = build_edge_topology(mesh);
+  const auto system = make_cetm_system(mesh, topology, boundary_loop(mesh)[0]);
+  const auto& column = system->column();
+  system->clear();
+  std::vector<Eigen::Triplet<double>> triplets;
+  for (size_t e = 0; e < topology.edge_vertices.size(); ++e) {
+    const double w = 1.0 + 0.01 * static_cast<double>(e);
+    system->add_edge(static_cast<int>(e), w);
+    const int ca = column[topology.edge_vertices[e][0]], cb = column[topology.edge_vertices[e][1]];
+    if (ca >= 0) triplets.emplace_back(ca, ca, w);
+    if (cb >= 0) triplets.emplace_back(cb, cb, w);
+    if (ca >= 0 && cb >= 0) triplets.emplace_back(std::max(ca, cb), std::min(ca, cb), -w);
+  }
+  Eigen::SparseMatrix<double> expected(system->size(), system->size());
+  expected.setFromTriplets(triplets.begin(), triplets.end());
+  const Eigen::VectorXd x = Eigen::VectorXd::LinSpaced(system->size(), -1.0, 2.0);
+  const Eigen::VectorXd y = expected.selfadjointView<Eigen::Lower>() * x;
+  CHECK((system->multiply(x) - y).cwiseAbs().maxCoeff() <= 1e-12 * y.cwiseAbs().maxCoeff());
+}
