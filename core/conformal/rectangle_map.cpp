@@ -7,6 +7,7 @@
 
 #include <Eigen/Geometry>
 #include <Eigen/LU>
+#include <tbb/parallel_invoke.h>
 #include <tbb/task_group.h>
 
 #include "core/common/errors.h"
@@ -67,6 +68,13 @@ std::vector<double> scaled_lengths(const TriMesh& mesh, const EdgeTopology& topo
   return lengths;
 }
 
+// Whether the edge opposite some (face, corner) of `flat_corners` is on the boundary.
+bool splits_boundary_edge(const EdgeTopology& topology, const std::vector<std::array<int, 2>>& flat_corners) {
+  return std::any_of(flat_corners.begin(), flat_corners.end(), [&](const std::array<int, 2>& fc) {
+    return topology.edge_faces[topology.face_edges[fc[0]][fc[1]]][1] < 0;
+  });
+}
+
 std::string inverted_message(const std::vector<int>& bad) {
   return std::to_string(bad.size()) + " inverted or flat triangle(s) in the layout (first: face " +
          std::to_string(bad.front()) + ")";
@@ -82,9 +90,11 @@ RectangleMap map_to_rectangle(const TriMesh& input, const ConformalOptions& opti
   ConformalReport& report = out.report;
   out.num_input_vertices = input.num_vertices();
 
-  const std::vector<int> loop = boundary_loop(input);
+  std::vector<int> loop;
+  EdgeTopology topology;
+  // Both walk the whole mesh, serially, before anything else can start.
+  tbb::parallel_invoke([&] { loop = boundary_loop(input); }, [&] { topology = build_edge_topology(input); });
   if (loop.empty()) throw InputError("boundary-loops", "the mesh has no boundary (a disk has one boundary loop)");
-  EdgeTopology topology = build_edge_topology(input);
   const int fixed_vertex = loop[0];
   std::unique_ptr<LaplacianSystem> system;
   std::array<int, 4> corners;
@@ -128,7 +138,12 @@ RectangleMap map_to_rectangle(const TriMesh& input, const ConformalOptions& opti
       system->factorize();
     });
     try {
-      corners = choose_corners(input, topology, *corner_system, report.corner_scale, &report.corner_method);
+      // The corner choice's passes over the mesh (boundary curve, centre, the Dirichlet values)
+      // once Newton's factorization is under way rather than before it starts: that side also
+      // makes its symbolic analysis (aphrodite_sub_221k, load 2.6: 0.74 s, against 0.09 s of
+      // passes plus 0.69 s for the corner factorization and solve).
+      CornerChoice corner_choice(input, topology, *corner_system, report.corner_scale);
+      corners = corner_choice.choose(&report.corner_method);
     } catch (...) {
       wait_and_rethrow();
     }
@@ -160,14 +175,15 @@ RectangleMap map_to_rectangle(const TriMesh& input, const ConformalOptions& opti
 
   const double surface_area = total_area(mesh);  // splits do not change it
   std::vector<double> target;
-  auto rebuild = [&] {
-    if (mesh.num_vertices() != input.num_vertices()) topology = build_edge_topology(mesh);
+  // `faces_before`: the faces `topology` is of.
+  auto rebuild = [&](const std::vector<std::array<int, 3>>& faces_before) {
+    if (mesh.faces != faces_before) topology = refreshed_topology(topology, faces_before, mesh);
     target.assign(mesh.num_vertices(), 2.0 * std::numbers::pi);
     for (int v = 0; v < mesh.num_vertices(); ++v)
       if (sides.is_corner(v)) target[v] = 0.5 * std::numbers::pi;
       else if (sides.is_boundary(v)) target[v] = std::numbers::pi;
   };
-  rebuild();
+  rebuild(input.faces);
 
   std::vector<Eigen::Vector2d> uv;
   RectangleFit fit;
@@ -207,14 +223,23 @@ RectangleMap map_to_rectangle(const TriMesh& input, const ConformalOptions& opti
       // A triangle (nearly) flat in the conformal metric cannot be laid out: split it, then re-solve
       // from the old u.
       const std::vector<EdgeSplit> splits = flat_corner_splits(mesh, topology, cetm.flat_corners, cetm.lengths);
+      const bool boundary_split = splits_boundary_edge(topology, cetm.flat_corners);
       u0 = cetm.u;
       std::vector<double> weights;
+      const std::vector<std::array<int, 3>> faces_before = mesh.faces;
       const auto parents = split_edges(mesh, splits, &weights);
       report.split_flat += static_cast<int>(parents.size());
       record_added(parents, weights);
-      sides = make_disk_sides(mesh.num_vertices(), boundary_loop(mesh), corners);
-      split_elements();
-      rebuild();
+      if (boundary_split) {
+        sides = make_disk_sides(mesh.num_vertices(), boundary_loop(mesh), corners);
+        split_elements();
+      } else {
+        // Interior vertices only: the boundary and its sides stay, and no ear or chord can appear
+        // (every new edge has the new interior vertex at one end), so the boundary walk and the
+        // ear and chord scan are skipped.
+        extend_roles(sides, mesh.num_vertices());
+      }
+      rebuild(faces_before);
     }
     report.seconds_newton = newton_timer.seconds();
     const Timer layout_timer;
