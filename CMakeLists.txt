@@ -38,7 +38,11 @@ endif()
 add_library(otquad_flags INTERFACE)
 target_compile_options(otquad_flags INTERFACE -Wall -Wextra)
 if(OTQUAD_SANITIZE)
-  target_compile_options(otquad_flags INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  # -Wno-maybe-uninitialized: with the sanitizers' instrumentation GCC 12 reports that warning inside
+  # system headers instantiated by our code (libstdc++'s std::regex through valijson, OpenMesh's
+  # property push_back), never in the Release build; the sanitizers check those reads at run time.
+  target_compile_options(otquad_flags INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined
+                         -Wno-maybe-uninitialized)
   target_link_options(otquad_flags INTERFACE -fsanitize=address,undefined)
 endif()
 

@@ -15,7 +15,5 @@ file(GENERATE OUTPUT "${_embedded}" CONTENT "${_content}")
 add_library(otquad_codec STATIC spec_json.cpp report_json.cpp validation_json.cpp ${_embedded})
 target_include_directories(otquad_codec PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(otquad_codec PUBLIC otquad_core nlohmann_json::nlohmann_json PRIVATE valijson otquad_flags)
-# GCC 12 reports a false -Wrestrict inside valijson's json_pointer.hpp (GCC bug 105651), and at -O1
-# with the sanitizers a false -Wmaybe-uninitialized inside libstdc++'s std::regex, which valijson's
-# "pattern" keyword instantiates (std::function moved into a regex automaton state).
-set_source_files_properties(spec_json.cpp PROPERTIES COMPILE_OPTIONS "-Wno-restrict;-Wno-maybe-uninitialized")
+# GCC 12 reports a false -Wrestrict inside valijson's json_pointer.hpp (GCC bug 105651).
+set_source_files_properties(spec_json.cpp PROPERTIES COMPILE_OPTIONS -Wno-restrict)
