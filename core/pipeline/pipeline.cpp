@@ -545,7 +545,7 @@ void run_ogrid_layout(const PolygonSoup& soup, const TriMesh& mesh, const std::v
   // so the density promise holds for any of them.
   for (const auto [dn, dm] : {std::array{0, 1}, std::array{1, 0}, std::array{0, -1}, std::array{-1, 0}}) {
     const int tn = n + dn, tm = m + dm;
-    if (tn < 1 || tm < std::max(1.0, std::ceil(0.15 * tn))) continue;  // make_ogrid's bounds
+    if (!is_ogrid_shape(tn, tm)) continue;
     stages.alternative_pull_backs.push_back([&, tn, tm](const std::vector<Eigen::Vector2d>& uv, PullbackStats* stats) {
       return pull_back_ogrid(map.mesh, uv, map.boundary, make_ogrid(tn, tm), radius, stats);
     });

@@ -242,7 +242,7 @@ std::array<int, 2> ogrid_resolution(int target_count) {
   double best_cost = std::numeric_limits<double>::infinity();
   for (int n = 1; n * n < total; ++n) {
     const int m = std::max({1, static_cast<int>(std::lround((total - double(n) * n) / (4.0 * n))),
-                            static_cast<int>(std::ceil(0.15 * n))});
+                            static_cast<int>(std::ceil(kOGridMinRingRatio * n))});
     const double cells = double(n) * n + 4.0 * n * m;
     const double a = std::numbers::pi / cells, h = std::sqrt(a), s = 0.5 * n * h;
     // Outer cells: mean width between the square's spacing and the circle's; radial height from
@@ -258,8 +258,10 @@ std::array<int, 2> ogrid_resolution(int target_count) {
   return best;
 }
 
+bool is_ogrid_shape(int n, int m) { return n >= 1 && m >= 1 && m >= kOGridMinRingRatio * n; }
+
 OGridTemplate make_ogrid(int n, int m, const OGridOptions& options) {
-  if (n < 1 || m < 1 || m < 0.15 * n)
+  if (!is_ogrid_shape(n, m))
     throw InputError("bad-resolution", "make_ogrid: need n >= 1 and m >= max(1, 0.15 n), got n = " +
                                            std::to_string(n) + ", m = " + std::to_string(m));
   if (!(options.bulge >= 0 && options.bulge <= 0.3))

@@ -34,8 +34,13 @@ struct OGridOptions {
   double bulge = 0.13397459621556135;
 };
 
-// Throws InputError("bad-resolution") unless n >= 1 and m >= 1 with m large enough for the square's
-// corners to lie inside the circle (m >= 0.15 n), InputError("bad-ogrid-options") for a bulge
+// Ring layers per cell along the square at least, so the square's corners lie inside the circle.
+inline constexpr double kOGridMinRingRatio = 0.15;
+
+// Whether make_ogrid takes n x m: n >= 1, m >= 1 and m >= kOGridMinRingRatio n.
+bool is_ogrid_shape(int n, int m);
+
+// Throws InputError("bad-resolution") unless is_ogrid_shape(n, m), InputError("bad-ogrid-options") for a bulge
 // outside [0, 0.3]; SolverError("ogrid") when the area equalisation does not
 // reach cell areas within 1 % or leaves a cell inverted (not seen: areas match to 1e-9 for every
 // n tested, 1..182). Cost: a few sparse factorisations of a quarter-size system (the rotation
