@@ -29,7 +29,7 @@ HttpResponse json_response(int status, const json& body) {
 // A succeeded job's problems in words (the report's "warnings"), so a client polling the job
 // sees them without fetching the report. A report that cannot be read (the fake runner of the
 // service tests writes none) gives an empty list.
-json report_warnings(const std::filesystem::path& report_path) {
+json warnings_in_report_file(const std::filesystem::path& report_path) {
   std::error_code ec;
   if (!std::filesystem::exists(report_path, ec)) return json::array();
   try {
@@ -367,7 +367,7 @@ HttpResponse Api::get_job(const std::string& id, const std::string& owner) {
   std::optional<JobProgress> live;
   if (job->state == JobState::running) live = ctx_.events.live_progress(id);
   nlohmann::json body = job_json(*job, live);
-  if (job->state == JobState::succeeded) body["warnings"] = report_warnings(ctx_.artifacts.job_dir(id) / "report.json");
+  if (job->state == JobState::succeeded) body["warnings"] = warnings_in_report_file(ctx_.artifacts.job_dir(id) / "report.json");
   return json_response(200, body);
 }
 

@@ -306,7 +306,7 @@ struct LayoutStages {
   std::function<NodeConstraints(const QuadMesh&)> smoothing_constraints;
   // Other templates of about the requested size, tried in order when quads stay folded (the
   // template's cells have equal area, so any of them keeps the density promise). The quad mesh
-  // kept says which ran (QuadMesh::nx, ny).
+  // kept says which ran: the rectangle's by QuadMesh::nx, ny, the O-grid's by its counts.
   std::vector<PullBack> alternative_pull_backs;
 };
 
