@@ -186,7 +186,7 @@ json to_json(const PipelineReport& r) {
       {"placement", r.placement},
       {"inverted_triangles", {{"before_repair", r.inverted_before_repair}, {"after_repair", r.inverted_after_repair}}},
       {"quads",
-       {{"nx", r.nx}, {"ny", r.ny}, {"ogrid", {{"n", r.ogrid_n}, {"m", r.ogrid_m}}}, {"count", r.num_quads}, {"nodes", r.num_nodes},
+       {{"nx", r.nx}, {"ny", r.ny}, {"ogrid", {{"n", r.ogrid_n}, {"m", r.ogrid_m}, {"rotation_deg", r.ogrid_rotation_deg}}}, {"count", r.num_quads}, {"nodes", r.num_nodes},
         {"nodes_outside", r.pullback.nodes_outside}, {"quality", to_json(r.quality)}}},
       {"density_fidelity",
        {{"slope", r.density_fidelity.slope}, {"intercept", r.density_fidelity.intercept},

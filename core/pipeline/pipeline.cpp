@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <functional>
+#include <numbers>
 #include <sstream>
 
 #include "core/common/timer.h"
@@ -308,6 +309,9 @@ struct LayoutStages {
   // template's cells have equal area, so any of them keeps the density promise). The quad mesh
   // kept says which ran: the rectangle's by QuadMesh::nx, ny, the O-grid's by its counts.
   std::vector<PullBack> alternative_pull_backs;
+  // Called once with the parameterisation before its pull-backs: picks the template's orientation
+  // where it has one to pick (the O-grid's rotation; empty for the rectangle, tied to its sides).
+  std::function<void(const std::vector<Eigen::Vector2d>&)> choose_orientation;
 };
 
 void throw_unless_converged(const OtResult& ot, const PipelineSpec& spec, double final_error) {
@@ -350,6 +354,29 @@ constexpr double kSmoothingSeconds = 20;
 // it is spent. Without it a scan whose folds no grid removes spent 242 s in the quad stages
 // (human_brain_48k's 8:1 stretched variant, both layouts of "auto" with two grids each, load ~5).
 constexpr double kQuadStageSeconds = 45;
+
+// The O-grid's turns tried, a quarter turn apart / kOGridRotations (the template repeats every
+// quarter turn). Why: the disk has no preferred direction, but the OT map's shear does, and the
+// central block's grid lines meet it at the turn's angle. Measured (4000 quads, the quality pass
+// on, 6 turns 15 degrees apart, 9 shared scans x {uniform, 9:1 bump}): quads outside the gates
+// face_modelled_26k bump 46 / 10 / 0 / 0 / 28 / 61, human_face_5k bump 14 / 0 / 0 / 0 / 5 / 19,
+// human_brain_48k uniform 102 / 117 / 106 / 35 / 81 / 84; the best turn of the plain pull-back
+// (no post-pass, a tenth of the cost) was the best or within a few quads of it.
+constexpr int kOGridRotations = 6;
+
+// The turn of `grid` whose plain pull-back through uv leaves the fewest quads outside the gates
+// (ties: the smaller turn, so a mesh with nothing to gain keeps the unturned template).
+double least_failing_rotation(const TriMesh& mesh, const std::vector<Eigen::Vector2d>& uv,
+                              const std::vector<int>& boundary, const OGridTemplate& grid, double radius) {
+  double best_rotation = 0;
+  long best_failing = -1;
+  for (int k = 0; k < kOGridRotations; ++k) {
+    const double turn = 0.5 * std::numbers::pi * k / kOGridRotations;
+    const long failing = summarize_gates(pull_back_ogrid(mesh, uv, boundary, rotate_ogrid(grid, turn), radius)).failing_any;
+    if (best_failing < 0 || failing < best_failing) best_failing = failing, best_rotation = turn;
+  }
+  return best_rotation;
+}
 
 // OT, vertex placement, boundary snapping, untangling, pull-back and the report's measures.
 void transport_and_pull_back(const LayoutStages& stages, const PipelineSpec& spec, const ProgressSink& progress,
@@ -442,7 +469,9 @@ void transport_and_pull_back(const LayoutStages& stages, const PipelineSpec& spe
   // The stretch repair removes most folds, but where it moves a wide sheared patch the grid
   // lands differently and can fold elsewhere (human_brain_48k with the bump: 10 -> 13), so when
   // folds remain the unrepaired map gets its own pull-back and the better one is kept.
-  Candidate chosen = quads_through(repaired(uv), stages.pull_back);
+  std::vector<Eigen::Vector2d> repaired_uv = repaired(uv);
+  if (stages.choose_orientation) stages.choose_orientation(repaired_uv);
+  Candidate chosen = quads_through(std::move(repaired_uv), stages.pull_back);
   auto time_left = [&] { return quad_timer.seconds() < kQuadStageSeconds; };
   if (chosen.folded > 0 && time_left()) {
     Candidate plain = quads_through(std::move(uv), stages.pull_back);
@@ -536,8 +565,12 @@ void run_ogrid_layout(const PolygonSoup& soup, const TriMesh& mesh, const std::v
   stages.slide_boundary = [radius](int, const Eigen::Vector2d& p) -> std::optional<Eigen::Vector2d> {
     return Eigen::Vector2d(p.normalized() * radius);
   };
+  double rotation = 0;  // chosen after OT; snapshots during OT use the unturned template
   stages.pull_back = [&](const std::vector<Eigen::Vector2d>& uv, PullbackStats* stats) {
-    return pull_back_ogrid(map.mesh, uv, map.boundary, grid, radius, stats);
+    return pull_back_ogrid(map.mesh, uv, map.boundary, rotate_ogrid(grid, rotation), radius, stats);
+  };
+  stages.choose_orientation = [&](const std::vector<Eigen::Vector2d>& uv) {
+    rotation = least_failing_rotation(map.mesh, uv, map.boundary, grid, radius);
   };
   // As the rectangle's other grids where quads stay folded: one ring layer more or less, one cell
   // more or less along the square (cowhead_15k's noisy variant, uniform rho: 1 folded quad on
@@ -547,7 +580,7 @@ void run_ogrid_layout(const PolygonSoup& soup, const TriMesh& mesh, const std::v
     const int tn = n + dn, tm = m + dm;
     if (!is_ogrid_shape(tn, tm)) continue;
     stages.alternative_pull_backs.push_back([&, tn, tm](const std::vector<Eigen::Vector2d>& uv, PullbackStats* stats) {
-      return pull_back_ogrid(map.mesh, uv, map.boundary, make_ogrid(tn, tm), radius, stats);
+      return pull_back_ogrid(map.mesh, uv, map.boundary, rotate_ogrid(make_ogrid(tn, tm), rotation), radius, stats);
     });
   }
   stages.smoothing_constraints = [&](const QuadMesh& quads) {
@@ -561,8 +594,9 @@ void run_ogrid_layout(const PolygonSoup& soup, const TriMesh& mesh, const std::v
   if (kept_n != grid.n || kept_m != grid.m) grid = make_ogrid(kept_n, kept_m);
   report.ogrid_n = grid.n;
   report.ogrid_m = grid.m;
+  report.ogrid_rotation_deg = rotation * 180 / std::numbers::pi;
   result.boundary = map.boundary;
-  result.ogrid = grid;
+  result.ogrid = rotate_ogrid(grid, rotation);
   result.disk_radius = radius;
 }
 

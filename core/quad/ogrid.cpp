@@ -343,6 +343,14 @@ OGridTemplate make_ogrid(int n, int m, const OGridOptions& options) {
   return g;
 }
 
+OGridTemplate rotate_ogrid(const OGridTemplate& grid, double radians) {
+  OGridTemplate out = grid;
+  const double c = std::cos(radians), s = std::sin(radians);
+  for (auto& p : out.nodes) p = Eigen::Vector2d(c * p.x() - s * p.y(), s * p.x() + c * p.y());
+  out.rotation = grid.rotation + radians;
+  return out;
+}
+
 std::vector<double> ogrid_cell_areas(const OGridTemplate& grid) {
   std::vector<double> out;
   out.reserve(grid.quads.size());

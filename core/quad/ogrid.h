@@ -18,9 +18,11 @@ struct OGridTemplate {
   double cell_area = 0;                   // the common target area of every cell
   std::vector<Eigen::Vector2d> nodes;     // (n + 1)^2 + 4 n m
   std::vector<std::array<int, 4>> quads;  // counter-clockwise; n^2 central ones first
-  // Nodes on the unit circle (|node| = 1 to rounding), counter-clockwise, starting at angle -pi/4.
+  // Nodes on the unit circle (|node| = 1 to rounding), counter-clockwise, starting at angle
+  // -pi/4 + rotation.
   std::vector<int> boundary_nodes;        // 4 n
-  std::array<int, 4> valence3_nodes{};    // the square's corners, counter-clockwise from (s, -s)
+  std::array<int, 4> valence3_nodes{};    // the square's corners, counter-clockwise from (s, -s) turned
+  double rotation = 0;                    // radians, counter-clockwise about the centre (rotate_ogrid)
 };
 
 // (n, m) for about `target_count` cells (n^2 + 4 n m), with outer cells as square as the
@@ -47,6 +49,10 @@ bool is_ogrid_shape(int n, int m);
 // symmetry); bench_quad measured 15 ms for 20k cells and 0.18 s for 100k (load average 5-9 on
 // the shared 2-core machine; 2-3 s for 100k under load 14, where the full system took 20-25 s).
 OGridTemplate make_ogrid(int n, int m, const OGridOptions& options = {});
+
+// The template turned by `radians` about the centre: the same cells (areas, topology, ids), so
+// any turn keeps the density promise. The 4-fold symmetry makes turns a quarter turn apart equal.
+OGridTemplate rotate_ogrid(const OGridTemplate& grid, double radians);
 
 // Polygon areas of the template's quads (same order as quads).
 std::vector<double> ogrid_cell_areas(const OGridTemplate& grid);

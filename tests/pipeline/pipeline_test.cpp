@@ -1,6 +1,8 @@
 // End-to-end runs of the pipeline on the bundled sample (always available).
 #include <doctest/doctest.h>
 
+#include <cmath>
+
 #include "core/mesh/mesh_io.h"
 #include "core/pipeline/pipeline.h"
 #include "tests/pipeline/pipeline_checks.h"
@@ -51,6 +53,26 @@ TEST_CASE("pipeline: O-grid layout on the bundled sample, uniform and with a 4:1
       CHECK(r.report.density_fidelity.r_squared >= 0.9);
     }
   }
+}
+
+TEST_CASE("pipeline: the O-grid's turn is one of those tried, and the kept template is the turned one") {
+  // The bundled sample with a 9:1 bump at 4000 quads: the unturned template left 14 quads outside
+  // the gates (angles to 153 degrees), the turns of 15-45 degrees none (session 9).
+  const PolygonSoup soup = bundled_face();
+  PipelineSpec spec = testing::bump_spec(soup, 8.0, 4000);
+  spec.layout = Layout::ogrid;
+  const PipelineResult r = run_pipeline(soup, spec);
+  REQUIRE(r.ogrid.has_value());
+  const double deg = r.report.ogrid_rotation_deg;
+  CHECK(deg >= 0);
+  CHECK(deg < 90);
+  CHECK(std::abs(std::remainder(deg, 15.0)) < 1e-9);
+  CHECK(r.ogrid->rotation * 180 / M_PI == doctest::Approx(deg));
+  CHECK(deg > 0);
+  const QuadQuality q = testing::check_ogrid_result(r, spec, 1.0);
+  CHECK(q.failing_any_gate == 0);
+  CHECK(r.report.density_fidelity.slope == doctest::Approx(-1.0).epsilon(0.1));
+  CHECK(r.report.density_fidelity.r_squared >= 0.9);
 }
 
 TEST_CASE("pipeline: the quality post-pass is reported, and off leaves the template's parameters") {

@@ -59,8 +59,9 @@ void check_structure(const OGridTemplate& g) {
   CHECK(valence3 == 4);
   CHECK(other == 0);
   for (int v : g.boundary_nodes) CHECK(on_boundary[v]);
-  // Boundary nodes counter-clockwise, starting at -pi/4.
-  CHECK(std::atan2(g.nodes[g.boundary_nodes[0]].y(), g.nodes[g.boundary_nodes[0]].x()) == doctest::Approx(-M_PI / 4));
+  // Boundary nodes counter-clockwise, starting at -pi/4 turned by the template's rotation.
+  const double start = std::atan2(g.nodes[g.boundary_nodes[0]].y(), g.nodes[g.boundary_nodes[0]].x());
+  CHECK(std::abs(std::remainder(start - (-M_PI / 4 + g.rotation), 2 * M_PI)) < 1e-12);
   for (size_t i = 0; i < g.boundary_nodes.size(); ++i) {
     const auto& p = g.nodes[g.boundary_nodes[i]];
     const auto& q = g.nodes[g.boundary_nodes[(i + 1) % g.boundary_nodes.size()]];
@@ -152,6 +153,33 @@ TEST_CASE("make_ogrid: structure, equal cell areas, quality, straight square aga
     CHECK(b.angle_max < 128);
     CHECK(b.edge_ratio_max < 4.7);
     CHECK(b.edge_ratio_max < s.edge_ratio_max);
+  }
+}
+
+TEST_CASE("rotate_ogrid: the same cells turned; a quarter turn gives the same node set") {
+  const OGridTemplate g = make_ogrid(12, 5);
+  const double turn = 0.3;
+  const OGridTemplate r = rotate_ogrid(g, turn);
+  check_structure(r);
+  CHECK(r.rotation == doctest::Approx(turn));
+  CHECK(r.quads == g.quads);
+  CHECK(r.boundary_nodes == g.boundary_nodes);
+  const std::vector<double> before = ogrid_cell_areas(g), after = ogrid_cell_areas(r);
+  for (size_t c = 0; c < before.size(); ++c) CHECK(after[c] == doctest::Approx(before[c]).epsilon(1e-12));
+  for (size_t v = 0; v < g.nodes.size(); ++v) {
+    CHECK(r.nodes[v].norm() == doctest::Approx(g.nodes[v].norm()).epsilon(1e-12));
+    if (g.nodes[v].norm() > 1e-9) {
+      double d = std::atan2(r.nodes[v].y(), r.nodes[v].x()) - std::atan2(g.nodes[v].y(), g.nodes[v].x());
+      d = std::remainder(d - turn, 2 * M_PI);
+      CHECK(std::abs(d) < 1e-12);
+    }
+  }
+  // The 4-fold symmetry: every node of the quarter-turned template is a node of the unturned one.
+  const OGridTemplate quarter = rotate_ogrid(g, M_PI / 2);
+  for (const Eigen::Vector2d& p : quarter.nodes) {
+    double nearest = INFINITY;
+    for (const Eigen::Vector2d& q : g.nodes) nearest = std::min(nearest, (p - q).norm());
+    CHECK(nearest < 1e-9);
   }
 }
 
