@@ -364,18 +364,19 @@ constexpr double kQuadStageSeconds = 45;
 // (no post-pass, a tenth of the cost) was the best or within a few quads of it.
 constexpr int kOGridRotations = 6;
 
-// The turn of `grid` whose plain pull-back through uv leaves the fewest quads outside the gates
-// (ties: the smaller turn, so a mesh with nothing to gain keeps the unturned template).
-double least_failing_rotation(const TriMesh& mesh, const std::vector<Eigen::Vector2d>& uv,
-                              const std::vector<int>& boundary, const OGridTemplate& grid, double radius) {
-  double best_rotation = 0;
+// The turn of `grid`, in degrees, whose plain pull-back through uv leaves the fewest quads outside
+// the gates (ties: the smaller turn, so a mesh with nothing to gain keeps the unturned template).
+double least_failing_rotation_deg(const TriMesh& mesh, const std::vector<Eigen::Vector2d>& uv,
+                                  const std::vector<int>& boundary, const OGridTemplate& grid, double radius) {
+  double best_deg = 0;
   long best_failing = -1;
   for (int k = 0; k < kOGridRotations; ++k) {
-    const double turn = 0.5 * std::numbers::pi * k / kOGridRotations;
-    const long failing = summarize_gates(pull_back_ogrid(mesh, uv, boundary, rotate_ogrid(grid, turn), radius)).failing_any;
-    if (best_failing < 0 || failing < best_failing) best_failing = failing, best_rotation = turn;
+    const double deg = 90.0 * k / kOGridRotations;
+    const OGridTemplate turned = rotate_ogrid(grid, deg * std::numbers::pi / 180);
+    const long failing = summarize_gates(pull_back_ogrid(mesh, uv, boundary, turned, radius)).failing_any;
+    if (best_failing < 0 || failing < best_failing) best_failing = failing, best_deg = deg;
   }
-  return best_rotation;
+  return best_deg;
 }
 
 // OT, vertex placement, boundary snapping, untangling, pull-back and the report's measures.
@@ -565,12 +566,13 @@ void run_ogrid_layout(const PolygonSoup& soup, const TriMesh& mesh, const std::v
   stages.slide_boundary = [radius](int, const Eigen::Vector2d& p) -> std::optional<Eigen::Vector2d> {
     return Eigen::Vector2d(p.normalized() * radius);
   };
-  double rotation = 0;  // chosen after OT; snapshots during OT use the unturned template
+  double rotation = 0, rotation_deg = 0;  // chosen after OT; snapshots during OT use the unturned template
   stages.pull_back = [&](const std::vector<Eigen::Vector2d>& uv, PullbackStats* stats) {
     return pull_back_ogrid(map.mesh, uv, map.boundary, rotate_ogrid(grid, rotation), radius, stats);
   };
   stages.choose_orientation = [&](const std::vector<Eigen::Vector2d>& uv) {
-    rotation = least_failing_rotation(map.mesh, uv, map.boundary, grid, radius);
+    rotation_deg = least_failing_rotation_deg(map.mesh, uv, map.boundary, grid, radius);
+    rotation = rotation_deg * std::numbers::pi / 180;
   };
   // As the rectangle's other grids where quads stay folded: one ring layer more or less, one cell
   // more or less along the square (cowhead_15k's noisy variant, uniform rho: 1 folded quad on
@@ -594,7 +596,7 @@ void run_ogrid_layout(const PolygonSoup& soup, const TriMesh& mesh, const std::v
   if (kept_n != grid.n || kept_m != grid.m) grid = make_ogrid(kept_n, kept_m);
   report.ogrid_n = grid.n;
   report.ogrid_m = grid.m;
-  report.ogrid_rotation_deg = rotation * 180 / std::numbers::pi;
+  report.ogrid_rotation_deg = rotation_deg;
   result.boundary = map.boundary;
   result.ogrid = rotate_ogrid(grid, rotation);
   result.disk_radius = radius;
