@@ -11,6 +11,7 @@
 #include <Eigen/LU>
 
 #include "core/common/errors.h"
+#include "core/conformal/harmonic_fallback.h"
 
 #include "core/mesh/parameterization_check.h"
 #include "core/mesh/topology.h"
@@ -72,6 +73,49 @@ void snap_to_circle(std::vector<Eigen::Vector2d>& uv, const std::vector<int>& bo
   make_strictly_increasing(t);
   for (size_t i = 0; i < boundary.size(); ++i)
     uv[boundary[i]] = center + radius * Eigen::Vector2d(std::cos(t[i]), std::sin(t[i]));
+}
+
+void spread_crowded_on_circle(std::vector<Eigen::Vector2d>& uv, const std::vector<int>& boundary,
+                              const Eigen::Vector2d& center, double radius, double min_gap_share) {
+  const int nb = static_cast<int>(boundary.size());
+  if (nb < 3) return;
+  auto angle_of = [&](int v) { return std::atan2(uv[v].y() - center.y(), uv[v].x() - center.x()); };
+  // gap[i]: the angle from boundary[i] to boundary[i + 1] (cyclic), all positive after snap_to_circle.
+  std::vector<double> gap(nb);
+  for (int i = 0; i < nb; ++i) {
+    const double step = std::remainder(angle_of(boundary[(i + 1) % nb]) - angle_of(boundary[i]), 2 * std::numbers::pi);
+    gap[i] = step > 0 ? step : 0;
+  }
+  const double min_gap = min_gap_share * 2 * std::numbers::pi / nb;
+  std::vector<char> modified(nb, 0);
+  for (int i = 0; i < nb; ++i) {
+    if (gap[i] >= min_gap) continue;
+    // The window of gaps around i grows until it holds min_gap each, then shares its angle evenly;
+    // gaps outside it, and so every other vertex, stay.
+    int lo = i, hi = i, count = 1;
+    double sum = gap[i];
+    while (sum < count * min_gap && count < nb) {
+      hi = (hi + 1) % nb, sum += gap[hi], ++count;
+      if (sum >= count * min_gap || count == nb) break;
+      lo = (lo + nb - 1) % nb, sum += gap[lo], ++count;
+    }
+    for (int k = 0, j = lo; k < count; ++k, j = (j + 1) % nb) gap[j] = sum / count, modified[j] = 1;
+  }
+  if (std::find(modified.begin(), modified.end(), 1) == modified.end()) return;
+  // Laid out again from a vertex beside no evened gap: each window keeps its total angle, so every
+  // vertex outside the windows keeps its place.
+  int ref = 0;
+  for (int i = 0; i < nb; ++i)
+    if (!modified[i] && !modified[(i + nb - 1) % nb]) {
+      ref = i;
+      break;
+    }
+  double t = angle_of(boundary[ref]);
+  for (int k = 0; k < nb; ++k) {
+    const int i = (ref + k) % nb;
+    uv[boundary[i]] = center + radius * Eigen::Vector2d(std::cos(t), std::sin(t));
+    t += gap[i];
+  }
 }
 
 namespace {
@@ -226,6 +270,63 @@ UntangleResult untangle(const TriMesh& mesh, const std::vector<char>& is_boundar
   }
   result.inverted_after = static_cast<int>(bad.size());
   return result;
+}
+
+ReembedResult reembed_around_inverted(const TriMesh& mesh, const std::vector<char>& is_boundary,
+                                      std::vector<Eigen::Vector2d>& uv,
+                                      const std::function<void(std::vector<Eigen::Vector2d>&)>& spread_boundary,
+                                      int max_vertices) {
+  ReembedResult result;
+  const int inverted = static_cast<int>(non_positive_faces(mesh.faces, uv).size());
+  result.inverted_after = inverted;  // until a solution is found: uv stays as it is
+  if (inverted == 0) return result;
+  // Crowded boundary vertices first: no interior move gives a triangle of rounding-size area back.
+  std::vector<Eigen::Vector2d> start = uv;
+  if (spread_boundary) spread_boundary(start);
+  const std::vector<int> bad = non_positive_faces(mesh.faces, start);
+  if (bad.empty()) {
+    uv = std::move(start);
+    result.inverted_after = 0;
+    return result;
+  }
+  const int n = mesh.num_vertices();
+  // Ring distance from the inverted faces' vertices, breadth first over the faces.
+  const VertexFaces incident = vertex_faces(mesh);
+  std::vector<int> ring(n, -1), frontier;
+  for (int f : bad)
+    for (int v : mesh.faces[f])
+      if (ring[v] < 0) ring[v] = 0, frontier.push_back(v);
+  int deepest = 0;
+  for (size_t head = 0; head < frontier.size(); ++head) {
+    const int v = frontier[head];
+    for (int e = incident.offsets[v]; e < incident.offsets[v + 1]; ++e)
+      for (int w : mesh.faces[incident.faces[e]])
+        if (ring[w] < 0) ring[w] = ring[v] + 1, deepest = std::max(deepest, ring[w]), frontier.push_back(w);
+  }
+  std::vector<std::array<double, 3>> lengths(mesh.num_faces());
+  for (int f = 0; f < mesh.num_faces(); ++f) {
+    const auto& t = mesh.faces[f];
+    for (int k = 0; k < 3; ++k) lengths[f][k] = (mesh.positions[t[(k + 1) % 3]] - mesh.positions[t[(k + 2) % 3]]).norm();
+  }
+  std::vector<char> fixed(n);
+  for (int rings = 2;; rings *= 2) {
+    const bool whole = rings >= deepest;
+    int moving = 0;
+    for (int v = 0; v < n; ++v) {
+      fixed[v] = is_boundary[v] || ring[v] < 0 || (!whole && ring[v] > rings);
+      moving += !fixed[v];
+    }
+    if (moving > max_vertices) return result;
+    std::vector<Eigen::Vector2d> trial = start;
+    conformal_detail::solve_mean_value_interior(mesh, lengths, fixed, trial, "re-embedding around inverted triangles");
+    const int left = static_cast<int>(non_positive_faces(mesh.faces, trial).size());
+    if (left == 0) {
+      uv = std::move(trial);
+      result = {moving, whole ? deepest : rings, 0};
+      return result;
+    }
+    if (whole) return result;
+  }
 }
 
 namespace {

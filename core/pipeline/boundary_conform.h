@@ -4,6 +4,7 @@
 // untangled state before the grid is pulled back (algorithm notes B.5).
 #include <array>
 #include <functional>
+#include <limits>
 #include <optional>
 #include <vector>
 
@@ -25,6 +26,13 @@ void snap_to_domain_boundary(std::vector<Eigen::Vector2d>& uv, const Box2& domai
 void snap_to_circle(std::vector<Eigen::Vector2d>& uv, const std::vector<int>& boundary,
                     const Eigen::Vector2d& center, double radius);
 
+// Where boundary vertices crowd on the circle (an angular gap below min_gap_share of the mean
+// 2 pi / #boundary), the gaps around them are evened out over the smallest window that gives
+// each at least that; vertices beside no such window keep their place. Expects the loop in order
+// (snap_to_circle).
+void spread_crowded_on_circle(std::vector<Eigen::Vector2d>& uv, const std::vector<int>& boundary,
+                              const Eigen::Vector2d& center, double radius, double min_gap_share);
+
 struct UntangleResult {
   int inverted_before = 0;  // faces not strictly counter-clockwise, checked exactly
   int inverted_after = 0;
@@ -43,6 +51,28 @@ using BoundarySlide = std::function<std::optional<Eigen::Vector2d>(int v, const 
 UntangleResult untangle(const TriMesh& mesh, const std::vector<char>& is_boundary,
                         std::vector<Eigen::Vector2d>& uv, int max_rounds = 100,
                         const BoundarySlide& slide = {});
+
+struct ReembedResult {
+  int vertices = 0;        // interior vertices re-solved (0 when nothing was inverted)
+  int rings = 0;           // vertex rings around the inverted faces they came from
+  int inverted_after = 0;  // faces not strictly counter-clockwise afterwards, checked exactly
+};
+
+// The last resort when untangling leaves inverted faces: the interior vertices within r rings
+// of them are re-solved with Floater's mean-value weights of the surface, all others held, for
+// r = 2, 4, 8, ... until no face is inverted, at last over the whole interior, which with the
+// boundary in order on a convex domain is Floater's embedding (bijective, Floater 2003). The
+// vertices it moves lose their OT positions, so their area follows rho only as far as the stretch
+// repair after it restores; the smallest r that works is kept. uv is left unchanged (and
+// inverted_after > 0) when even the whole interior stays inverted (a boundary out of order) or
+// when a solution would move more than max_vertices vertices.
+// `spread_boundary`, when given, runs first: it may move boundary vertices along the boundary
+// where they crowd (spread_crowded_on_circle), since Floater's theorem holds in exact arithmetic
+// only and near-coincident boundary vertices leave triangles of rounding-size area.
+ReembedResult reembed_around_inverted(const TriMesh& mesh, const std::vector<char>& is_boundary,
+                                      std::vector<Eigen::Vector2d>& uv,
+                                      const std::function<void(std::vector<Eigen::Vector2d>&)>& spread_boundary = {},
+                                      int max_vertices = std::numeric_limits<int>::max());
 
 struct StretchRepairOptions {
   // A triangle is repaired when its symmetric Dirichlet distortion against its target shape (the

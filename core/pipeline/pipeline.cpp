@@ -309,6 +309,9 @@ struct LayoutStages {
   // template's cells have equal area, so any of them keeps the density promise). The quad mesh
   // kept says which ran: the rectangle's by QuadMesh::nx, ny, the O-grid's by its counts.
   std::vector<PullBack> alternative_pull_backs;
+  // Where the boundary vertices crowd along the boundary, spreads them (for the whole-interior
+  // re-embedding, boundary_conform.h); empty where the layout has none.
+  std::function<void(std::vector<Eigen::Vector2d>&)> spread_boundary;
   // Called once with the parameterisation before its pull-backs: picks the template's orientation
   // where it has one to pick (the O-grid's rotation; empty for the rectangle, tied to its sides).
   std::function<void(const std::vector<Eigen::Vector2d>&)> choose_orientation;
@@ -324,6 +327,12 @@ void throw_unless_converged(const OtResult& ot, const PipelineSpec& spec, double
 }
 
 std::string file_vertex_name(const LayoutStages& stages, int v) { return file_vertex_name(*stages.input_vertex, v); }
+
+// At most this share of the vertices may lose their OT place to the re-embedding; beyond it the
+// density would be lost over a large part of the surface, so the run fails with a message
+// instead (alex_face_21k's jagged crop, O-grid: 9340 of 14660 vertices, 32 rings, and with the 9:1
+// bump a slope of +2.8).
+constexpr double kMaxReembedShare = 0.05;
 
 // The moved parameterisation could not be untangled: say how many triangles and where the first
 // one lies on the surface, in the file's vertex ids.
@@ -343,7 +352,10 @@ std::string file_vertex_name(const LayoutStages& stages, int v) { return file_ve
   }
   throw SolverError("quads", std::to_string(count) + " triangles stay inverted after moving vertices to their cell "
                                  "centroids and untangling" + where +
-                                 "; the grid cannot be pulled back (layout \"auto\" tries the other layout)");
+                                 ", and no re-embedding by Floater's weights that moves at most " +
+                                 std::to_string(static_cast<int>(100 * kMaxReembedShare)) +
+                                 " % of the vertices off their OT places untangles them; the grid cannot be pulled "
+                                 "back (layout \"auto\" tries the other layout)");
 }
 
 // Wall-time budget of the quality post-pass; measured 0.04-15 s on the shared scans at 2000-4000
@@ -354,6 +366,11 @@ constexpr double kSmoothingSeconds = 20;
 // it is spent. Without it a scan whose folds no grid removes spent 242 s in the quad stages
 // (human_brain_48k's 8:1 stretched variant, both layouts of "auto" with two grids each, load ~5).
 constexpr double kQuadStageSeconds = 45;
+
+// Boundary vertices closer on the circle than this share of the mean gap are spread before the
+// whole-interior re-embedding (a tenth: alex_face_21k's jagged crop, O-grid, had 3008 boundary
+// vertices, some nearly coincident after OT, which left 15 triangles of rounding-size area).
+constexpr double kCrowdedGapShare = 0.1;
 
 // The O-grid's turns tried, a quarter turn apart / kOGridRotations (the template repeats every
 // quarter turn). Why: the disk has no preferred direction, but the OT map's shear does, and the
@@ -389,9 +406,16 @@ void transport_and_pull_back(const LayoutStages& stages, const PipelineSpec& spe
   report.area_fidelity.conformal = area_log_ratio(mesh, stages.problem.points, stages.rho);
 
   // Moved vertices -> boundary-conforming, untangled parameterisation.
-  auto conform = [&](std::vector<Eigen::Vector2d> uv, UntangleResult* untangled) {
+  auto conform = [&](std::vector<Eigen::Vector2d> uv, UntangleResult* untangled, ReembedResult* reembedded) {
     stages.snap_boundary(uv);
-    const UntangleResult u = untangle(mesh, stages.on_boundary, uv, 100, stages.slide_boundary);
+    UntangleResult u = untangle(mesh, stages.on_boundary, uv, 100, stages.slide_boundary);
+    if (u.inverted_after > 0) {
+      // Narrow peninsulas (jagged crops) leave tangles local moves cannot undo.
+      const int cap = static_cast<int>(kMaxReembedShare * mesh.num_vertices());
+      const ReembedResult r = reembed_around_inverted(mesh, stages.on_boundary, uv, stages.spread_boundary, cap);
+      u.inverted_after = r.inverted_after;
+      if (reembedded) *reembedded = r;
+    }
     if (untangled) *untangled = u;
     return uv;
   };
@@ -405,7 +429,7 @@ void transport_and_pull_back(const LayoutStages& stages, const PipelineSpec& spe
     hook = [&](const OtIteration& it, const std::vector<Eigen::Vector2d>& positions) {
       if (it.iteration % snapshots.every != 0) return;
       UntangleResult u;
-      std::vector<Eigen::Vector2d> uv = conform(positions, &u);
+      std::vector<Eigen::Vector2d> uv = conform(positions, &u, nullptr);
       snapshots.write(it.iteration, stages.pull_back(u.inverted_after == 0 ? repaired(std::move(uv)) : uv, nullptr));
     };
 
@@ -428,10 +452,13 @@ void transport_and_pull_back(const LayoutStages& stages, const PipelineSpec& spe
   Timer quad_timer;
   report_progress(progress, {"quads", 0, 0});
   UntangleResult untangled;
-  std::vector<Eigen::Vector2d> uv = conform(std::move(transport.positions), &untangled);
+  ReembedResult reembedded;
+  std::vector<Eigen::Vector2d> uv = conform(std::move(transport.positions), &untangled, &reembedded);
   report.placement = spec.placement == VertexPlacement::brenier ? "brenier" : "centroid";
   report.inverted_before_repair = untangled.inverted_before;
   report.inverted_after_repair = untangled.inverted_after;
+  report.reembedded_vertices = reembedded.vertices;
+  report.reembed_rings = reembedded.rings;
   if (untangled.inverted_after > 0) throw_inverted_after_untangle(stages, uv, untangled.inverted_after);
   // The quads through one parameterisation, with the post-passes when asked for. Smoothing off
   // keeps the plain pull-back of the OT map (the paper's result, the template's parameters), so
@@ -562,6 +589,9 @@ void run_ogrid_layout(const PolygonSoup& soup, const TriMesh& mesh, const std::v
   report.domain = stages.problem.domain.bounds();
   stages.snap_boundary = [&](std::vector<Eigen::Vector2d>& uv) {
     snap_to_circle(uv, map.boundary, Eigen::Vector2d::Zero(), radius);
+  };
+  stages.spread_boundary = [&](std::vector<Eigen::Vector2d>& uv) {
+    spread_crowded_on_circle(uv, map.boundary, Eigen::Vector2d::Zero(), radius, kCrowdedGapShare);
   };
   stages.slide_boundary = [radius](int, const Eigen::Vector2d& p) -> std::optional<Eigen::Vector2d> {
     return Eigen::Vector2d(p.normalized() * radius);

@@ -92,6 +92,9 @@ struct PipelineReport {
   AreaFidelity area_fidelity;
   std::string placement;  // "brenier" or "centroid"
   int inverted_before_repair = 0, inverted_after_repair = 0;
+  // Vertices re-solved by Floater's weights around tangles untangling left (boundary_conform.h),
+  // and within how many rings of them; 0 when none were left.
+  int reembedded_vertices = 0, reembed_rings = 0;
   int nx = 0, ny = 0;              // layout rectangle: the grid's cells
   int ogrid_n = 0, ogrid_m = 0;    // layout ogrid: central block n x n, ring blocks n x m
   double ogrid_rotation_deg = 0;   // layout ogrid: the template's turn (least_failing_rotation_deg)

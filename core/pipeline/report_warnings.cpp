@@ -55,6 +55,11 @@ void add_map_warnings(const PipelineReport& report, std::vector<std::string>& ou
   if (report.inverted_after_repair > 0)
     out.push_back(format("%d triangle(s) of the parameterisation are still inverted after the repair",
                          report.inverted_after_repair));
+  if (report.reembedded_vertices > 0)
+    out.push_back(format("untangling the moved vertices needed a re-embedding: %d vertices within %d rings of the "
+                         "tangles were placed by Floater's weights instead of OT, so the quads there follow rho less "
+                         "closely",
+                         report.reembedded_vertices, report.reembed_rings));
 }
 
 }  // namespace

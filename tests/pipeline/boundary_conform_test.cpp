@@ -215,3 +215,68 @@ TEST_CASE("repair_stretch: sizes that do not match the mesh are an InputError") 
   bad.max_distortion = 0.5;
   CHECK_THROWS_AS(repair_stretch(mesh, boundary, std::vector<double>(mesh.num_vertices(), 1.0), uv, bad), InputError);
 }
+
+TEST_CASE("reembed_around_inverted: a tangle is re-solved within a few rings, the rest stays") {
+  const TriMesh mesh = testing::grid_mesh(12, 12, 12.0, 12.0);
+  const std::vector<char> boundary = grid_boundary(mesh, 12, 12);
+  const std::vector<Eigen::Vector2d> flat = flat_uv(mesh);
+  auto uv = flat;
+  const int a = 4 * 13 + 4, b = 5 * 13 + 6;
+  std::swap(uv[a], uv[b]);  // two interior vertices trade places: their rings fold
+  REQUIRE_FALSE(non_positive_faces(mesh.faces, uv).empty());
+  const ReembedResult r = reembed_around_inverted(mesh, boundary, uv);
+  CHECK(r.inverted_after == 0);
+  CHECK(non_positive_faces(mesh.faces, uv).empty());
+  CHECK(r.rings >= 2);
+  CHECK(r.vertices > 2);
+  CHECK(r.vertices < 11 * 11);  // not the whole interior
+  int moved = 0;
+  for (int v = 0; v < mesh.num_vertices(); ++v) {
+    moved += uv[v] != (v == a ? flat[b] : v == b ? flat[a] : flat[v]);
+    if (boundary[v]) CHECK(uv[v] == flat[v]);
+  }
+  CHECK(moved <= r.vertices);
+  CHECK(uv[11 * 13 + 1] == flat[11 * 13 + 1]);  // far from the tangle
+}
+
+TEST_CASE("reembed_around_inverted: a cap on the vertices moved leaves uv as it was") {
+  const TriMesh mesh = testing::grid_mesh(8, 8, 8.0, 8.0);
+  const std::vector<char> boundary = grid_boundary(mesh, 8, 8);
+  auto uv = flat_uv(mesh);
+  std::swap(uv[3 * 9 + 3], uv[4 * 9 + 5]);
+  const auto before = uv;
+  const int inverted = static_cast<int>(non_positive_faces(mesh.faces, uv).size());
+  REQUIRE(inverted > 0);
+  const ReembedResult r = reembed_around_inverted(mesh, boundary, uv, {}, 1);
+  CHECK(r.inverted_after == inverted);
+  CHECK(r.vertices == 0);
+  CHECK(uv == before);
+}
+
+TEST_CASE("spread_crowded_on_circle: nearly coincident boundary vertices are spread, the others stay") {
+  const Eigen::Vector2d centre(0.25, 0.5);
+  const double radius = 2.0;
+  const int n = 40;
+  std::vector<Eigen::Vector2d> uv;
+  std::vector<int> loop;
+  for (int i = 0; i < n; ++i) {
+    // Vertices 10..14 crowd within 1e-13 rad after vertex 10, as a squeezed peninsula leaves them.
+    const double a = i >= 10 && i <= 14 ? 2.0 * std::numbers::pi * 10 / n + 2e-14 * (i - 10)
+                                        : 2.0 * std::numbers::pi * i / n;
+    uv.push_back(centre + radius * Eigen::Vector2d(std::cos(a), std::sin(a)));
+    loop.push_back(i);
+  }
+  const auto before = uv;
+  spread_crowded_on_circle(uv, loop, centre, radius, 0.1);
+  const double mean_gap = 2.0 * std::numbers::pi / n;
+  for (int i = 0; i < n; ++i) {
+    const Eigen::Vector2d p = uv[loop[i]] - centre, q = uv[loop[(i + 1) % n]] - centre;
+    CHECK(p.norm() == doctest::Approx(radius).epsilon(1e-12));
+    const double gap = std::remainder(std::atan2(q.y(), q.x()) - std::atan2(p.y(), p.x()), 2 * std::numbers::pi);
+    CHECK(gap >= 0.1 * mean_gap * (1 - 1e-9));
+  }
+  for (int i : {0, 5, 8, 17, 25, 39}) CHECK((uv[i] - before[i]).norm() < 1e-12);
+  const auto spread = uv;
+  spread_crowded_on_circle(uv, loop, centre, radius, 0.1);  // nothing crowds any more: unchanged
+  CHECK(uv == spread);
+}
