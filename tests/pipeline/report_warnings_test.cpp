@@ -98,3 +98,12 @@ TEST_CASE("report_warnings: triangles left inverted") {
   REQUIRE(w.size() == 1);
   CHECK(mentions(w[0], "2 triangle(s)"));
 }
+
+TEST_CASE("report_warnings: vertices re-embedded instead of placed by OT") {
+  PipelineReport r = clean_report();
+  r.reembedded_vertices = 87;
+  r.reembed_rings = 2;
+  const auto w = report_warnings(r);
+  REQUIRE(w.size() == 1);
+  CHECK(mentions(w[0], "87 vertices within 2 rings"));
+}
