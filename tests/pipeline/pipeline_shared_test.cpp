@@ -158,6 +158,27 @@ TEST_CASE("pipeline: layout auto falls back to the rectangle when the O-grid fai
   CHECK(r.report.disk_conformal == std::nullopt);  // nothing of the failed attempt is left in the report
 }
 
+// camelhead_11k stretched 8:1 across, O-grid, uniform rho: OT leaves boundary vertices nearly
+// coincident on the circle, and untangling left 341 triangles inverted (session 8: a failure);
+// spreading the crowded ones (then re-embedding, if needed) gives an injective map (session 9:
+// the spread alone, 0 folded quads).
+TEST_CASE("pipeline: crowded boundary vertices on the circle are spread so the map untangles (camelhead 8:1)") {
+  const auto data = testing::shared_data_or_skip("crowded circle boundary");
+  if (!data) return;
+  PolygonSoup soup = read_polygon_soup(*data + "/meshes/camelhead_11k.obj");
+  for (auto& p : soup.positions) p.x() *= 8;
+  PipelineSpec spec = testing::bump_spec(soup, 0.0, 4000);
+  spec.layout = Layout::ogrid;
+  const PipelineResult r = run_pipeline(soup, spec);
+  MESSAGE("inverted before " << r.report.inverted_before_repair << ", re-embedded " << r.report.reembedded_vertices
+                             << " within " << r.report.reembed_rings << " rings");
+  CHECK(r.report.inverted_before_repair > 0);
+  CHECK(r.report.inverted_after_repair == 0);
+  CHECK(r.report.reembedded_vertices <= 0.05 * r.mesh.num_vertices());
+  const QuadQuality q = testing::check_ogrid_result(r, spec, 1.0);
+  CHECK(q.non_positive_jacobian == 0);
+}
+
 // cowhead_15k: "auto" picks the O-grid (smooth boundary). With the post-passes off (since session 6
 // both layouts leave no folded quad with them on) the O-grid leaves 111 folded quads at 4000 quads
 // with uniform rho and the rectangle 43: the rectangle then runs too and its mesh is kept. With
