@@ -309,8 +309,8 @@ struct LayoutStages {
   // template's cells have equal area, so any of them keeps the density promise). The quad mesh
   // kept says which ran: the rectangle's by QuadMesh::nx, ny, the O-grid's by its counts.
   std::vector<PullBack> alternative_pull_backs;
-  // Where the boundary vertices crowd along the boundary, spreads them (for the whole-interior
-  // re-embedding, boundary_conform.h); empty where the layout has none.
+  // Where the boundary vertices crowd along the boundary, spreads them (before the re-embedding of
+  // tangles untangling left, boundary_conform.h); empty where the layout has none.
   std::function<void(std::vector<Eigen::Vector2d>&)> spread_boundary;
   // Called once with the parameterisation before its pull-backs: picks the template's orientation
   // where it has one to pick (the O-grid's rotation; empty for the rectangle, tied to its sides).
@@ -368,8 +368,8 @@ constexpr double kSmoothingSeconds = 20;
 constexpr double kQuadStageSeconds = 45;
 
 // Boundary vertices closer on the circle than this share of the mean gap are spread before the
-// whole-interior re-embedding (a tenth: alex_face_21k's jagged crop, O-grid, had 3008 boundary
-// vertices, some nearly coincident after OT, which left 15 triangles of rounding-size area).
+// re-embedding: camelhead_11k stretched 8:1, O-grid, uniform, where untangling left 341 triangles
+// inverted, needed nothing more.
 constexpr double kCrowdedGapShare = 0.1;
 
 // The O-grid's turns tried, a quarter turn apart / kOGridRotations (the template repeats every
@@ -377,8 +377,9 @@ constexpr double kCrowdedGapShare = 0.1;
 // central block's grid lines meet it at the turn's angle. Measured (4000 quads, the quality pass
 // on, 6 turns 15 degrees apart, 9 shared scans x {uniform, 9:1 bump}): quads outside the gates
 // face_modelled_26k bump 46 / 10 / 0 / 0 / 28 / 61, human_face_5k bump 14 / 0 / 0 / 0 / 5 / 19,
-// human_brain_48k uniform 102 / 117 / 106 / 35 / 81 / 84; the best turn of the plain pull-back
-// (no post-pass, a tenth of the cost) was the best or within a few quads of it.
+// human_brain_48k uniform 102 / 117 / 106 / 35 / 81 / 84. Over the 18 runs the turn chosen by the
+// plain pull-back (no post-pass, a tenth of the cost) left 3451 quads outside the gates, the best
+// turn of each run 3175, the unturned template 4109.
 constexpr int kOGridRotations = 6;
 
 // The turn of `grid`, in degrees, whose plain pull-back through uv leaves the fewest quads outside
