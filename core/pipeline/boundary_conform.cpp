@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <numbers>
+#include <optional>
 #include <string>
 
 #include <Eigen/Eigenvalues>
@@ -272,26 +273,19 @@ UntangleResult untangle(const TriMesh& mesh, const std::vector<char>& is_boundar
   return result;
 }
 
-ReembedResult reembed_around_inverted(const TriMesh& mesh, const std::vector<char>& is_boundary,
-                                      std::vector<Eigen::Vector2d>& uv,
-                                      const std::function<void(std::vector<Eigen::Vector2d>&)>& spread_boundary,
-                                      int max_vertices) {
-  ReembedResult result;
-  const int inverted = static_cast<int>(non_positive_faces(mesh.faces, uv).size());
-  result.inverted_after = inverted;  // until a solution is found: uv stays as it is
-  if (inverted == 0) return result;
-  // Crowded boundary vertices first: no interior move gives a triangle of rounding-size area back.
-  std::vector<Eigen::Vector2d> start = uv;
-  if (spread_boundary) spread_boundary(start);
+namespace {
+
+// Floater's weights over the interior vertices within 2, 4, 8... rings of start's inverted faces
+// (all others held) until none is inverted; nullopt when that would move more than max_vertices
+// or even the whole interior stays inverted.
+std::optional<ReembedResult> reembed_in_rings(const TriMesh& mesh, const VertexFaces& incident,
+                                              const std::vector<std::array<double, 3>>& lengths,
+                                              const std::vector<char>& is_boundary, std::vector<Eigen::Vector2d>& start,
+                                              int max_vertices) {
   const std::vector<int> bad = non_positive_faces(mesh.faces, start);
-  if (bad.empty()) {
-    uv = std::move(start);
-    result.inverted_after = 0;
-    return result;
-  }
+  if (bad.empty()) return ReembedResult{};
   const int n = mesh.num_vertices();
   // Ring distance from the inverted faces' vertices, breadth first over the faces.
-  const VertexFaces incident = vertex_faces(mesh);
   std::vector<int> ring(n, -1), frontier;
   for (int f : bad)
     for (int v : mesh.faces[f])
@@ -303,11 +297,6 @@ ReembedResult reembed_around_inverted(const TriMesh& mesh, const std::vector<cha
       for (int w : mesh.faces[incident.faces[e]])
         if (ring[w] < 0) ring[w] = ring[v] + 1, deepest = std::max(deepest, ring[w]), frontier.push_back(w);
   }
-  std::vector<std::array<double, 3>> lengths(mesh.num_faces());
-  for (int f = 0; f < mesh.num_faces(); ++f) {
-    const auto& t = mesh.faces[f];
-    for (int k = 0; k < 3; ++k) lengths[f][k] = (mesh.positions[t[(k + 1) % 3]] - mesh.positions[t[(k + 2) % 3]]).norm();
-  }
   std::vector<char> fixed(n);
   for (int rings = 2;; rings *= 2) {
     const bool whole = rings >= deepest;
@@ -316,17 +305,45 @@ ReembedResult reembed_around_inverted(const TriMesh& mesh, const std::vector<cha
       fixed[v] = is_boundary[v] || ring[v] < 0 || (!whole && ring[v] > rings);
       moving += !fixed[v];
     }
-    if (moving > max_vertices) return result;
+    if (moving > max_vertices) return std::nullopt;
     std::vector<Eigen::Vector2d> trial = start;
     conformal_detail::solve_mean_value_interior(mesh, lengths, fixed, trial, "re-embedding around inverted triangles");
-    const int left = static_cast<int>(non_positive_faces(mesh.faces, trial).size());
-    if (left == 0) {
-      uv = std::move(trial);
-      result = {moving, whole ? deepest : rings, 0};
-      return result;
+    if (non_positive_faces(mesh.faces, trial).empty()) {
+      start = std::move(trial);
+      return ReembedResult{moving, whole ? deepest : rings, 0};
     }
-    if (whole) return result;
+    if (whole) return std::nullopt;
   }
+}
+
+}  // namespace
+
+ReembedResult reembed_around_inverted(const TriMesh& mesh, const std::vector<char>& is_boundary,
+                                      std::vector<Eigen::Vector2d>& uv,
+                                      const std::function<void(std::vector<Eigen::Vector2d>&)>& spread_boundary,
+                                      int max_vertices) {
+  ReembedResult result;
+  result.inverted_after = static_cast<int>(non_positive_faces(mesh.faces, uv).size());
+  if (result.inverted_after == 0) return result;
+  const VertexFaces incident = vertex_faces(mesh);
+  std::vector<std::array<double, 3>> lengths(mesh.num_faces());
+  for (int f = 0; f < mesh.num_faces(); ++f) {
+    const auto& t = mesh.faces[f];
+    for (int k = 0; k < 3; ++k) lengths[f][k] = (mesh.positions[t[(k + 1) % 3]] - mesh.positions[t[(k + 2) % 3]]).norm();
+  }
+  // The boundary as it is first; spread where it crowds only if that fails, since spreading
+  // moves every crowded stretch and so can invert faces far from the tangles (face_modelled_26k's
+  // ragged crop, O-grid: 3 inverted faces before the spread, 22 after).
+  std::vector<Eigen::Vector2d> trial = uv;
+  std::optional<ReembedResult> done = reembed_in_rings(mesh, incident, lengths, is_boundary, trial, max_vertices);
+  if (!done && spread_boundary) {
+    trial = uv;
+    spread_boundary(trial);
+    done = reembed_in_rings(mesh, incident, lengths, is_boundary, trial, max_vertices);
+  }
+  if (!done) return result;  // uv as it was
+  uv = std::move(trial);
+  return *done;
 }
 
 namespace {

@@ -66,9 +66,10 @@ struct ReembedResult {
 // repair after it restores; the smallest r that works is kept. uv is left unchanged (and
 // inverted_after > 0) when even the whole interior stays inverted (a boundary out of order) or
 // when a solution would move more than max_vertices vertices.
-// `spread_boundary`, when given, runs first: it may move boundary vertices along the boundary
-// where they crowd (spread_crowded_on_circle), since Floater's theorem holds in exact arithmetic
-// only and near-coincident boundary vertices leave triangles of rounding-size area.
+// When that fails and `spread_boundary` is given, it runs and the rings are tried again: it may
+// move boundary vertices along the boundary where they crowd (spread_crowded_on_circle), since
+// Floater's theorem holds in exact arithmetic only and near-coincident boundary vertices leave
+// triangles of rounding-size area.
 ReembedResult reembed_around_inverted(const TriMesh& mesh, const std::vector<char>& is_boundary,
                                       std::vector<Eigen::Vector2d>& uv,
                                       const std::function<void(std::vector<Eigen::Vector2d>&)>& spread_boundary = {},
