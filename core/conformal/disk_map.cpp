@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <complex>
+#include <future>
 #include <limits>
 #include <numbers>
 
@@ -160,36 +161,53 @@ std::vector<double> increasing_angles(const std::vector<Eigen::Vector2d>& uv, co
   return phi;
 }
 
-// Solves the interior of uv (boundary fixed) as the map with edge weights `w` (symmetric), in
-// `system`: the Newton system of the same mesh, whose one eliminated vertex is on the boundary.
-// Boundary rows become identity rows (their couplings move to the right-hand side), which keeps
-// the sparsity pattern, so CHOLMOD's symbolic analysis is reused (a fresh one cost as much as the
-// numeric factorization).
-bool solve_symmetric_interior(const EdgeTopology& topology, const std::vector<char>& on_boundary,
-                              const std::vector<double>& w, LaplacianSystem& system,
-                              std::vector<Eigen::Vector2d>& uv) {
-  const int n = static_cast<int>(uv.size());
+// Edge weights of the flat metric `lengths`: half the cotangents of the angles opposite each edge.
+std::vector<double> cotan_weights(const TriMesh& mesh, const EdgeTopology& topology, const std::vector<double>& lengths) {
+  std::vector<double> w(topology.edge_vertices.size(), 0.0);
+  for (int f = 0; f < mesh.num_faces(); ++f) {
+    const auto& fe = topology.face_edges[f];
+    const std::array<double, 3> cot = triangle_cotangents({lengths[fe[0]], lengths[fe[1]], lengths[fe[2]]});
+    for (int k = 0; k < 3; ++k) w[fe[k]] += 0.5 * cot[k];
+  }
+  return w;
+}
+
+// Factorizes, in `system` (the Newton system of the same mesh, whose one eliminated vertex is on
+// the boundary), the interior problem of the map with edge weights `w` (symmetric) and the
+// boundary fixed: boundary rows become identity rows (their couplings go to the right-hand side,
+// solve_interior), which keeps the sparsity pattern, so CHOLMOD's symbolic analysis is reused (a
+// fresh one cost as much as the numeric factorization). False when not positive definite
+// (negative weights dominate).
+bool factorize_interior(const EdgeTopology& topology, const std::vector<char>& on_boundary,
+                        const std::vector<double>& w, LaplacianSystem& system) {
   const std::vector<int>& column = system.column();
   system.clear();
-  Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(system.size(), 2);
-  for (int v = 0; v < n; ++v) {
-    if (column[v] < 0 || !on_boundary[v]) continue;
-    system.add_diagonal(v, 1.0);
-    rhs.row(column[v]) = uv[v].transpose();
-  }
+  for (size_t v = 0; v < column.size(); ++v)
+    if (column[v] >= 0 && on_boundary[v]) system.add_diagonal(static_cast<int>(v), 1.0);
   for (size_t e = 0; e < w.size(); ++e) {
     const auto [a, b] = topology.edge_vertices[e];
     if (on_boundary[a] && on_boundary[b]) continue;
-    if (!on_boundary[a] && !on_boundary[b]) {
-      system.add_edge(static_cast<int>(e), w[e]);
-      continue;
-    }
-    const int inner = on_boundary[a] ? b : a, outer = on_boundary[a] ? a : b;
-    system.add_diagonal(inner, w[e]);
-    rhs.row(column[inner]) += w[e] * uv[outer].transpose();
+    if (!on_boundary[a] && !on_boundary[b]) system.add_edge(static_cast<int>(e), w[e]);
+    else system.add_diagonal(on_boundary[a] ? b : a, w[e]);
   }
   system.forget_factorization();
-  if (system.factorize() != 0) return false;  // not positive definite: negative weights dominate
+  return system.factorize() == 0;
+}
+
+// The interior of uv for its boundary, with the factorization of factorize_interior (same `w`).
+bool solve_interior(const EdgeTopology& topology, const std::vector<char>& on_boundary, const std::vector<double>& w,
+                    const LaplacianSystem& system, std::vector<Eigen::Vector2d>& uv) {
+  const int n = static_cast<int>(uv.size());
+  const std::vector<int>& column = system.column();
+  Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(system.size(), 2);
+  for (int v = 0; v < n; ++v)
+    if (column[v] >= 0 && on_boundary[v]) rhs.row(column[v]) = uv[v].transpose();
+  for (size_t e = 0; e < w.size(); ++e) {
+    const auto [a, b] = topology.edge_vertices[e];
+    if (on_boundary[a] == on_boundary[b]) continue;
+    const int inner = on_boundary[a] ? b : a, outer = on_boundary[a] ? a : b;
+    rhs.row(column[inner]) += w[e] * uv[outer].transpose();
+  }
   const Eigen::MatrixXd x = system.solve(rhs);
   if (!x.allFinite()) return false;
   for (int v = 0; v < n; ++v)
@@ -318,6 +336,37 @@ CetmResult solve_curvature_rounds(const TriMesh& mesh, const EdgeTopology& topol
   return cetm;
 }
 
+// The layout of the flat metric `lengths` scaled to the unit disk's area about its boundary's
+// centroid, the boundary projected radially onto the circle and, with `centre`, Moebius-centred.
+// Returns why not when the boundary is not a counter-clockwise polygon star-shaped about its
+// centroid (empty on success).
+std::string layout_on_circle(const TriMesh& mesh, const EdgeTopology& topology, const std::vector<double>& lengths,
+                             const std::vector<int>& loop, const std::vector<char>& on_boundary, bool centre,
+                             std::vector<Eigen::Vector2d>& uv, DiskMapReport& report) {
+  uv = layout_from_lengths(mesh, topology, lengths);
+  double area = 0;
+  Eigen::Vector2d centroid = Eigen::Vector2d::Zero();
+  for (size_t i = 0; i < loop.size(); ++i) {
+    const Eigen::Vector2d &p = uv[loop[i]], &q = uv[loop[(i + 1) % loop.size()]];
+    const double cross = p.x() * q.y() - p.y() * q.x();
+    area += 0.5 * cross;
+    centroid += cross * (p + q) / 6.0;
+  }
+  if (!(area > 0)) return "layout: the boundary polygon is not counter-clockwise";
+  centroid /= area;
+  const double radius = std::sqrt(area / std::numbers::pi);
+  for (auto& p : uv) p = (p - centroid) / radius;
+  const std::vector<double> phi = increasing_angles(uv, loop);
+  if (phi.empty()) return "layout: the boundary is not star-shaped about its centroid";
+  for (size_t i = 0; i < loop.size(); ++i) uv[loop[i]] = {std::cos(phi[i]), std::sin(phi[i])};
+  if (centre) {
+    const auto [shift, offset] = centre_by_moebius(uv, vertex_areas(mesh), on_boundary);
+    report.mobius_shift = shift;
+    report.centre_offset = offset;
+  }
+  return {};
+}
+
 std::string inverted_message(const std::vector<int>& bad) {
   return std::to_string(bad.size()) + " inverted or flat triangle(s) (first: face " + std::to_string(bad.front()) + ")";
 }
@@ -410,55 +459,38 @@ DiskMap map_to_disk(const TriMesh& input, const DiskMapOptions& options, const P
     } else if (cetm.degenerate_faces > 0) {
       report.fallback_reason = "Newton: " + std::to_string(cetm.degenerate_faces) + " triangle(s) degenerate in the flat metric";
     } else {
-      uv = layout_from_lengths(mesh, topology, cetm.lengths);
-      // Centre and scale the boundary polygon to the unit disk's area, then project radially.
-      double area = 0;
-      Eigen::Vector2d centroid = Eigen::Vector2d::Zero();
-      for (size_t i = 0; i < loop.size(); ++i) {
-        const Eigen::Vector2d &p = uv[loop[i]], &q = uv[loop[(i + 1) % loop.size()]];
-        const double cross = p.x() * q.y() - p.y() * q.x();
-        area += 0.5 * cross;
-        centroid += cross * (p + q) / 6.0;
+      // The harmonic re-solve's matrix depends on the flat metric only: it is assembled and
+      // factorized on the second core while the layout is made and centred (CHOLMOD runs serially).
+      std::vector<double> w;
+      std::future<bool> factorized = std::async(std::launch::async, [&] {
+        const SerialCholmod serial_here;  // OpenMP's setting is per thread
+        w = cotan_weights(mesh, topology, cetm.lengths);
+        return factorize_interior(topology, on_boundary, w, *system);
+      });
+      try {
+        report.fallback_reason = layout_on_circle(mesh, topology, cetm.lengths, loop, on_boundary, options.centre, uv, report);
+        throw_if_stopped(stop);
+      } catch (...) {
+        factorized.wait();
+        throw;
       }
-      if (!(area > 0)) {
-        report.fallback_reason = "layout: the boundary polygon is not counter-clockwise";
-      } else {
-        centroid /= area;
-        const double radius = std::sqrt(area / std::numbers::pi);
-        for (auto& p : uv) p = (p - centroid) / radius;
-        const std::vector<double> phi = increasing_angles(uv, loop);
-        if (phi.empty()) {
-          report.fallback_reason = "layout: the boundary is not star-shaped about its centroid";
+      const bool interior_factorized = factorized.get();
+      if (report.fallback_reason.empty()) {
+        // Interior as the harmonic map of the flat metric: it reproduces the layout where the
+        // boundary did not move, and follows the small boundary projection smoothly.
+        std::vector<Eigen::Vector2d> harmonic = uv;
+        if (interior_factorized && solve_interior(topology, on_boundary, w, *system, harmonic) &&
+            non_positive_faces(mesh.faces, harmonic).empty()) {
+          uv = std::move(harmonic);
+          report.path = "cetm-newton";
+          mapped = true;
         } else {
-          for (size_t i = 0; i < loop.size(); ++i) uv[loop[i]] = {std::cos(phi[i]), std::sin(phi[i])};
-          if (options.centre) {
-            const auto [shift, offset] = centre_by_moebius(uv, vertex_areas(mesh), on_boundary);
-            report.mobius_shift = shift;
-            report.centre_offset = offset;
-          }
-          throw_if_stopped(stop);
-          // Interior as the harmonic map of the flat metric: it reproduces the layout where the
-          // boundary did not move, and follows the small boundary projection smoothly.
-          std::vector<double> w(topology.edge_vertices.size(), 0.0);
-          for (int f = 0; f < mesh.num_faces(); ++f) {
-            const auto& fe = topology.face_edges[f];
-            const TriangleAngles a = triangle_angles({cetm.lengths[fe[0]], cetm.lengths[fe[1]], cetm.lengths[fe[2]]});
-            for (int k = 0; k < 3; ++k) w[fe[k]] += 0.5 * a.cot[k];
-          }
-          std::vector<Eigen::Vector2d> harmonic = uv;
-          if (solve_symmetric_interior(topology, on_boundary, w, *system, harmonic) &&
-              non_positive_faces(mesh.faces, harmonic).empty()) {
-            uv = std::move(harmonic);
-            report.path = "cetm-newton";
+          mean_value_interior(mesh, topology, cetm.lengths, on_boundary, uv);
+          if (const auto bad = non_positive_faces(mesh.faces, uv); bad.empty()) {
+            report.path = "cetm-newton+mean-value";
             mapped = true;
           } else {
-            mean_value_interior(mesh, topology, cetm.lengths, on_boundary, uv);
-            if (const auto bad = non_positive_faces(mesh.faces, uv); bad.empty()) {
-              report.path = "cetm-newton+mean-value";
-              mapped = true;
-            } else {
-              report.fallback_reason = "mean-value interior: " + inverted_message(bad);
-            }
+            report.fallback_reason = "mean-value interior: " + inverted_message(bad);
           }
         }
       }
