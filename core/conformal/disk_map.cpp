@@ -449,10 +449,12 @@ DiskMap map_to_disk(const TriMesh& input, const DiskMapOptions& options, const P
         // (Preconditioning the re-solve by the old factor with the changed rows corrected,
         // borrow_factorization, saved the factorization but cost more PCG iterations: that factor
         // is of u = 0, and aphrodite_sub_221k's later rounds took 9-13 instead of 2-5 per step.)
+        // Its factor memory passes on too: fresh memory cost a page fault per page.
         std::vector<int> ordering;
         if (system) ordering = extended_ordering(*system, loop.front(), mesh.num_vertices());
-        system.reset();
-        system = make_cetm_system(mesh, topology, loop.front(), std::move(ordering));
+        std::unique_ptr<LaplacianSystem> refined = make_cetm_system(mesh, topology, loop.front(), std::move(ordering));
+        if (system) refined->take_factor_memory(*system);
+        system = std::move(refined);
       }
       // The curvature is measured in the warm start's metric (the input's at first).
       std::vector<double> metric = lengths0;

@@ -17,6 +17,10 @@ namespace otquad::conformal_detail {
 
 namespace {
 
+// Share of a factor's size its memory holds in reserve: the factor of a mesh refined by a few flat
+// splits is slightly larger (take_factor_memory), and the reserve stays virtual until written.
+constexpr double kFactorHeadroom = 0.02;
+
 // Eigen's CHOLMOD wrapper allocates a fresh dense result per solve; at 200k unknowns those are
 // mmap-sized blocks, so every PCG iteration paid page faults. This exposes the factor so solves can
 // go through cholmod_solve2 with workspace kept across calls.
@@ -40,6 +44,13 @@ class ReusableLlt : public Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<doubl
     this->m_analysisIsOk = this->m_cholmodFactor != nullptr;
     this->m_factorizationIsOk = false;
   }
+
+  // Frees the factor (analysis and values), as before the first analysis.
+  void free_factor() {
+    if (this->m_cholmodFactor) cholmod_free_factor(&this->m_cholmodFactor, &this->cholmod());
+    this->m_analysisIsOk = false;
+    this->m_factorizationIsOk = false;
+  }
 };
 
 }  // namespace
@@ -47,8 +58,9 @@ class ReusableLlt : public Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<doubl
 struct LaplacianSystem::Solver {
   ReusableLlt llt;
   // The factor's numeric values, lent to CHOLMOD: a fresh block of CHOLMOD's own costs a page
-  // fault per 4 KiB at the first factorisation (118 MB at 221k vertices).
-  linalg::HugePageBuffer values;
+  // fault per 4 KiB at the first factorisation (118 MB at 221k vertices). A pointer, so a system
+  // of the refined mesh can take it over (take_factor_memory).
+  std::unique_ptr<linalg::HugePageBuffer> values = std::make_unique<linalg::HugePageBuffer>();
   // PCG's preconditioner: the factor rounded to float in place (see FloatSupernodalFactor), at the
   // first use as a preconditioner after a factorisation; then only refactorising makes exact solves
   // possible again.
@@ -62,11 +74,11 @@ struct LaplacianSystem::Solver {
     cholmod_free_dense(&x, &llt.common());
     cholmod_free_dense(&y, &llt.common());
     cholmod_free_dense(&e, &llt.common());
-    if (llt.factor()) linalg::reclaim_factor_values(*llt.factor(), values);
+    if (llt.factor()) linalg::reclaim_factor_values(*llt.factor(), *values);
   }
 
   void factorize(const Eigen::SparseMatrix<double>& matrix) {
-    linalg::lend_factor_values(*llt.factor(), values, 0.0);  // the pattern never grows
+    linalg::lend_factor_values(*llt.factor(), *values, kFactorHeadroom);
     llt.factorize(matrix);
     is_rounded = false;
   }
@@ -269,6 +281,17 @@ bool LaplacianSystem::borrow_factorization(std::unique_ptr<LaplacianSystem>& coa
   borrowed_->num_coarse = coarse->num_free_;
   borrowed_->coarse = std::move(coarse);
   return true;
+}
+
+void LaplacianSystem::take_factor_memory(LaplacianSystem& old) {
+  if (analysed_ || &old == this) return;
+  if (cholmod_factor* factor = old.solver_->llt.factor()) linalg::reclaim_factor_values(*factor, *old.solver_->values);
+  old.solver_->llt.free_factor();
+  old.solver_->is_rounded = false;
+  old.analysed_ = false;
+  old.factorized_ = false;
+  old.borrowed_.reset();
+  std::swap(solver_->values, old.solver_->values);
 }
 
 void LaplacianSystem::forget_factorization() {

@@ -75,6 +75,11 @@ class LaplacianSystem {
   bool solve_preconditioned(const Eigen::VectorXd& rhs, Eigen::VectorXd& x, double rtol, int max_iterations,
                             int* iterations = nullptr);
   bool has_factorization() const { return factorized_ || borrowed_ != nullptr; }
+  // Takes over `old`'s factor memory for this system's factorizations, before this system's
+  // analysis (otherwise a no-op): a fresh block costs a page fault per page at the first
+  // factorization. `old` keeps its values and ordering but loses its analysis and factorization.
+  // For the system of a refined mesh, whose factor is slightly larger.
+  void take_factor_memory(LaplacianSystem& old);
   // Marks the factorization as unusable (of another problem) while keeping the symbolic analysis
   // and the factor's memory for the next factorize(); a borrowed one is released.
   void forget_factorization();

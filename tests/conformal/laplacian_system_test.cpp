@@ -201,3 +201,35 @@ TEST_CASE("LaplacianSystem: the directly built pattern holds every entry where s
   const Eigen::VectorXd y = expected.selfadjointView<Eigen::Lower>() * x;
   CHECK((system->multiply(x) - y).cwiseAbs().maxCoeff() <= 1e-12 * y.cwiseAbs().maxCoeff());
 }
+
+TEST_CASE("LaplacianSystem: a refined mesh's system factorizes in the memory it takes over") {
+  TriMesh mesh = testing::grid_mesh(12, 9, 1.5, 1.0);
+  const EdgeTopology before = build_edge_topology(mesh);
+  const auto first = make_cetm_system(mesh, before, 0);
+  fill(*first, before);
+  REQUIRE(first->factorize() == 0.0);
+  Eigen::VectorXd x;
+  REQUIRE(first->solve_preconditioned(Eigen::VectorXd::Ones(first->size()), x, 1e-12, 5));  // rounded to float
+
+  const int a = 5 * 13 + 6;
+  split_edges(mesh, {{a, a + 1, 0.3}, {a, a + 13, 0.5}}, nullptr);
+  const EdgeTopology after = build_edge_topology(mesh);
+  const auto refined = make_cetm_system(mesh, after, 0, extended_ordering(*first, 0, mesh.num_vertices()));
+  const auto own = make_cetm_system(mesh, after, 0);
+  refined->take_factor_memory(*first);
+  CHECK_FALSE(first->has_factorization());
+  fill(*refined, after);
+  fill(*own, after);
+  REQUIRE(refined->factorize() == 0.0);
+  REQUIRE(own->factorize() == 0.0);
+  Eigen::VectorXd rhs(refined->size());
+  for (int i = 0; i < rhs.size(); ++i) rhs[i] = std::sin(0.37 * i);
+  const Eigen::VectorXd x_refined = refined->solve(rhs);
+  CHECK((x_refined - own->solve(rhs)).norm() < 1e-10 * x_refined.norm());
+
+  // The old system analyses and factorizes again, in memory of its own.
+  REQUIRE(first->factorize() == 0.0);
+  const Eigen::VectorXd coarse_rhs = rhs.head(first->size());
+  CHECK((first->multiply(first->solve(coarse_rhs)) - coarse_rhs).norm() < 1e-10 * coarse_rhs.norm());
+  CHECK((refined->multiply(refined->solve(rhs)) - rhs).norm() < 1e-10 * rhs.norm());
+}
