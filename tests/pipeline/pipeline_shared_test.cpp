@@ -37,6 +37,16 @@ std::optional<SharedRun> rectangle_run(const char* what, const std::string& mesh
   return run;
 }
 
+// A shared scan stretched 8:1 across (bench/make_scan_variants.py's "stretched"); nullopt, with
+// the reason printed, without ../shared.
+std::optional<PolygonSoup> stretched_scan(const char* what, const std::string& mesh) {
+  const auto data = testing::shared_data_or_skip(what);
+  if (!data) return std::nullopt;
+  PolygonSoup soup = read_polygon_soup(*data + "/meshes/" + mesh);
+  for (auto& p : soup.positions) p.x() *= 8;
+  return soup;
+}
+
 }  // namespace
 
 TEST_CASE("pipeline: alex_face_21k, uniform density: Figure-9 std <= 0.05") {
@@ -141,10 +151,9 @@ TEST_CASE("pipeline: every shared disk mesh, O-grid layout, uniform and 9:1 bump
 // "stretched"). Its boundary has no four clear corners, so "auto" picks the O-grid, whose disk map
 // distorts area so much that the OT finds no admissible step; the rectangle then runs.
 TEST_CASE("pipeline: layout auto falls back to the rectangle when the O-grid fails (alex stretched 8:1)") {
-  const auto data = testing::shared_data_or_skip("pipeline auto fallback");
-  if (!data) return;
-  PolygonSoup soup = read_polygon_soup(*data + "/meshes/alex_face_21k.obj");
-  for (auto& p : soup.positions) p.x() *= 8;
+  const auto stretched = stretched_scan("pipeline auto fallback", "alex_face_21k.obj");
+  if (!stretched) return;
+  const PolygonSoup& soup = *stretched;
   PipelineSpec spec = testing::bump_spec(soup, 0.0, 4000);
   spec.layout = Layout::ogrid;
   CHECK_THROWS_AS(run_pipeline(soup, spec), SolverError);
@@ -160,13 +169,12 @@ TEST_CASE("pipeline: layout auto falls back to the rectangle when the O-grid fai
 
 // camelhead_11k stretched 8:1 across, O-grid, uniform rho: OT leaves boundary vertices nearly
 // coincident on the circle, and untangling left 341 triangles inverted (session 8: a failure);
-// spreading the crowded ones (then re-embedding, if needed) gives an injective map (session 9:
-// the spread alone, 0 folded quads).
+// re-embedding within 5 % of the vertices does not untangle it, spreading the crowded ones does
+// (session 9: the spread alone, 0 folded quads).
 TEST_CASE("pipeline: crowded boundary vertices on the circle are spread so the map untangles (camelhead 8:1)") {
-  const auto data = testing::shared_data_or_skip("crowded circle boundary");
-  if (!data) return;
-  PolygonSoup soup = read_polygon_soup(*data + "/meshes/camelhead_11k.obj");
-  for (auto& p : soup.positions) p.x() *= 8;
+  const auto stretched = stretched_scan("crowded circle boundary", "camelhead_11k.obj");
+  if (!stretched) return;
+  const PolygonSoup& soup = *stretched;
   PipelineSpec spec = testing::bump_spec(soup, 0.0, 4000);
   spec.layout = Layout::ogrid;
   const PipelineResult r = run_pipeline(soup, spec);
