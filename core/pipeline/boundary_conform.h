@@ -61,15 +61,14 @@ struct ReembedResult {
 // The last resort when untangling leaves inverted faces: the interior vertices within r rings
 // of them are re-solved with Floater's mean-value weights of the surface, all others held, for
 // r = 2, 4, 8, ... until no face is inverted, at last over the whole interior, which with the
-// boundary in order on a convex domain is Floater's embedding (bijective, Floater 2003). The
-// vertices it moves lose their OT positions, so their area follows rho only as far as the stretch
-// repair after it restores; the smallest r that works is kept. uv is left unchanged (and
-// inverted_after > 0) when even the whole interior stays inverted (a boundary out of order) or
-// when a solution would move more than max_vertices vertices.
-// When that fails and `spread_boundary` is given, it runs and the rings are tried again: it may
-// move boundary vertices along the boundary where they crowd (spread_crowded_on_circle), since
-// Floater's theorem holds in exact arithmetic only and near-coincident boundary vertices leave
-// triangles of rounding-size area.
+// boundary in order on a convex domain is Floater's embedding (bijective, Floater 2003); the
+// smallest r that works is kept. When none does within max_vertices moved vertices and
+// `spread_boundary` is given, it runs and the rings are tried again: it may move boundary vertices
+// along the boundary where they crowd (spread_crowded_on_circle), since Floater's theorem holds in
+// exact arithmetic only and near-coincident boundary vertices leave triangles of rounding-size
+// area. The vertices it moves lose their OT positions, so their area follows rho only as far as
+// the stretch repair after it restores. uv is left unchanged (and inverted_after > 0) when no
+// attempt untangles within max_vertices.
 ReembedResult reembed_around_inverted(const TriMesh& mesh, const std::vector<char>& is_boundary,
                                       std::vector<Eigen::Vector2d>& uv,
                                       const std::function<void(std::vector<Eigen::Vector2d>&)>& spread_boundary = {},
