@@ -11,7 +11,7 @@
 
 using namespace otquad;
 
-TEST_CASE("SerialCholmod: a region it makes inactive runs inline on the caller; after it, teams are back") {
+TEST_CASE("SerialCholmod: a region it makes inactive runs inline on the caller, and teams are back after it") {
   const std::thread::id caller = std::this_thread::get_id();
   {
     const SerialCholmod serial;
