@@ -381,25 +381,32 @@ constexpr double kCrowdedGapShare = 0.1;
 // plain pull-back (no post-pass, a tenth of the cost) left 3451 quads outside the gates, the best
 // turn of each run 3175, the unturned template 4109.
 constexpr int kOGridRotations = 6;
+// Where quads stay folded, the template at this many further turns (after the other templates).
+constexpr int kOGridRetryTurns = 2;
 
-// The turn of `grid`, in degrees, whose plain pull-back through uv leaves the fewest quads outside
-// the gates (ties: the smaller turn, so a mesh with nothing to gain keeps the unturned template).
-double least_failing_rotation_deg(const TriMesh& mesh, const std::vector<Eigen::Vector2d>& uv,
-                                  const std::vector<int>& boundary, const OGridTemplate& grid, double radius) {
-  double best_deg = 0;
-  long best_failing = -1;
+// The turns of `grid`, in degrees, ordered by the quads their plain pull-back through uv leaves
+// outside the gates, fewest first (ties: the smaller turn, so a mesh with nothing to gain keeps
+// the unturned template).
+std::vector<double> turns_by_failing_deg(const TriMesh& mesh, const std::vector<Eigen::Vector2d>& uv,
+                                         const std::vector<int>& boundary, const OGridTemplate& grid, double radius) {
+  std::vector<std::pair<long, double>> failing_turn;
   for (int k = 0; k < kOGridRotations; ++k) {
     const double deg = 90.0 * k / kOGridRotations;
     const OGridTemplate turned = rotate_ogrid(grid, deg * std::numbers::pi / 180);
-    const long failing = summarize_gates(pull_back_ogrid(mesh, uv, boundary, turned, radius)).failing_any;
-    if (best_failing < 0 || failing < best_failing) best_failing = failing, best_deg = deg;
+    failing_turn.emplace_back(summarize_gates(pull_back_ogrid(mesh, uv, boundary, turned, radius)).failing_any, deg);
   }
-  return best_deg;
+  std::stable_sort(failing_turn.begin(), failing_turn.end(),
+                   [](const auto& a, const auto& b) { return a.first < b.first; });
+  std::vector<double> out;
+  for (const auto& [failing, deg] : failing_turn) out.push_back(deg);
+  return out;
 }
 
 // OT, vertex placement, boundary snapping, untangling, pull-back and the report's measures.
-void transport_and_pull_back(const LayoutStages& stages, const PipelineSpec& spec, const ProgressSink& progress,
-                             std::stop_token stop, const SnapshotRequest& snapshots, PipelineResult& result) {
+// Returns which pull-back made the kept quads: -1 for stages.pull_back, else the index into
+// stages.alternative_pull_backs.
+int transport_and_pull_back(const LayoutStages& stages, const PipelineSpec& spec, const ProgressSink& progress,
+                            std::stop_token stop, const SnapshotRequest& snapshots, PipelineResult& result) {
   PipelineReport& report = result.report;
   const TriMesh& mesh = *stages.mesh;
   report.rho_min = *std::min_element(stages.rho.begin(), stages.rho.end());
@@ -509,11 +516,12 @@ void transport_and_pull_back(const LayoutStages& stages, const PipelineSpec& spe
   // Where a grid line crosses a crease narrower than a quad, the fold can sit beyond what local
   // node moves repair, but a grid one line off crosses the crease elsewhere: aphrodite_sub_221k
   // with the 9:1 bump, 65 x 62 grid, 1 folded quad; 66 x 62, 65 x 63 and 64 x 62: none.
-  for (const LayoutStages::PullBack& alternative : stages.alternative_pull_backs) {
+  int kept = -1;
+  for (size_t k = 0; k < stages.alternative_pull_backs.size(); ++k) {
     if (chosen.folded == 0 || !time_left()) break;
     throw_if_stopped(stop);
-    Candidate other = quads_through(chosen.uv, alternative);
-    if (other.better_than(chosen)) chosen = std::move(other);
+    Candidate other = quads_through(chosen.uv, stages.alternative_pull_backs[k]);
+    if (other.better_than(chosen)) chosen = std::move(other), kept = static_cast<int>(k);
   }
   uv = std::move(chosen.uv);
   result.quads = std::move(chosen.quads);
@@ -531,6 +539,7 @@ void transport_and_pull_back(const LayoutStages& stages, const PipelineSpec& spe
   result.mesh = mesh;
   result.uv = std::move(uv);
   result.rho = stages.rho;
+  return kept;
 }
 
 // Sides of the regular polygon standing in for the disk as the OT source: its area exceeds the
@@ -597,39 +606,46 @@ void run_ogrid_layout(const PolygonSoup& soup, const TriMesh& mesh, const std::v
   stages.slide_boundary = [radius](int, const Eigen::Vector2d& p) -> std::optional<Eigen::Vector2d> {
     return Eigen::Vector2d(p.normalized() * radius);
   };
-  double rotation = 0, rotation_deg = 0;  // chosen after OT; snapshots during OT use the unturned template
+  // Turns by the plain pull-back's gate failures, chosen after OT (snapshots during OT use the
+  // unturned template); the first is the one tried first.
+  std::vector<double> turns_deg(1, 0.0);
+  auto turned = [&](const OGridTemplate& g, int turn) { return rotate_ogrid(g, turns_deg[turn] * std::numbers::pi / 180); };
   stages.pull_back = [&](const std::vector<Eigen::Vector2d>& uv, PullbackStats* stats) {
-    return pull_back_ogrid(map.mesh, uv, map.boundary, rotate_ogrid(grid, rotation), radius, stats);
+    return pull_back_ogrid(map.mesh, uv, map.boundary, turned(grid, 0), radius, stats);
   };
   stages.choose_orientation = [&](const std::vector<Eigen::Vector2d>& uv) {
-    rotation_deg = least_failing_rotation_deg(map.mesh, uv, map.boundary, grid, radius);
-    rotation = rotation_deg * std::numbers::pi / 180;
+    turns_deg = turns_by_failing_deg(map.mesh, uv, map.boundary, grid, radius);
   };
   // As the rectangle's other grids where quads stay folded: one ring layer more or less, one cell
   // more or less along the square (cowhead_15k's noisy variant, uniform rho: 1 folded quad on
-  // 36 x 19 and on 36 x 20 and 37 x 19; none on 36 x 18). Each template's cells have equal area,
-  // so the density promise holds for any of them.
-  for (const auto [dn, dm] : {std::array{0, 1}, std::array{1, 0}, std::array{0, -1}, std::array{-1, 0}}) {
-    const int tn = n + dn, tm = m + dm;
-    if (!is_ogrid_shape(tn, tm)) continue;
-    stages.alternative_pull_backs.push_back([&, tn, tm](const std::vector<Eigen::Vector2d>& uv, PullbackStats* stats) {
-      return pull_back_ogrid(map.mesh, uv, map.boundary, rotate_ogrid(make_ogrid(tn, tm), rotation), radius, stats);
+  // 36 x 19 and on 36 x 20 and 37 x 19; none on 36 x 18); then the template at the next two turns
+  // (cowhead_15k's round crop, 9:1 bump: 1 folded quad with every template at the first turn,
+  // none at 15 degrees; human_brain_48k's ragged crop, uniform: 6 at 30 degrees, 2 at 0 and 15).
+  // Each template's cells have equal area, so the density promise holds for any of them.
+  struct Variant {
+    int n, m, turn;
+  };
+  std::vector<Variant> variants;
+  for (const auto [dn, dm] : {std::array{0, 1}, std::array{1, 0}, std::array{0, -1}, std::array{-1, 0}})
+    if (is_ogrid_shape(n + dn, m + dm)) variants.push_back({n + dn, m + dm, 0});
+  for (int turn = 1; turn <= kOGridRetryTurns && turn < kOGridRotations; ++turn) variants.push_back({n, m, turn});
+  for (const Variant& v : variants)
+    stages.alternative_pull_backs.push_back([&, v](const std::vector<Eigen::Vector2d>& uv, PullbackStats* stats) {
+      const OGridTemplate g = v.n == n && v.m == m ? grid : make_ogrid(v.n, v.m);
+      return pull_back_ogrid(map.mesh, uv, map.boundary, turned(g, v.turn), radius, stats);
     });
-  }
   stages.smoothing_constraints = [&](const QuadMesh& quads) {
     return disk_constraints(quads, Eigen::Vector2d::Zero(), radius);
   };
   throw_if_squeezed(map.mesh, input_vertex, stages.problem.points, stages.problem.domain);
-  transport_and_pull_back(stages, spec, progress, stop, snapshots, result);
-  // Which template the kept mesh came from: (n + 1)^2 + 4 n m nodes and n^2 + 4 n m quads.
-  const int kept_n = static_cast<int>(result.quads.nodes.size() - result.quads.quads.size() - 1) / 2;
-  const int kept_m = (static_cast<int>(result.quads.quads.size()) - kept_n * kept_n) / (4 * kept_n);
-  if (kept_n != grid.n || kept_m != grid.m) grid = make_ogrid(kept_n, kept_m);
+  const int kept = transport_and_pull_back(stages, spec, progress, stop, snapshots, result);
+  const Variant used = kept < 0 ? Variant{n, m, 0} : variants[kept];
+  if (used.n != n || used.m != m) grid = make_ogrid(used.n, used.m);
   report.ogrid_n = grid.n;
   report.ogrid_m = grid.m;
-  report.ogrid_rotation_deg = rotation_deg;
+  report.ogrid_rotation_deg = turns_deg[used.turn];
   result.boundary = map.boundary;
-  result.ogrid = rotate_ogrid(grid, rotation);
+  result.ogrid = turned(grid, used.turn);
   result.disk_radius = radius;
 }
 
