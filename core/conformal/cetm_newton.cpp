@@ -261,7 +261,7 @@ CetmResult solve_cetm(const TriMesh& mesh, const EdgeTopology& topology, const s
       break;
     }
     const auto [flat, flat_run] = problem.update_flat_runs();
-    const bool persistent = options.stop_at_persistent_flat &&
+    const bool persistent =
         flat_run >= kPersistentFlatIterates && ev.max_error < kPersistentFlatError && flat <= kMaxPersistentFlat;
     if (options.stop_at_flat && flat > 0 && (ev.max_error < kFlatCheckError || persistent)) {
       result.stopped_at_flat = true;

@@ -23,8 +23,6 @@ struct CetmOptions {
   // flat, or earlier for a persistently flat one (kPersistentFlatIterates): the caller splits it and re-solves, so converging further here would be wasted (and
   // Newton is slow with degenerate triangles).
   bool stop_at_flat = false;
-  // Whether stop_at_flat also returns early for a persistently flat triangle (the second rule).
-  bool stop_at_persistent_flat = true;
 };
 
 // Radians. 1e-2 rather than 1e-3 saves aphrodite_sub_221k one Newton iteration (~0.3 s) for the

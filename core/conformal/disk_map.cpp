@@ -284,9 +284,8 @@ std::vector<double> without_moebius_drift(const std::vector<double>& kappa, cons
 // it changes by at most options.curvature_tolerance; `u` warm-starts and returns the last solution.
 // Only the last solve needs the full angle tolerance: the others feed the next curvature, which
 // needs them only to a fraction of its current change (Newton then stops after ~1 step). With
-// `may_split`, returns early (stopped_at_flat, or converged with flat_corners) once the curvature
-// has nearly settled while a triangle is flat, or in the first round at once: the caller splits it
-// and comes back, so converging on this mesh would be wasted.
+// `may_split`, returns early once the curvature has nearly settled while a triangle is flat: the
+// caller splits it and comes back, so converging on this mesh would be wasted.
 CetmResult solve_curvature_rounds(const TriMesh& mesh, const EdgeTopology& topology,
                                   const std::vector<double>& lengths0, const std::vector<int>& loop,
                                   const std::vector<int>& boundary_edge, const std::vector<double>& metric,
@@ -295,9 +294,6 @@ CetmResult solve_curvature_rounds(const TriMesh& mesh, const EdgeTopology& topol
                                   const std::stop_token& stop, DiskMapReport& report) {
   CetmOptions cetm_options;
   cetm_options.max_iterations = options.max_iterations;
-  // The persistent-flat rule would stop even earlier (aphrodite_sub_221k 17 -> 16 Newton
-  // iterations), but split human_face_5k twice instead of once: log area std 0.3892 -> 0.3897.
-  cetm_options.stop_at_persistent_flat = false;
   std::vector<double> kappa = boundary_curvature(boundary_edge, metric);
   std::vector<double> target(mesh.num_vertices(), kTwoPi);
   const double mean_kappa = kTwoPi / static_cast<double>(loop.size());
@@ -307,20 +303,12 @@ CetmResult solve_curvature_rounds(const TriMesh& mesh, const EdgeTopology& topol
   bool full = false;  // this round is solved to the full angle tolerance
   for (int round = 0; round < options.max_curvature_rounds; ++round) {
     full = full || round + 1 == options.max_curvature_rounds;
-    // The first round's curvature is far from settled, so a triangle flat in it with the angle
-    // error below kFlatCheckError is split at once (as a degenerate one after the round was):
-    // solving that round on (aphrodite_sub_221k: 2 of its 8 iterations) was wasted.
-    cetm_options.stop_at_flat = may_split && round == 0;
     for (size_t i = 0; i < loop.size(); ++i) target[loop[i]] = std::numbers::pi - kappa[i];
     cetm_options.angle_tolerance =
         full ? options.angle_tolerance : std::max(options.angle_tolerance, kRoundTolerance * change * mean_kappa);
     cetm = solve_cetm(mesh, topology, lengths0, target, u, system, cetm_options, progress, stop);
     report.iterations += cetm.iterations;
     ++report.curvature_rounds;
-    if (cetm.stopped_at_flat) {
-      u = cetm.u;
-      break;
-    }
     if (!cetm.converged) break;
     u = cetm.u;
     const std::vector<double> next = without_moebius_drift(kappa, boundary_curvature(boundary_edge, cetm.lengths));
@@ -443,6 +431,7 @@ DiskMap map_to_disk(const TriMesh& input, const DiskMapOptions& options, const P
     report.fallback_reason = "fallback forced by the options";
   } else {
     CetmResult cetm;
+    std::vector<double> metric = lengths0;  // lengths the curvature is measured in
     for (int flat_round = 0;; ++flat_round) {
       if (!system || static_cast<int>(system->column().size()) != mesh.num_vertices()) {
         // After splits: the appended vertices take the last columns, so the old ordering serves.
@@ -456,23 +445,18 @@ DiskMap map_to_disk(const TriMesh& input, const DiskMapOptions& options, const P
         if (system) refined->take_factor_memory(*system);
         system = std::move(refined);
       }
-      // The curvature is measured in the warm start's metric (the input's at first).
-      std::vector<double> metric = lengths0;
-      if (!u0.empty())
-        for (size_t e = 0; e < metric.size(); ++e) {
-          const auto [a, b] = topology.edge_vertices[e];
-          metric[e] = lengths0[e] * std::exp(0.5 * (u0[a] + u0[b]));
-        }
       cetm = solve_curvature_rounds(mesh, topology, lengths0, loop, boundary_edge, metric,
                                     flat_round < kMaxFlatRounds, *system, u0, options, progress, stop, report);
-      if (!(cetm.converged || cetm.stopped_at_flat) || flat_round >= kMaxFlatRounds) break;
-      if (cetm.flat_corners.empty()) {
-        if (cetm.converged) break;
-        continue;  // stopped at a triangle flat only to rounding: solve on without splitting
-      }
+      if (!cetm.converged || cetm.flat_corners.empty() || flat_round >= kMaxFlatRounds) break;
       report.split_flat += apply_splits(flat_corner_splits(mesh, topology, cetm.flat_corners, cetm.lengths));
       report.split_ears += apply_splits(ear_splits(mesh, boundary_loop(mesh)));
       rebuild();
+      metric = lengths0;
+      // The warm start's metric: curvature from it, not from the input lengths.
+      for (size_t e = 0; e < metric.size(); ++e) {
+        const auto [a, b] = topology.edge_vertices[e];
+        metric[e] = lengths0[e] * std::exp(0.5 * (u0[a] + u0[b]));
+      }
     }
     report.max_angle_error = cetm.max_angle_error;
     if (!cetm.converged) {
