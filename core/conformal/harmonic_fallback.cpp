@@ -105,6 +105,12 @@ std::vector<Eigen::Vector2d> mixed_harmonic_rectangle(const TriMesh& mesh, const
   return uv;
 }
 
+std::vector<std::array<double, 3>> surface_face_lengths(const TriMesh& mesh) {
+  std::vector<std::array<double, 3>> lengths(mesh.num_faces());
+  for (int f = 0; f < mesh.num_faces(); ++f) lengths[f] = face_lengths(mesh, f);
+  return lengths;
+}
+
 void solve_mean_value_interior(const TriMesh& mesh, const std::vector<std::array<double, 3>>& face_lengths,
                                const std::vector<char>& fixed, std::vector<Eigen::Vector2d>& uv,
                                const std::string& what) {
@@ -154,9 +160,7 @@ namespace {
 // solve_mean_value_interior with the surface triangles' own edge lengths.
 void surface_mean_value_interior(const TriMesh& mesh, const std::vector<char>& fixed, std::vector<Eigen::Vector2d>& uv,
                                  const std::string& what) {
-  std::vector<std::array<double, 3>> lengths(mesh.num_faces());
-  for (int f = 0; f < mesh.num_faces(); ++f) lengths[f] = face_lengths(mesh, f);
-  solve_mean_value_interior(mesh, lengths, fixed, uv, what);
+  solve_mean_value_interior(mesh, surface_face_lengths(mesh), fixed, uv, what);
 }
 
 }  // namespace

@@ -23,6 +23,10 @@ std::vector<double> clamped_cotan_weights(const TriMesh& mesh, const EdgeTopolog
 std::vector<Eigen::Vector2d> mixed_harmonic_rectangle(const TriMesh& mesh, const EdgeTopology& topology,
                                                       const DiskSides& sides);
 
+// Per face, the surface lengths of the edges opposite its corners (the face_lengths below, for
+// the surface's own metric).
+std::vector<std::array<double, 3>> surface_face_lengths(const TriMesh& mesh);
+
 // Re-solves the vertices with fixed[v] == 0 with Floater's mean-value weights computed from
 // `face_lengths` (per face, the length of the edge opposite corner k), the other vertices' uv
 // being the boundary values. The weights are positive for any triangle shape, so with a convex

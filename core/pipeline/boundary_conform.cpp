@@ -326,11 +326,7 @@ ReembedResult reembed_around_inverted(const TriMesh& mesh, const std::vector<cha
   result.inverted_after = static_cast<int>(non_positive_faces(mesh.faces, uv).size());
   if (result.inverted_after == 0) return result;
   const VertexFaces incident = vertex_faces(mesh);
-  std::vector<std::array<double, 3>> lengths(mesh.num_faces());
-  for (int f = 0; f < mesh.num_faces(); ++f) {
-    const auto& t = mesh.faces[f];
-    for (int k = 0; k < 3; ++k) lengths[f][k] = (mesh.positions[t[(k + 1) % 3]] - mesh.positions[t[(k + 2) % 3]]).norm();
-  }
+  const std::vector<std::array<double, 3>> lengths = conformal_detail::surface_face_lengths(mesh);
   // The boundary as it is first; spread where it crowds only if that fails, since spreading
   // moves every crowded stretch and so can invert faces far from the tangles (face_modelled_26k's
   // ragged crop, O-grid: 3 inverted faces before the spread, 22 after).

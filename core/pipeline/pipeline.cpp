@@ -306,8 +306,8 @@ struct LayoutStages {
   PullBack pull_back;
   std::function<NodeConstraints(const QuadMesh&)> smoothing_constraints;
   // Other templates of about the requested size, tried in order when quads stay folded (the
-  // template's cells have equal area, so any of them keeps the density promise). The quad mesh
-  // kept says which ran: the rectangle's by QuadMesh::nx, ny, the O-grid's by its counts.
+  // template's cells have equal area, so any of them keeps the density promise). Which one was
+  // kept, transport_and_pull_back returns (the rectangle's kept mesh also says it by QuadMesh::nx, ny).
   std::vector<PullBack> alternative_pull_backs;
   // Where the boundary vertices crowd along the boundary, spreads them (before the re-embedding of
   // tangles untangling left, boundary_conform.h); empty where the layout has none.
