@@ -7,6 +7,8 @@
 #include <numbers>
 #include <sstream>
 
+#include <tbb/task_group.h>
+
 #include "core/common/timer.h"
 #include "core/conformal/distortion.h"
 #include "core/conformal/harmonic_fallback.h"
@@ -313,8 +315,14 @@ struct LayoutStages {
   // tangles untangling left, boundary_conform.h); empty where the layout has none.
   std::function<void(std::vector<Eigen::Vector2d>&)> spread_boundary;
   // Called once with the parameterisation before its pull-backs: picks the template's orientation
-  // where it has one to pick (the O-grid's rotation; empty for the rectangle, tied to its sides).
-  std::function<void(const std::vector<Eigen::Vector2d>&)> choose_orientation;
+  // where it has one to pick (the O-grid's rotation; empty for the rectangle, tied to its sides),
+  // and says whether the rival pull-backs are worth their post-passes.
+  std::function<bool(const std::vector<Eigen::Vector2d>&)> choose_orientation;
+  // Pull-backs that also go through the post-passes (the O-grid's next-ranked turns), beside the
+  // first; after the first's retries, one with fewer folds, or as many and fewer quads outside the
+  // gates, replaces it, and keep_rival(k) is told so.
+  std::vector<PullBack> rival_pull_backs;
+  std::function<void(int)> keep_rival;
 };
 
 void throw_unless_converged(const OtResult& ot, const PipelineSpec& spec, double final_error) {
@@ -383,12 +391,19 @@ constexpr double kCrowdedGapShare = 0.1;
 constexpr int kOGridRotations = 6;
 // Where quads stay folded, the template at this many further turns (after the other templates).
 constexpr int kOGridRetryTurns = 2;
+// The best-ranked turns that all go through the post-passes where the first leaves quads outside
+// the gates; the one with the fewest outside is kept. The plain pull-back's ranking is a good but
+// not perfect guide: over the 9 shared meshes x {uniform, 9:1 bump} (4000 quads, auto) the first
+// turn alone left 3451 quads outside the gates, the best two 3321, the best three 3218, the best
+// of all six 3175 (cowhead_15k bump 651 -> 556, human_brain_48k uniform 81 -> 35).
+constexpr int kOGridRivalTurns = 3;
 
-// The turns of `grid`, in degrees, ordered by the quads their plain pull-back through uv leaves
-// outside the gates, fewest first (ties: the smaller turn, so a mesh with nothing to gain keeps
-// the unturned template).
-std::vector<double> turns_by_failing_deg(const TriMesh& mesh, const std::vector<Eigen::Vector2d>& uv,
-                                         const std::vector<int>& boundary, const OGridTemplate& grid, double radius) {
+// The turns of `grid` as (quads outside the gates, degrees), ordered by the quads their plain
+// pull-back through uv leaves outside the gates, fewest first (ties: the smaller turn, so a mesh
+// with nothing to gain keeps the unturned template).
+std::vector<std::pair<long, double>> turns_by_failing_deg(const TriMesh& mesh, const std::vector<Eigen::Vector2d>& uv,
+                                                          const std::vector<int>& boundary, const OGridTemplate& grid,
+                                                          double radius) {
   std::vector<std::pair<long, double>> failing_turn;
   for (int k = 0; k < kOGridRotations; ++k) {
     const double deg = 90.0 * k / kOGridRotations;
@@ -397,9 +412,7 @@ std::vector<double> turns_by_failing_deg(const TriMesh& mesh, const std::vector<
   }
   std::stable_sort(failing_turn.begin(), failing_turn.end(),
                    [](const auto& a, const auto& b) { return a.first < b.first; });
-  std::vector<double> out;
-  for (const auto& [failing, deg] : failing_turn) out.push_back(deg);
-  return out;
+  return failing_turn;
 }
 
 // OT, vertex placement, boundary snapping, untangling, pull-back and the report's measures.
@@ -478,19 +491,26 @@ int transport_and_pull_back(const LayoutStages& stages, const PipelineSpec& spec
     EquidistributionReport equidistribution;
     std::optional<QuadSmoothingReport> smoothing;
     long folded = 0;
+    long outside_gates = 0;
     double min_scaled_jacobian = 0;
     // Fewer folded quads, then (on a tie) the less inverted worst quad.
     bool better_than(const Candidate& other) const {
       return folded != other.folded ? folded < other.folded : min_scaled_jacobian > other.min_scaled_jacobian;
     }
+    // Fewer folded quads, then fewer outside the gates.
+    bool better_shaped_than(const Candidate& other) const {
+      return folded != other.folded ? folded < other.folded : outside_gates < other.outside_gates;
+    }
   };
-  auto quads_through = [&](std::vector<Eigen::Vector2d> param, const LayoutStages::PullBack& pull_back) {
+  // `quiet`: reports no progress (for a pull-back run beside another).
+  auto quads_through = [&](std::vector<Eigen::Vector2d> param, const LayoutStages::PullBack& pull_back,
+                           bool quiet = false) {
     Candidate c;
     c.uv = std::move(param);
     c.quads = pull_back(c.uv, &c.pullback);
     if (spec.quads.smoothing) {
       throw_if_stopped(stop);
-      report_progress(progress, {"smoothing", 0, 0});
+      if (!quiet) report_progress(progress, {"smoothing", 0, 0});
       const ParamLocator locator(mesh, c.uv);
       c.equidistribution = equidistribute_quads(c.quads, locator, stages.rho, stages.smoothing_constraints(c.quads));
       QuadSmoothingOptions options;
@@ -499,6 +519,7 @@ int transport_and_pull_back(const LayoutStages& stages, const PipelineSpec& spec
     }
     const QuadGateSummary gates = summarize_gates(c.quads);
     c.folded = gates.non_positive_jacobian;
+    c.outside_gates = gates.failing_any;
     c.min_scaled_jacobian = gates.min_scaled_jacobian;
     return c;
   };
@@ -506,8 +527,21 @@ int transport_and_pull_back(const LayoutStages& stages, const PipelineSpec& spec
   // lands differently and can fold elsewhere (human_brain_48k with the bump: 10 -> 13), so when
   // folds remain the unrepaired map gets its own pull-back and the better one is kept.
   std::vector<Eigen::Vector2d> repaired_uv = repaired(uv);
-  if (stages.choose_orientation) stages.choose_orientation(repaired_uv);
-  Candidate chosen = quads_through(std::move(repaired_uv), stages.pull_back);
+  const bool rivals_worth_it = stages.choose_orientation && stages.choose_orientation(repaired_uv);
+  // The rivals' post-passes are serial, so they run on the other core beside the first's.
+  std::vector<std::optional<Candidate>> rivals(stages.rival_pull_backs.size());
+  tbb::task_group rival_tasks;
+  if (rivals_worth_it)
+    for (size_t k = 0; k < rivals.size(); ++k)
+      rival_tasks.run([&, k] { rivals[k] = quads_through(repaired_uv, stages.rival_pull_backs[k], true); });
+  Candidate chosen;
+  try {
+    chosen = quads_through(repaired_uv, stages.pull_back);
+  } catch (...) {
+    rival_tasks.wait();
+    throw;
+  }
+  rival_tasks.wait();
   auto time_left = [&] { return quad_timer.seconds() < kQuadStageSeconds; };
   if (chosen.folded > 0 && time_left()) {
     Candidate plain = quads_through(std::move(uv), stages.pull_back);
@@ -523,6 +557,12 @@ int transport_and_pull_back(const LayoutStages& stages, const PipelineSpec& spec
     Candidate other = quads_through(chosen.uv, stages.alternative_pull_backs[k]);
     if (other.better_than(chosen)) chosen = std::move(other), kept = static_cast<int>(k);
   }
+  // After the retries, so that a first pull-back whose fold a retry removes is judged by its
+  // repaired mesh (cowhead_15k uniform: 1 folded quad and 327 outside the gates, 0 and 354 after
+  // the retry; the next turn's 0 and 384).
+  for (size_t k = 0; k < rivals.size(); ++k)
+    if (rivals[k] && rivals[k]->better_shaped_than(chosen))
+      chosen = std::move(*rivals[k]), stages.keep_rival(static_cast<int>(k)), kept = -1;
   uv = std::move(chosen.uv);
   result.quads = std::move(chosen.quads);
   report.pullback = chosen.pullback;
@@ -607,14 +647,27 @@ void run_ogrid_layout(const PolygonSoup& soup, const TriMesh& mesh, const std::v
     return Eigen::Vector2d(p.normalized() * radius);
   };
   // Turns by the plain pull-back's gate failures, chosen after OT (snapshots during OT use the
-  // unturned template); the first is the one tried first.
-  std::vector<double> turns_deg(1, 0.0);
+  // unturned template); turns_deg is that ranking with the kept turn first.
+  std::vector<double> ranked_deg(1, 0.0), turns_deg(1, 0.0);
   auto turned = [&](const OGridTemplate& g, int turn) { return rotate_ogrid(g, turns_deg[turn] * std::numbers::pi / 180); };
   stages.pull_back = [&](const std::vector<Eigen::Vector2d>& uv, PullbackStats* stats) {
     return pull_back_ogrid(map.mesh, uv, map.boundary, turned(grid, 0), radius, stats);
   };
   stages.choose_orientation = [&](const std::vector<Eigen::Vector2d>& uv) {
-    turns_deg = turns_by_failing_deg(map.mesh, uv, map.boundary, grid, radius);
+    const auto ranked = turns_by_failing_deg(map.mesh, uv, map.boundary, grid, radius);
+    ranked_deg.clear();
+    for (const auto& [failing, deg] : ranked) ranked_deg.push_back(deg);
+    turns_deg = ranked_deg;
+    return ranked.front().first > 0;  // the first turn's plain pull-back leaves quads outside the gates
+  };
+  for (int k = 1; k < kOGridRivalTurns; ++k)
+    stages.rival_pull_backs.push_back([&, k](const std::vector<Eigen::Vector2d>& uv, PullbackStats* stats) {
+      const double deg = ranked_deg[std::min<size_t>(k, ranked_deg.size() - 1)];
+      return pull_back_ogrid(map.mesh, uv, map.boundary, rotate_ogrid(grid, deg * std::numbers::pi / 180), radius, stats);
+    });
+  stages.keep_rival = [&](int k) {
+    turns_deg = ranked_deg;
+    std::rotate(turns_deg.begin(), turns_deg.begin() + k + 1, turns_deg.begin() + k + 2);
   };
   // As the rectangle's other grids where quads stay folded: one ring layer more or less, one cell
   // more or less along the square (cowhead_15k's noisy variant, uniform rho: 1 folded quad on

@@ -97,7 +97,7 @@ struct PipelineReport {
   int reembedded_vertices = 0, reembed_rings = 0;
   int nx = 0, ny = 0;              // layout rectangle: the grid's cells
   int ogrid_n = 0, ogrid_m = 0;    // layout ogrid: central block n x n, ring blocks n x m
-  double ogrid_rotation_deg = 0;   // layout ogrid: the template's turn (turns_by_failing_deg)
+  double ogrid_rotation_deg = 0;   // layout ogrid: the template's turn (turns_by_failing_deg, then kOGridRivalTurns)
   int num_quads = 0, num_nodes = 0;
   PullbackStats pullback;
   EquidistributionReport equidistribution;      // before the quality pass; zeros when smoothing is off

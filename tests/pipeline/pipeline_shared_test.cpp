@@ -294,3 +294,21 @@ TEST_CASE("repair_stretch in the pipeline: camelhead_11k's rectangle has no fold
   CHECK(r.report.quality.non_positive_jacobian == 0);
   CHECK(r.report.quality.scaled_jacobian.min > 0);
 }
+
+// human_brain_48k, O-grid, uniform rho, 4000 quads: the turn the plain pull-back ranks first (60
+// degrees) leaves 81 quads outside the gates after the post-passes, the third-ranked (45 degrees)
+// 35 (session 10). The best three are post-passed and the one with the fewest outside is kept.
+TEST_CASE("pipeline: the O-grid keeps the post-passed turn with the fewest quads outside the gates (human_brain_48k)") {
+  const auto data = testing::shared_data_or_skip("O-grid turn by post-passed gates");
+  if (!data) return;
+  const PolygonSoup soup = read_polygon_soup(*data + "/meshes/human_brain_48k.obj");
+  PipelineSpec spec = testing::bump_spec(soup, 0.0, 4000);
+  spec.layout = Layout::ogrid;
+  const PipelineResult r = run_pipeline(soup, spec);
+  const QuadQuality q = testing::check_ogrid_result(r, spec, 1.0);
+  MESSAGE("turn " << r.report.ogrid_rotation_deg << " deg, " << q.failing_any_gate << " quads outside the gates");
+  CHECK(q.non_positive_jacobian == 0);
+  CHECK(q.failing_any_gate < 81);
+  REQUIRE(r.ogrid.has_value());
+  CHECK(r.ogrid->rotation * 180 / M_PI == doctest::Approx(r.report.ogrid_rotation_deg));
+}
