@@ -194,6 +194,11 @@ json to_json(const PipelineReport& r) {
         {"r_squared", r.density_fidelity.r_squared}, {"quads", r.density_fidelity.quads}}},
       {"warnings", r.warnings},
   };
+  if (r.narrow_trim)
+    out["narrow_trim"] = {{"faces", r.narrow_trim->faces},
+                          {"area_fraction", r.narrow_trim->area_fraction},
+                          {"width", r.narrow_trim->width},
+                          {"failure", r.narrow_trim->failure}};
   if (r.smoothing) {
     out["quads"]["smoothing"] = to_json(*r.smoothing);
     const EquidistributionReport& e = r.equidistribution;

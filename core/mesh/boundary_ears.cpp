@@ -1,16 +1,16 @@
 #include "core/mesh/boundary_ears.h"
 
 #include <algorithm>
-#include <numeric>
 
 #include "core/mesh/topology.h"
 
 namespace otquad {
 
-EarTrim trim_boundary_ears(const TriMesh& mesh, const std::vector<int>& keep) {
+BoundaryTrim trim_boundary_ears(const TriMesh& mesh, const std::vector<int>& keep) {
   const int n = mesh.num_vertices(), m = mesh.num_faces();
   const VertexFaces incident = vertex_faces(mesh);
-  std::vector<int> face_count(n), removed_face(m, 0);
+  std::vector<int> face_count(n);
+  std::vector<char> removed_face(m, 0);
   std::vector<char> kept(n, 0);
   for (int v : keep)
     if (v >= 0 && v < n) kept[v] = 1;
@@ -34,8 +34,6 @@ EarTrim trim_boundary_ears(const TriMesh& mesh, const std::vector<int>& keep) {
   std::vector<int> stack;
   for (int v = 0; v < n; ++v)
     if (face_count[v] == 1) stack.push_back(v);
-  const std::vector<double> areas = face_areas(mesh);
-  EarTrim out;
   while (!stack.empty()) {
     const int v = stack.back();
     stack.pop_back();
@@ -46,25 +44,11 @@ EarTrim trim_boundary_ears(const TriMesh& mesh, const std::vector<int>& keep) {
     const int a = t[(k + 1) % 3], b = t[(k + 2) % 3];
     if (faces_on_edge(a, b) < 2) continue;  // no interior edge: the triangle is all that is left
     removed_face[f] = 1;
-    ++out.faces_removed;
-    out.area_removed += areas[f];
     for (int w : t) --face_count[w];
     for (int w : {a, b})
       if (face_count[w] == 1) stack.push_back(w);
   }
-  const double total = std::accumulate(areas.begin(), areas.end(), 0.0);
-  out.area_fraction = total > 0 ? out.area_removed / total : 0.0;
-
-  std::vector<int> new_vertex(n, -1);
-  for (int v = 0; v < n; ++v)
-    if (face_count[v] > 0) new_vertex[v] = static_cast<int>(out.old_vertex.size()), out.old_vertex.push_back(v);
-  out.mesh.positions.reserve(out.old_vertex.size());
-  for (int v : out.old_vertex) out.mesh.positions.push_back(mesh.positions[v]);
-  out.mesh.faces.reserve(m - out.faces_removed);
-  for (int f = 0; f < m; ++f)
-    if (!removed_face[f])
-      out.mesh.faces.push_back({new_vertex[mesh.faces[f][0]], new_vertex[mesh.faces[f][1]], new_vertex[mesh.faces[f][2]]});
-  return out;
+  return keep_faces(mesh, removed_face);
 }
 
 }  // namespace otquad

@@ -5,23 +5,16 @@
 // precision on the ragged crops of bench/make_scan_variants.py.
 #include <vector>
 
+#include "core/mesh/boundary_trim.h"
 #include "core/mesh/tri_mesh.h"
 
 namespace otquad {
-
-struct EarTrim {
-  TriMesh mesh;                  // what remains, vertices compacted
-  std::vector<int> old_vertex;   // vertex of `mesh` -> vertex of the input mesh
-  int faces_removed = 0;
-  double area_removed = 0;       // surface area of the removed faces
-  double area_fraction = 0;      // of the input's area
-};
 
 // Removes ears one at a time until none is left, so a strip one triangle wide goes whole, tip
 // first: the ear's triangle and vertex go, the triangle's third edge becomes boundary, so what
 // remains is a disk again. An ear whose triangle has no interior edge (the last triangle) stays,
 // as do ears at the vertices in `keep`. On a disk without ears returns the mesh unchanged
 // (old_vertex the identity).
-EarTrim trim_boundary_ears(const TriMesh& mesh, const std::vector<int>& keep = {});
+BoundaryTrim trim_boundary_ears(const TriMesh& mesh, const std::vector<int>& keep = {});
 
 }  // namespace otquad

@@ -441,4 +441,14 @@ TriMesh to_tri_mesh(const PolygonSoup& soup, std::vector<int>* input_vertex) {
   return mesh;
 }
 
+PolygonSoup to_polygon_soup(const TriMesh& mesh) {
+  PolygonSoup soup;
+  soup.positions = mesh.positions;
+  for (const auto& t : mesh.faces) {
+    soup.face_indices.insert(soup.face_indices.end(), t.begin(), t.end());
+    soup.face_offsets.push_back(static_cast<int>(soup.face_indices.size()));
+  }
+  return soup;
+}
+
 }  // namespace otquad

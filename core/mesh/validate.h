@@ -42,4 +42,7 @@ ValidationReport validate_mesh(const PolygonSoup& soup);
 // `input_vertex[i]` is the input id of vertex i of the result.
 TriMesh to_tri_mesh(const PolygonSoup& soup, std::vector<int>* input_vertex = nullptr);
 
+// The triangles of `mesh` as a soup, to validate a mesh made in code (a trimmed one, say).
+PolygonSoup to_polygon_soup(const TriMesh& mesh);
+
 }  // namespace otquad

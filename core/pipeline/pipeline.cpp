@@ -13,6 +13,7 @@
 #include "core/conformal/distortion.h"
 #include "core/conformal/harmonic_fallback.h"
 #include "core/mesh/boundary_ears.h"
+#include "core/mesh/narrow_parts.h"
 #include "core/mesh/parameterization_check.h"
 #include "core/mesh/topology.h"
 #include "core/mesh/validate.h"
@@ -234,7 +235,7 @@ void unsqueeze_rectangle_map(const PolygonSoup& soup, const TriMesh& mesh, const
     for (int v = 0; v < mesh.num_vertices(); ++v)
       if (std::find(spec.corners->begin(), spec.corners->end(), out.input_vertex[v]) != spec.corners->end())
         keep.push_back(v);
-  EarTrim trim = trim_boundary_ears(mesh, keep);
+  BoundaryTrim trim = trim_boundary_ears(mesh, keep);
   if (trim.faces_removed > 0) {
     std::vector<int> trimmed_input(trim.old_vertex.size());
     for (size_t v = 0; v < trim.old_vertex.size(); ++v) trimmed_input[v] = out.input_vertex[trim.old_vertex[v]];
@@ -817,11 +818,12 @@ PreparedProblem prepare_ot_problem(const PolygonSoup& soup, const PipelineSpec& 
   return out;
 }
 
-PipelineResult run_pipeline(const PolygonSoup& soup, const PipelineSpec& spec,
-                            const ProgressSink& progress, std::stop_token stop,
-                            const SnapshotRequest& snapshots) {
-  Timer total;
-  const CheckedInput input = check_input(soup, spec, progress);
+namespace {
+
+// The layout `input` chose and, with "auto", the other where it fails or folds; report.layout and
+// layout_reason say which ran and why.
+PipelineResult run_layouts(const PolygonSoup& soup, const CheckedInput& input, const PipelineSpec& spec,
+                           const ProgressSink& progress, std::stop_token stop, const SnapshotRequest& snapshots) {
   auto attempt = [&](Layout layout) {
     PipelineResult result;
     result.report.input_vertices = soup.num_vertices();
@@ -882,6 +884,58 @@ PipelineResult run_pipeline(const PolygonSoup& soup, const PipelineSpec& spec,
   }
   result.report.layout = layout_name(choice.layout);
   result.report.layout_reason = choice.reason;
+  return result;
+}
+
+// `input` with its parts narrower than a quad trimmed (narrow_parts.h), the vertex ids still the
+// file's; empty when nothing would go, what is left is no disk, or the spec names corners (never
+// trimmed).
+std::optional<CheckedInput> without_narrow_parts(const CheckedInput& input, const PipelineSpec& spec, double width,
+                                                 BoundaryTrim& trim) {
+  if (spec.corners) return std::nullopt;
+  std::optional<BoundaryTrim> trimmed = trim_narrow_parts(input.mesh, width);
+  if (!trimmed) return std::nullopt;
+  trim = std::move(*trimmed);
+  CheckedInput out;
+  out.mesh = trim.mesh;
+  for (int v : trim.old_vertex) out.input_vertex.push_back(input.input_vertex[v]);
+  out.choice = choose_layout(out.mesh, spec);
+  return out;
+}
+
+}  // namespace
+
+PipelineResult run_pipeline(const PolygonSoup& soup, const PipelineSpec& spec,
+                            const ProgressSink& progress, std::stop_token stop,
+                            const SnapshotRequest& snapshots) {
+  Timer total;
+  const CheckedInput input = check_input(soup, spec, progress);
+  PipelineResult result;
+  try {
+    result = run_layouts(soup, input, spec, progress, stop, snapshots);
+  } catch (const SolverError& whole) {
+    // A jagged crop's peninsulas and fringes narrower than a quad are squeezed by either map
+    // beyond what the OT and untangling undo (bench/make_scan_variants.py's jagged crops: 14 of 14
+    // failed); no quad of the requested size resolves them anyway, so they go, and the report
+    // and a warning say how much.
+    double area = 0;
+    for (double a : face_areas(input.mesh)) area += a;
+    const double width = std::sqrt(area / std::max(1, requested_quad_count(spec.quads)));
+    // Not when the OT ran out of iterations: that is the spec's budget, not the mesh's shape.
+    if (whole.stage() == std::string("ot")) throw;
+    BoundaryTrim trim;
+    const std::optional<CheckedInput> trimmed = without_narrow_parts(input, spec, width, trim);
+    if (!trimmed) throw;
+    try {
+      result = run_layouts(soup, *trimmed, spec, progress, stop, snapshots);
+    } catch (const SolverError& again) {
+      char text[200];
+      std::snprintf(text, sizeof text, "; with its parts narrower than a quad (%.3g) trimmed (%d triangles, %.1f %% of "
+                    "the area) it failed too: ", width, trim.faces_removed, 100 * trim.area_fraction);
+      throw SolverError(again.stage(), whole.what() + std::string(text) + again.what());
+    }
+    result.report.narrow_trim = PipelineReport::NarrowTrim{trim.faces_removed, trim.area_fraction, width, whole.what()};
+  }
   result.report.seconds.check = input.seconds;
   result.report.seconds.total = total.seconds();
   result.report.warnings = report_warnings(result.report);

@@ -95,6 +95,14 @@ struct PipelineReport {
   // Vertices re-solved by Floater's weights around tangles untangling left (boundary_conform.h),
   // and within how many rings of them; 0 when none were left.
   int reembedded_vertices = 0, reembed_rings = 0;
+  // When the whole mesh failed, its parts narrower than `width` (a quad's size) were trimmed
+  // (core/mesh/narrow_parts.h) and the rest meshed; `failure` is what the whole mesh met.
+  struct NarrowTrim {
+    int faces = 0;
+    double area_fraction = 0, width = 0;
+    std::string failure;
+  };
+  std::optional<NarrowTrim> narrow_trim;
   int nx = 0, ny = 0;              // layout rectangle: the grid's cells
   int ogrid_n = 0, ogrid_m = 0;    // layout ogrid: central block n x n, ring blocks n x m
   double ogrid_rotation_deg = 0;   // layout ogrid: the template's turn (turns_by_failing_deg, then kOGridRivalTurns)

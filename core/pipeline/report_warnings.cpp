@@ -52,6 +52,11 @@ void add_map_warnings(const PipelineReport& report, std::vector<std::string>& ou
                                    ? std::pair{report.disk_conformal->path, report.disk_conformal->fallback_reason}
                                    : std::pair{report.conformal.path, report.conformal.fallback_reason};
   if (!reason.empty()) out.push_back("the conformal map (path " + path + "): " + reason);
+  if (report.narrow_trim)
+    out.push_back(format("the whole mesh could not be meshed, so its parts narrower than %.3g (a quad's size) were "
+                         "trimmed: %d triangles, %.1f %% of the surface area; the quads cover the rest only",
+                         report.narrow_trim->width, report.narrow_trim->faces,
+                         100 * report.narrow_trim->area_fraction));
   if (report.inverted_after_repair > 0)
     out.push_back(format("%d triangle(s) of the parameterisation are still inverted after the repair",
                          report.inverted_after_repair));

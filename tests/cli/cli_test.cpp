@@ -15,6 +15,7 @@
 #include <nlohmann/json.hpp>
 
 #include "tests/server/schema_check.h"
+#include "tests/support/procedural_meshes.h"
 #include "tests/support/test_data.h"
 
 namespace fs = std::filesystem;
@@ -93,6 +94,33 @@ TEST_CASE("cli: run on the bundled sample writes the quad mesh and a report that
   CHECK(r.output.find("rectangle layout") != std::string::npos);
   // Every warning of the report is on stderr, and nothing else is called one.
   CHECK(count_lines_starting(r.output, "otquad run: warning: ") == static_cast<long>(report["warnings"].size()));
+}
+
+TEST_CASE("cli: a mesh that fails whole is meshed without its parts narrower than a quad, and says so") {
+  // The square with a peninsula 2 squares wide and 60 long (ragged_boundary_test.cpp): the whole
+  // mesh fails, the peninsula is narrower than a quad at 40 quads.
+  Scratch s("narrow");
+  const otquad::PolygonSoup soup = otquad::testing::grid_with_peninsula(12, 2, 60);
+  std::ostringstream obj;
+  for (const auto& p : soup.positions) obj << "v " << p.x() << ' ' << p.y() << ' ' << p.z() << '\n';
+  for (int f = 0; f < soup.num_faces(); ++f) {
+    obj << 'f';
+    for (int i = soup.face_offsets[f]; i < soup.face_offsets[f + 1]; ++i) obj << ' ' << soup.face_indices[i] + 1;
+    obj << '\n';
+  }
+  write_text(s.dir / "peninsula.obj", obj.str());
+  write_text(s.dir / "spec.json", R"({"quads": {"target_count": 40}})");
+  const Outcome r = run_otquad("run " + quoted(s.dir / "peninsula.obj") + " --spec " + quoted(s.dir / "spec.json") +
+                               " -o " + quoted(s.dir / "quads.obj") + " --report " + quoted(s.dir / "report.json"));
+  REQUIRE_MESSAGE(r.exit_code == 0, r.output);
+  const json report = json::parse(read_text(s.dir / "report.json"));
+  const auto errors = otquad::testing::schema_errors("report", report);
+  CHECK_MESSAGE(errors.empty(), (errors.empty() ? "" : errors.front()));
+  REQUIRE(report.contains("narrow_trim"));
+  CHECK(report["narrow_trim"]["faces"].get<int>() > 200);
+  CHECK(report["narrow_trim"]["failure"].get<std::string>().find("failed") != std::string::npos);
+  CHECK(r.output.find("otquad run: warning: the whole mesh could not be meshed, so its parts narrower than") !=
+        std::string::npos);
 }
 
 TEST_CASE("cli: --strict passes a mesh without folded quads") {

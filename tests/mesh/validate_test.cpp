@@ -20,16 +20,6 @@ using otquad::testing::grid_mesh;
 
 namespace {
 
-PolygonSoup soup_of(const TriMesh& mesh) {
-  PolygonSoup soup;
-  soup.positions = mesh.positions;
-  for (const auto& f : mesh.faces) {
-    soup.face_indices.insert(soup.face_indices.end(), f.begin(), f.end());
-    soup.face_offsets.push_back(static_cast<int>(soup.face_indices.size()));
-  }
-  return soup;
-}
-
 void add_face(PolygonSoup& soup, std::vector<int> face) {
   soup.face_indices.insert(soup.face_indices.end(), face.begin(), face.end());
   soup.face_offsets.push_back(static_cast<int>(soup.face_indices.size()));
@@ -61,7 +51,7 @@ PolygonSoup two_triangles() {
 }  // namespace
 
 TEST_CASE("validate_mesh: a disk is valid, with its counts") {
-  const ValidationReport report = validate_mesh(soup_of(disk_mesh(4)));
+  const ValidationReport report = validate_mesh(to_polygon_soup(disk_mesh(4)));
   CHECK(report.is_valid_disk());
   CHECK(report.issues.empty());
   CHECK(report.num_vertices == 1 + 6 + 12 + 18 + 24);
@@ -118,7 +108,7 @@ TEST_CASE("validate_mesh: degenerate-face for zero area and repeated vertices") 
 }
 
 TEST_CASE("validate_mesh: duplicate-face (same vertex set, any order) and its non-manifold edges") {
-  PolygonSoup soup = soup_of(grid_mesh(2, 2, 1, 1));
+  PolygonSoup soup = to_polygon_soup(grid_mesh(2, 2, 1, 1));
   add_face(soup, {soup.face_indices[4], soup.face_indices[3], soup.face_indices[5]});  // face 1 again, reversed
   const ValidationReport report = validate_mesh(soup);
   const auto* dup = find_issue(report, "duplicate-face");
@@ -157,7 +147,7 @@ TEST_CASE("validate_mesh: non-manifold-vertex for a bow-tie") {
 }
 
 TEST_CASE("validate_mesh: orientation when a face is flipped") {
-  PolygonSoup soup = soup_of(grid_mesh(3, 3, 1, 1));
+  PolygonSoup soup = to_polygon_soup(grid_mesh(3, 3, 1, 1));
   std::swap(soup.face_indices[3 * 7 + 1], soup.face_indices[3 * 7 + 2]);  // flip face 7
   const ValidationReport report = validate_mesh(soup);
   const auto* issue = find_issue(report, "orientation");
@@ -169,7 +159,7 @@ TEST_CASE("validate_mesh: orientation when a face is flipped") {
 }
 
 TEST_CASE("validate_mesh: components with their sizes") {
-  PolygonSoup soup = soup_of(grid_mesh(2, 1, 1, 1));  // 4 faces, vertices 0..5
+  PolygonSoup soup = to_polygon_soup(grid_mesh(2, 1, 1, 1));  // 4 faces, vertices 0..5
   const int base = soup.num_vertices();
   for (const auto& p : {Eigen::Vector3d(5, 0, 0), Eigen::Vector3d(6, 0, 0), Eigen::Vector3d(5, 1, 0)}) soup.positions.push_back(p);
   add_face(soup, {base, base + 1, base + 2});  // face 4, alone

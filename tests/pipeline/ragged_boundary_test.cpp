@@ -11,41 +11,12 @@
 #include "core/mesh/validate.h"
 #include "core/pipeline/pipeline.h"
 #include "tests/pipeline/pipeline_checks.h"
+#include "tests/support/procedural_meshes.h"
 
 using namespace otquad;
+using otquad::testing::grid_with_peninsula;
 
 namespace {
-
-// An n x n grid of squares on [0, 1]^2 with a strip `width` squares wide and `length` long
-// standing on the middle of its top edge, each square split into two counter-clockwise
-// triangles; z is a gentle wave so the surface is not flat.
-PolygonSoup grid_with_peninsula(int n, int width, int length) {
-  PolygonSoup soup;
-  const double h = 1.0 / n;
-  auto add = [&](double x, double y) {
-    soup.positions.emplace_back(x, y, 0.1 * std::sin(2.0 * x) * std::cos(1.5 * y));
-    return soup.num_vertices() - 1;
-  };
-  auto triangle = [&](int a, int b, int c) {
-    for (int v : {a, b, c}) soup.face_indices.push_back(v);
-    soup.face_offsets.push_back(static_cast<int>(soup.face_indices.size()));
-  };
-  auto square = [&](int a, int b, int c, int d) { triangle(a, b, c), triangle(a, c, d); };  // a b c d ccw
-  for (int j = 0; j <= n; ++j)
-    for (int i = 0; i <= n; ++i) add(i * h, j * h);
-  auto id = [n](int i, int j) { return j * (n + 1) + i; };
-  for (int j = 0; j < n; ++j)
-    for (int i = 0; i < n; ++i) square(id(i, j), id(i + 1, j), id(i + 1, j + 1), id(i, j + 1));
-  std::vector<int> row;
-  for (int i = 0; i <= width; ++i) row.push_back(id(n / 2 + i, n));
-  for (int k = 1; k <= length; ++k) {
-    std::vector<int> next;
-    for (int i = 0; i <= width; ++i) next.push_back(add((n / 2 + i) * h, 1 + k * h));
-    for (int i = 0; i < width; ++i) square(row[i], row[i + 1], next[i + 1], next[i]);
-    row = std::move(next);
-  }
-  return soup;
-}
 
 // The square's corners, so the peninsula stands on one side of the rectangle (automatic corners
 // put one on its tip, and the map does not squeeze).
@@ -110,7 +81,7 @@ TEST_CASE("ragged boundary: trimming ears peels a strip one triangle wide, keeps
   // Two of the square's corners are ears too (their square's diagonal misses them).
   CHECK(trim_boundary_ears(mesh).faces_removed == 30);
   const std::vector<int> corners{0, 12, 13 * 13 - 1, 12 * 13};
-  const EarTrim trim = trim_boundary_ears(mesh, corners);
+  const BoundaryTrim trim = trim_boundary_ears(mesh, corners);
   CHECK(trim.faces_removed == 28);
   CHECK(trim.mesh.num_faces() == 288);
   CHECK(trim.mesh.num_vertices() == 13 * 13);
@@ -123,7 +94,26 @@ TEST_CASE("ragged boundary: trimming ears peels a strip one triangle wide, keeps
   keep.push_back(tip);
   CHECK(trim_boundary_ears(mesh, keep).faces_removed == 0);
   // A mesh without ears is returned as it is.
-  const EarTrim none = trim_boundary_ears(trim.mesh, corners);
+  const BoundaryTrim none = trim_boundary_ears(trim.mesh, corners);
   CHECK(none.faces_removed == 0);
   CHECK(none.mesh.faces == trim.mesh.faces);
+}
+
+// A peninsula 2 squares wide (1/6) and 60 long: the rectangle map and its fallbacks lay its
+// triangles flat, so the whole mesh fails; at 40 quads (each ~0.21 across) the peninsula is
+// narrower than a quad, so it is trimmed and the square meshes, which the report and a warning say.
+TEST_CASE("ragged boundary: where the whole mesh fails, the parts narrower than a quad are trimmed and the rest meshes") {
+  const PolygonSoup soup = grid_with_peninsula(12, 2, 60);
+  PipelineSpec spec;
+  spec.quads.target_count = 40;
+  const PipelineResult r = run_pipeline(soup, spec);
+  REQUIRE(r.report.narrow_trim.has_value());
+  MESSAGE("trimmed " << r.report.narrow_trim->faces << " faces; whole mesh: " << r.report.narrow_trim->failure);
+  CHECK(r.report.narrow_trim->faces >= 200);
+  CHECK(r.report.narrow_trim->width == doctest::Approx(std::sqrt((1 + 2.0 * 60 / 144) / 40)).epsilon(0.05));
+  for (const auto& p : r.mesh.positions) CHECK(p.y() <= 1 + 3.0 / 12);
+  CHECK(r.report.quality.non_positive_jacobian == 0);
+  bool warned = false;
+  for (const auto& w : r.report.warnings) warned = warned || w.find("narrower than") != std::string::npos;
+  CHECK(warned);
 }

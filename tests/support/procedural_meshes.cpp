@@ -1,6 +1,7 @@
 #include "tests/support/procedural_meshes.h"
 
 #include <cmath>
+#include <vector>
 
 namespace otquad::testing {
 
@@ -61,5 +62,34 @@ TriMesh disk_mesh(int rings) {
   }
   return mesh;
 }
+
+PolygonSoup grid_with_peninsula(int n, int width, int length) {
+  PolygonSoup soup;
+  const double h = 1.0 / n;
+  auto add = [&](double x, double y) {
+    soup.positions.emplace_back(x, y, 0.1 * std::sin(2.0 * x) * std::cos(1.5 * y));
+    return soup.num_vertices() - 1;
+  };
+  auto triangle = [&](int a, int b, int c) {
+    for (int v : {a, b, c}) soup.face_indices.push_back(v);
+    soup.face_offsets.push_back(static_cast<int>(soup.face_indices.size()));
+  };
+  auto square = [&](int a, int b, int c, int d) { triangle(a, b, c), triangle(a, c, d); };  // a b c d ccw
+  for (int j = 0; j <= n; ++j)
+    for (int i = 0; i <= n; ++i) add(i * h, j * h);
+  auto id = [n](int i, int j) { return j * (n + 1) + i; };
+  for (int j = 0; j < n; ++j)
+    for (int i = 0; i < n; ++i) square(id(i, j), id(i + 1, j), id(i + 1, j + 1), id(i, j + 1));
+  std::vector<int> row;
+  for (int i = 0; i <= width; ++i) row.push_back(id(n / 2 + i, n));
+  for (int k = 1; k <= length; ++k) {
+    std::vector<int> next;
+    for (int i = 0; i <= width; ++i) next.push_back(add((n / 2 + i) * h, 1 + k * h));
+    for (int i = 0; i < width; ++i) square(row[i], row[i + 1], next[i + 1], next[i]);
+    row = std::move(next);
+  }
+  return soup;
+}
+
 
 }  // namespace otquad::testing

@@ -14,6 +14,11 @@ TriMesh grid_mesh(int nx, int ny, double width, double height);
 TriMesh height_field_mesh(int nx, int ny, double width, double height,
                           const std::function<double(double, double)>& height_field);
 
+// An n x n grid of squares on [0, 1]^2 with a strip `width` squares wide and `length` long
+// standing on the middle of its top edge, each square split into two counter-clockwise
+// triangles; z is a gentle wave so the surface is not flat.
+PolygonSoup grid_with_peninsula(int n, int width, int length);
+
 // A flat unit disk: `rings` concentric rings, ring r with 6 r vertices, plus the centre.
 TriMesh disk_mesh(int rings);
 

@@ -1,0 +1,115 @@
+#include "core/mesh/narrow_parts.h"
+
+#include <algorithm>
+#include <functional>
+#include <limits>
+#include <queue>
+
+#include "core/mesh/topology.h"
+#include "core/mesh/validate.h"
+
+namespace otquad {
+namespace {
+
+// Per vertex v, min over sources s of (shortest path from s to v over the edges, 3D lengths) +
+// start[s]. Written here: a binary-heap Dijkstra is a dozen lines, and the graph is the edge list
+// already at hand.
+std::vector<double> edge_distances(const TriMesh& mesh, const EdgeTopology& topology, const std::vector<int>& sources,
+                                   const std::vector<double>& start) {
+  const int n = mesh.num_vertices();
+  std::vector<int> offsets(n + 1, 0), neighbours(2 * topology.edge_vertices.size());
+  for (const auto& [a, b] : topology.edge_vertices) ++offsets[a + 1], ++offsets[b + 1];
+  for (int v = 0; v < n; ++v) offsets[v + 1] += offsets[v];
+  std::vector<int> fill(offsets.begin(), offsets.end() - 1);
+  for (const auto& [a, b] : topology.edge_vertices) neighbours[fill[a]++] = b, neighbours[fill[b]++] = a;
+  std::vector<double> distance(n, std::numeric_limits<double>::infinity());
+  using Entry = std::pair<double, int>;
+  std::priority_queue<Entry, std::vector<Entry>, std::greater<>> queue;
+  for (size_t i = 0; i < sources.size(); ++i) distance[sources[i]] = start[i], queue.push({start[i], sources[i]});
+  while (!queue.empty()) {
+    const auto [d, v] = queue.top();
+    queue.pop();
+    if (d > distance[v]) continue;
+    for (int i = offsets[v]; i < offsets[v + 1]; ++i) {
+      const int w = neighbours[i];
+      const double through = d + (mesh.positions[v] - mesh.positions[w]).norm();
+      if (through < distance[w]) distance[w] = through, queue.push({through, w});
+    }
+  }
+  return distance;
+}
+
+// Flags every face but those of the largest edge-connected piece of the faces `removed` leaves.
+std::vector<char> largest_piece(const TriMesh& mesh, const EdgeTopology& topology, const std::vector<char>& removed) {
+  const int m = mesh.num_faces();
+  std::vector<int> piece(m, -1);
+  int best = -1;
+  long best_size = 0;
+  for (int seed = 0; seed < m; ++seed) {
+    if (removed[seed] || piece[seed] >= 0) continue;
+    long size = 0;
+    std::vector<int> stack{seed};
+    piece[seed] = seed;
+    while (!stack.empty()) {
+      const int f = stack.back();
+      stack.pop_back();
+      ++size;
+      for (int e : topology.face_edges[f])
+        for (int g : topology.edge_faces[e])
+          if (g >= 0 && !removed[g] && piece[g] < 0) piece[g] = seed, stack.push_back(g);
+    }
+    if (size > best_size) best = seed, best_size = size;
+  }
+  std::vector<char> out(m, 1);
+  for (int f = 0; f < m; ++f)
+    if (piece[f] == best) out[f] = 0;
+  return out;
+}
+
+}  // namespace
+
+std::optional<BoundaryTrim> trim_narrow_parts(const TriMesh& mesh, double width) {
+  const EdgeTopology topology = build_edge_topology(mesh);
+  std::vector<int> boundary;
+  std::vector<char> on_boundary(mesh.num_vertices(), 0);
+  for (size_t e = 0; e < topology.edge_vertices.size(); ++e)
+    if (topology.edge_faces[e][1] < 0)
+      for (int v : topology.edge_vertices[e])
+        if (!on_boundary[v]) on_boundary[v] = 1, boundary.push_back(v);
+  // The opening is the union of the balls of radius >= width / 2 inside the mesh: a vertex is in
+  // it when it lies within some centre's own distance to the boundary, for a centre at least
+  // width / 2 from it. (Putting back only what lies within width / 2 of the centres would also peel an edge
+  // off every boundary, as the path distances come in whole edges.)
+  const double reach = 0.5 * width;
+  const std::vector<double> to_boundary = edge_distances(mesh, topology, boundary, std::vector<double>(boundary.size(), 0.0));
+  // Path distances over the edges exceed the surface's by up to an edge or so where no edge runs
+  // the shortest way (a convex corner of a grid whose diagonals miss it): each ball reaches one
+  // mean edge further.
+  double mean_edge = 0;
+  for (const auto& [a, b] : topology.edge_vertices) mean_edge += (mesh.positions[a] - mesh.positions[b]).norm();
+  mean_edge /= std::max<size_t>(1, topology.edge_vertices.size());
+  std::vector<int> centres;
+  std::vector<double> start;
+  double longest = 0;
+  for (int v = 0; v < mesh.num_vertices(); ++v)
+    if (to_boundary[v] >= reach) centres.push_back(v), start.push_back(-to_boundary[v] - mean_edge), longest = std::max(longest, to_boundary[v]);
+  if (centres.empty()) return std::nullopt;  // narrower than `width` everywhere: nothing would be left
+  const std::vector<double> outside_balls = edge_distances(mesh, topology, centres, start);
+  const double slack = 1e-12 * longest;
+  std::vector<char> removed(mesh.num_faces(), 0);
+  bool any = false;
+  // A face goes when no corner of it is in a ball: one with a corner in goes only as far as a
+  // face's width beyond the balls, and a convex corner of the boundary, which no ball of path
+  // distances reaches, keeps its faces.
+  for (int f = 0; f < mesh.num_faces(); ++f) {
+    const auto& t = mesh.faces[f];
+    if (outside_balls[t[0]] > slack && outside_balls[t[1]] > slack && outside_balls[t[2]] > slack)
+      removed[f] = 1, any = true;
+  }
+  if (!any) return std::nullopt;
+  BoundaryTrim trim = keep_faces(mesh, largest_piece(mesh, topology, removed));
+  if (!validate_mesh(to_polygon_soup(trim.mesh)).is_valid_disk()) return std::nullopt;
+  return trim;
+}
+
+}  // namespace otquad
