@@ -82,28 +82,21 @@ std::optional<BoundaryTrim> trim_narrow_parts(const TriMesh& mesh, double width)
   // off every boundary, as the path distances come in whole edges.)
   const double reach = 0.5 * width;
   const std::vector<double> to_boundary = edge_distances(mesh, topology, boundary, std::vector<double>(boundary.size(), 0.0));
-  // Path distances over the edges exceed the surface's by up to an edge or so where no edge runs
-  // the shortest way (a convex corner of a grid whose diagonals miss it): each ball reaches one
-  // mean edge further.
-  double mean_edge = 0;
-  for (const auto& [a, b] : topology.edge_vertices) mean_edge += (mesh.positions[a] - mesh.positions[b]).norm();
-  mean_edge /= std::max<size_t>(1, topology.edge_vertices.size());
   std::vector<int> centres;
   std::vector<double> start;
   double longest = 0;
   for (int v = 0; v < mesh.num_vertices(); ++v)
-    if (to_boundary[v] >= reach) centres.push_back(v), start.push_back(-to_boundary[v] - mean_edge), longest = std::max(longest, to_boundary[v]);
+    if (to_boundary[v] >= reach) centres.push_back(v), start.push_back(-to_boundary[v]), longest = std::max(longest, to_boundary[v]);
   if (centres.empty()) return std::nullopt;  // narrower than `width` everywhere: nothing would be left
   const std::vector<double> outside_balls = edge_distances(mesh, topology, centres, start);
   const double slack = 1e-12 * longest;
   std::vector<char> removed(mesh.num_faces(), 0);
   bool any = false;
-  // A face goes when no corner of it is in a ball: one with a corner in goes only as far as a
-  // face's width beyond the balls, and a convex corner of the boundary, which no ball of path
-  // distances reaches, keeps its faces.
+  // A face goes when a corner of it is in no ball. (Keeping the faces with any corner in one kept
+  // a jagged fringe one face wider, which still squeezed: alex_face_21k's jagged crop failed so.)
   for (int f = 0; f < mesh.num_faces(); ++f) {
     const auto& t = mesh.faces[f];
-    if (outside_balls[t[0]] > slack && outside_balls[t[1]] > slack && outside_balls[t[2]] > slack)
+    if (outside_balls[t[0]] > slack || outside_balls[t[1]] > slack || outside_balls[t[2]] > slack)
       removed[f] = 1, any = true;
   }
   if (!any) return std::nullopt;

@@ -10,9 +10,10 @@
 namespace otquad {
 
 // A morphological opening of the disk `mesh` by balls of diameter `width`, distances being shortest
-// paths over the edges: a face none of whose corners lies in a ball of at least that diameter
-// inside the mesh goes, the largest edge-connected piece of the rest stays. So a part narrower
-// than `width` goes, a wider part keeps its boundary (a convex corner too). Empty when
+// paths over the edges: a face with a corner in no ball of at least that diameter inside the mesh
+// goes, the largest edge-connected piece of the rest stays. So a part narrower than `width` goes,
+// a wider part keeps its boundary, and a convex corner is rounded off as far as the balls do not
+// reach into it. Empty when
 // nothing would go, or when what remains is not a topological disk (the caller then keeps the
 // mesh as it was).
 std::optional<BoundaryTrim> trim_narrow_parts(const TriMesh& mesh, double width);
