@@ -918,11 +918,11 @@ PipelineResult run_pipeline(const PolygonSoup& soup, const PipelineSpec& spec,
     // beyond what the OT and untangling undo (bench/make_scan_variants.py's jagged crops: 14 of 14
     // failed); no quad of the requested size resolves them anyway, so they go, and the report
     // and a warning say how much.
+    // Not when the OT ran out of iterations: that is the spec's budget, not the mesh's shape.
+    if (whole.stage() == std::string("ot")) throw;
     double area = 0;
     for (double a : face_areas(input.mesh)) area += a;
     const double width = std::sqrt(area / std::max(1, requested_quad_count(spec.quads)));
-    // Not when the OT ran out of iterations: that is the spec's budget, not the mesh's shape.
-    if (whole.stage() == std::string("ot")) throw;
     BoundaryTrim trim;
     const std::optional<CheckedInput> trimmed = without_narrow_parts(input, spec, width, trim);
     if (!trimmed) throw;
