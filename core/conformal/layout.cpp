@@ -17,11 +17,7 @@ namespace {
 // Edge-hop distance of every vertex from the boundary.
 std::vector<int> depth_from_boundary(const TriMesh& mesh, const EdgeTopology& topology) {
   const int n = mesh.num_vertices();
-  std::vector<int> offset(n + 1, 0), adjacency(2 * topology.edge_vertices.size());
-  for (const auto& [a, b] : topology.edge_vertices) ++offset[a + 1], ++offset[b + 1];
-  for (int v = 0; v < n; ++v) offset[v + 1] += offset[v];
-  std::vector<int> fill(offset.begin(), offset.end() - 1);
-  for (const auto& [a, b] : topology.edge_vertices) adjacency[fill[a]++] = b, adjacency[fill[b]++] = a;
+  const VertexNeighbours adjacent = vertex_neighbours(topology, n);
   std::vector<int> depth(n, -1);
   std::vector<int> queue;
   for (size_t e = 0; e < topology.edge_faces.size(); ++e)
@@ -30,8 +26,10 @@ std::vector<int> depth_from_boundary(const TriMesh& mesh, const EdgeTopology& to
         if (depth[v] < 0) depth[v] = 0, queue.push_back(v);
   for (size_t head = 0; head < queue.size(); ++head) {
     const int v = queue[head];
-    for (int i = offset[v]; i < offset[v + 1]; ++i)
-      if (depth[adjacency[i]] < 0) depth[adjacency[i]] = depth[v] + 1, queue.push_back(adjacency[i]);
+    for (int i = adjacent.offsets[v]; i < adjacent.offsets[v + 1]; ++i) {
+      const int w = adjacent.neighbours[i];
+      if (depth[w] < 0) depth[w] = depth[v] + 1, queue.push_back(w);
+    }
   }
   for (int& d : depth) d = std::max(d, 0);
   return depth;

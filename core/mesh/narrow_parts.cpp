@@ -17,11 +17,7 @@ namespace {
 std::vector<double> edge_distances(const TriMesh& mesh, const EdgeTopology& topology, const std::vector<int>& sources,
                                    const std::vector<double>& start) {
   const int n = mesh.num_vertices();
-  std::vector<int> offsets(n + 1, 0), neighbours(2 * topology.edge_vertices.size());
-  for (const auto& [a, b] : topology.edge_vertices) ++offsets[a + 1], ++offsets[b + 1];
-  for (int v = 0; v < n; ++v) offsets[v + 1] += offsets[v];
-  std::vector<int> fill(offsets.begin(), offsets.end() - 1);
-  for (const auto& [a, b] : topology.edge_vertices) neighbours[fill[a]++] = b, neighbours[fill[b]++] = a;
+  const VertexNeighbours adjacent = vertex_neighbours(topology, n);
   std::vector<double> distance(n, std::numeric_limits<double>::infinity());
   using Entry = std::pair<double, int>;
   std::priority_queue<Entry, std::vector<Entry>, std::greater<>> queue;
@@ -30,8 +26,8 @@ std::vector<double> edge_distances(const TriMesh& mesh, const EdgeTopology& topo
     const auto [d, v] = queue.top();
     queue.pop();
     if (d > distance[v]) continue;
-    for (int i = offsets[v]; i < offsets[v + 1]; ++i) {
-      const int w = neighbours[i];
+    for (int i = adjacent.offsets[v]; i < adjacent.offsets[v + 1]; ++i) {
+      const int w = adjacent.neighbours[i];
       const double through = d + (mesh.positions[v] - mesh.positions[w]).norm();
       if (through < distance[w]) distance[w] = through, queue.push({through, w});
     }

@@ -68,6 +68,17 @@ EdgeTopology build_edge_topology(const TriMesh& mesh) {
   return topo;
 }
 
+VertexNeighbours vertex_neighbours(const EdgeTopology& topology, int num_vertices) {
+  VertexNeighbours out;
+  out.offsets.assign(num_vertices + 1, 0);
+  out.neighbours.resize(2 * topology.edge_vertices.size());
+  for (const auto& [a, b] : topology.edge_vertices) ++out.offsets[a + 1], ++out.offsets[b + 1];
+  for (int v = 0; v < num_vertices; ++v) out.offsets[v + 1] += out.offsets[v];
+  std::vector<int> fill(out.offsets.begin(), out.offsets.end() - 1);
+  for (const auto& [a, b] : topology.edge_vertices) out.neighbours[fill[a]++] = b, out.neighbours[fill[b]++] = a;
+  return out;
+}
+
 VertexFaces vertex_faces(const TriMesh& mesh) {
   VertexFaces out;
   out.offsets.assign(mesh.num_vertices() + 1, 0);

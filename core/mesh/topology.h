@@ -30,6 +30,13 @@ struct VertexFaces {
 };
 VertexFaces vertex_faces(const TriMesh& mesh);
 
+// Neighbours per vertex along the edges of `topology`, in compressed rows: those of v are
+// neighbours[offsets[v] .. offsets[v + 1]).
+struct VertexNeighbours {
+  std::vector<int> offsets, neighbours;
+};
+VertexNeighbours vertex_neighbours(const EdgeTopology& topology, int num_vertices);
+
 // Per-face area and per-vertex area (one third of the incident faces' areas).
 std::vector<double> face_areas(const TriMesh& mesh);
 std::vector<double> vertex_areas(const TriMesh& mesh);
