@@ -74,15 +74,20 @@ std::optional<BoundaryTrim> trim_narrow_parts(const TriMesh& mesh, double width)
         if (!on_boundary[v]) on_boundary[v] = 1, boundary.push_back(v);
   // The opening is the union of the balls of radius >= width / 2 inside the mesh: a vertex is in
   // it when it lies within some centre's own distance to the boundary, for a centre at least
-  // width / 2 from it. (Putting back only what lies within width / 2 of the centres would also peel an edge
-  // off every boundary, as the path distances come in whole edges.)
+  // width / 2 from it. (Putting back only what lies within width / 2 of the centres would also
+  // peel an edge off every boundary, as the path distances come in whole edges.)
   const double reach = 0.5 * width;
-  const std::vector<double> to_boundary = edge_distances(mesh, topology, boundary, std::vector<double>(boundary.size(), 0.0));
+  const std::vector<double> to_boundary =
+      edge_distances(mesh, topology, boundary, std::vector<double>(boundary.size(), 0.0));
   std::vector<int> centres;
-  std::vector<double> start;
+  std::vector<double> start;  // minus each centre's ball radius
   double longest = 0;
-  for (int v = 0; v < mesh.num_vertices(); ++v)
-    if (to_boundary[v] >= reach) centres.push_back(v), start.push_back(-to_boundary[v]), longest = std::max(longest, to_boundary[v]);
+  for (int v = 0; v < mesh.num_vertices(); ++v) {
+    if (to_boundary[v] < reach) continue;
+    centres.push_back(v);
+    start.push_back(-to_boundary[v]);
+    longest = std::max(longest, to_boundary[v]);
+  }
   if (centres.empty()) return std::nullopt;  // narrower than `width` everywhere: nothing would be left
   const std::vector<double> outside_balls = edge_distances(mesh, topology, centres, start);
   const double slack = 1e-12 * longest;

@@ -399,6 +399,10 @@ constexpr int kOGridRetryTurns = 2;
 // of all six 3175 (cowhead_15k bump 651 -> 556, human_brain_48k uniform 81 -> 35).
 constexpr int kOGridRivalTurns = 3;
 
+OGridTemplate rotate_ogrid_deg(const OGridTemplate& grid, double deg) {
+  return rotate_ogrid(grid, deg * std::numbers::pi / 180);
+}
+
 // The turns of `grid` as (quads outside the gates, degrees), ordered by the quads their plain
 // pull-back through uv leaves outside the gates, fewest first (ties: the smaller turn, so a mesh
 // with nothing to gain keeps the unturned template).
@@ -408,7 +412,7 @@ std::vector<std::pair<long, double>> turns_by_failing_deg(const TriMesh& mesh, c
   std::vector<std::pair<long, double>> failing_turn;
   for (int k = 0; k < kOGridRotations; ++k) {
     const double deg = 90.0 * k / kOGridRotations;
-    const OGridTemplate turned = rotate_ogrid(grid, deg * std::numbers::pi / 180);
+    const OGridTemplate turned = rotate_ogrid_deg(grid, deg);
     failing_turn.emplace_back(summarize_gates(pull_back_ogrid(mesh, uv, boundary, turned, radius)).failing_any, deg);
   }
   std::stable_sort(failing_turn.begin(), failing_turn.end(),
@@ -650,7 +654,7 @@ void run_ogrid_layout(const PolygonSoup& soup, const TriMesh& mesh, const std::v
   // Turns by the plain pull-back's gate failures, chosen after OT (snapshots during OT use the
   // unturned template); turns_deg is that ranking with the kept turn first.
   std::vector<double> ranked_deg(1, 0.0), turns_deg(1, 0.0);
-  auto turned = [&](const OGridTemplate& g, int turn) { return rotate_ogrid(g, turns_deg[turn] * std::numbers::pi / 180); };
+  auto turned = [&](const OGridTemplate& g, int turn) { return rotate_ogrid_deg(g, turns_deg[turn]); };
   stages.pull_back = [&](const std::vector<Eigen::Vector2d>& uv, PullbackStats* stats) {
     return pull_back_ogrid(map.mesh, uv, map.boundary, turned(grid, 0), radius, stats);
   };
@@ -664,7 +668,7 @@ void run_ogrid_layout(const PolygonSoup& soup, const TriMesh& mesh, const std::v
   for (int k = 1; k < kOGridRivalTurns; ++k)
     stages.rival_pull_backs.push_back([&, k](const std::vector<Eigen::Vector2d>& uv, PullbackStats* stats) {
       const double deg = ranked_deg[std::min<size_t>(k, ranked_deg.size() - 1)];
-      return pull_back_ogrid(map.mesh, uv, map.boundary, rotate_ogrid(grid, deg * std::numbers::pi / 180), radius, stats);
+      return pull_back_ogrid(map.mesh, uv, map.boundary, rotate_ogrid_deg(grid, deg), radius, stats);
     });
   stages.keep_rival = [&](int k) {
     turns_deg = ranked_deg;
