@@ -72,33 +72,26 @@ std::optional<BoundaryTrim> trim_narrow_parts(const TriMesh& mesh, double width)
     if (topology.edge_faces[e][1] < 0)
       for (int v : topology.edge_vertices[e])
         if (!on_boundary[v]) on_boundary[v] = 1, boundary.push_back(v);
-  // The opening is the union of the balls of radius >= width / 2 inside the mesh: a vertex is in
-  // it when it lies within some centre's own distance to the boundary, for a centre at least
-  // width / 2 from it. (Putting back only what lies within width / 2 of the centres would also
-  // peel an edge off every boundary, as the path distances come in whole edges.)
+  // Erosion by width / 2 (the centres: vertices at least that far from the boundary), then
+  // dilation by as much (the vertices within width / 2 of a centre); a face goes when a corner is
+  // left out. As path distances come in whole edges, a boundary vertex is seldom within reach, so
+  // this also takes about one ring of faces off the boundary: it smooths a ragged boundary below a
+  // quad's size, which is what lets its map through (jagged crops, BENCHMARKS.md: 22 folded quads
+  // over 14 runs, against 36 with balls of each centre's own distance to the boundary, which keep
+  // that ring).
   const double reach = 0.5 * width;
   const std::vector<double> to_boundary =
       edge_distances(mesh, topology, boundary, std::vector<double>(boundary.size(), 0.0));
   std::vector<int> centres;
-  std::vector<double> start;  // minus each centre's ball radius
-  double longest = 0;
-  for (int v = 0; v < mesh.num_vertices(); ++v) {
-    if (to_boundary[v] < reach) continue;
-    centres.push_back(v);
-    start.push_back(-to_boundary[v]);
-    longest = std::max(longest, to_boundary[v]);
-  }
+  for (int v = 0; v < mesh.num_vertices(); ++v)
+    if (to_boundary[v] >= reach) centres.push_back(v);
   if (centres.empty()) return std::nullopt;  // narrower than `width` everywhere: nothing would be left
-  const std::vector<double> outside_balls = edge_distances(mesh, topology, centres, start);
-  const double slack = 1e-12 * longest;
+  const std::vector<double> to_centres = edge_distances(mesh, topology, centres, std::vector<double>(centres.size(), 0.0));
   std::vector<char> removed(mesh.num_faces(), 0);
   bool any = false;
-  // A face goes when a corner of it is in no ball. (Keeping the faces with any corner in one kept
-  // a jagged fringe one face wider, which still squeezed: alex_face_21k's jagged crop failed so.)
   for (int f = 0; f < mesh.num_faces(); ++f) {
     const auto& t = mesh.faces[f];
-    if (outside_balls[t[0]] > slack || outside_balls[t[1]] > slack || outside_balls[t[2]] > slack)
-      removed[f] = 1, any = true;
+    if (to_centres[t[0]] > reach || to_centres[t[1]] > reach || to_centres[t[2]] > reach) removed[f] = 1, any = true;
   }
   if (!any) return std::nullopt;
   BoundaryTrim trim = keep_faces(mesh, largest_piece(mesh, topology, removed));

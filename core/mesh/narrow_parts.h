@@ -9,13 +9,13 @@
 
 namespace otquad {
 
-// A morphological opening of the disk `mesh` by balls of diameter `width`, distances being shortest
-// paths over the edges: a face with a corner in no ball of at least that diameter inside the mesh
-// goes, the largest edge-connected piece of the rest stays. So a part narrower than `width` goes,
-// a wider part keeps its boundary, and a convex corner is rounded off as far as the balls do not
-// reach into it. Empty when
-// nothing would go, or when what remains is not a topological disk (the caller then keeps the
-// mesh as it was).
+// A morphological opening of the disk `mesh` by half of `width`, distances being shortest paths
+// over the edges: erosion to the vertices at least width / 2 from the boundary, then dilation to
+// those within width / 2 of them; a face with a corner left out goes, and the largest
+// edge-connected piece of the rest stays. So a part narrower than `width` goes, and about one ring
+// of faces along the rest of the boundary (the distances come in whole edges), more at convex
+// corners. Empty when nothing would go, or when what remains is not a topological disk (the
+// caller then keeps the mesh as it was).
 std::optional<BoundaryTrim> trim_narrow_parts(const TriMesh& mesh, double width);
 
 }  // namespace otquad
