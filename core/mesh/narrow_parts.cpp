@@ -1,6 +1,5 @@
 #include "core/mesh/narrow_parts.h"
 
-#include <algorithm>
 #include <functional>
 #include <limits>
 #include <queue>
@@ -11,17 +10,15 @@
 namespace otquad {
 namespace {
 
-// Per vertex v, min over sources s of (shortest path from s to v over the edges, 3D lengths) +
-// start[s]. Written here: a binary-heap Dijkstra is a dozen lines, and the graph is the edge list
-// already at hand.
-std::vector<double> edge_distances(const TriMesh& mesh, const EdgeTopology& topology, const std::vector<int>& sources,
-                                   const std::vector<double>& start) {
+// Per vertex, the shortest path over the edges (3D lengths) from any of `sources`. Written here: a
+// binary-heap Dijkstra is a dozen lines, and the graph is the edge list already at hand.
+std::vector<double> edge_distances(const TriMesh& mesh, const EdgeTopology& topology, const std::vector<int>& sources) {
   const int n = mesh.num_vertices();
   const VertexNeighbours adjacent = vertex_neighbours(topology, n);
   std::vector<double> distance(n, std::numeric_limits<double>::infinity());
   using Entry = std::pair<double, int>;
   std::priority_queue<Entry, std::vector<Entry>, std::greater<>> queue;
-  for (size_t i = 0; i < sources.size(); ++i) distance[sources[i]] = start[i], queue.push({start[i], sources[i]});
+  for (int s : sources) distance[s] = 0, queue.push({0.0, s});
   while (!queue.empty()) {
     const auto [d, v] = queue.top();
     queue.pop();
@@ -80,13 +77,12 @@ std::optional<BoundaryTrim> trim_narrow_parts(const TriMesh& mesh, double width)
   // over 14 runs, against 36 with balls of each centre's own distance to the boundary, which keep
   // that ring).
   const double reach = 0.5 * width;
-  const std::vector<double> to_boundary =
-      edge_distances(mesh, topology, boundary, std::vector<double>(boundary.size(), 0.0));
+  const std::vector<double> to_boundary = edge_distances(mesh, topology, boundary);
   std::vector<int> centres;
   for (int v = 0; v < mesh.num_vertices(); ++v)
     if (to_boundary[v] >= reach) centres.push_back(v);
   if (centres.empty()) return std::nullopt;  // narrower than `width` everywhere: nothing would be left
-  const std::vector<double> to_centres = edge_distances(mesh, topology, centres, std::vector<double>(centres.size(), 0.0));
+  const std::vector<double> to_centres = edge_distances(mesh, topology, centres);
   std::vector<char> removed(mesh.num_faces(), 0);
   bool any = false;
   for (int f = 0; f < mesh.num_faces(); ++f) {
