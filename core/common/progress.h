@@ -10,7 +10,7 @@
 namespace otquad {
 
 struct ProgressEvent {
-  std::string stage;    // "load", "check", "conformal", "ot", "quads", "write"
+  std::string stage;    // "load", "check", "conformal", "ot", "quads", "smoothing", "trim", "write"
   int iteration = 0;    // Newton iteration within the stage (0 when not iterative)
   double error = 0.0;   // the stage's current convergence measure (0 when not iterative)
 };

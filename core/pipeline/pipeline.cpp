@@ -930,6 +930,7 @@ PipelineResult run_pipeline(const PolygonSoup& soup, const PipelineSpec& spec,
     BoundaryTrim trim;
     const std::optional<CheckedInput> trimmed = without_narrow_parts(input, spec, width, trim);
     if (!trimmed) throw;
+    report_progress(progress, {"trim", 0, 0});  // a watcher sees why the stages start over
     try {
       result = run_layouts(soup, *trimmed, spec, progress, stop, snapshots);
     } catch (const SolverError& again) {

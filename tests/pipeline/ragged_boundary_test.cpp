@@ -2,6 +2,7 @@
 // in its length over its width, must still mesh.
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 #include <vector>
@@ -106,8 +107,13 @@ TEST_CASE("ragged boundary: where the whole mesh fails, the parts narrower than 
   const PolygonSoup soup = grid_with_peninsula(12, 2, 60);
   PipelineSpec spec;
   spec.quads.target_count = 40;
-  const PipelineResult r = run_pipeline(soup, spec);
+  std::vector<std::string> stages;
+  const PipelineResult r = run_pipeline(soup, spec, [&](const ProgressEvent& p) { stages.push_back(p.stage); });
   REQUIRE(r.report.narrow_trim.has_value());
+  // The stages start over after "trim", so a watcher sees why.
+  const auto trim = std::find(stages.begin(), stages.end(), "trim");
+  REQUIRE(trim != stages.end());
+  CHECK(std::find(trim, stages.end(), "conformal") != stages.end());
   MESSAGE("trimmed " << r.report.narrow_trim->faces << " faces; whole mesh: " << r.report.narrow_trim->failure);
   CHECK(r.report.narrow_trim->faces >= 200);
   CHECK(r.report.narrow_trim->width == doctest::Approx(std::sqrt((1 + 2.0 * 60 / 144) / 40)).epsilon(0.05));
