@@ -63,12 +63,7 @@ std::vector<char> largest_piece(const TriMesh& mesh, const EdgeTopology& topolog
 
 std::optional<BoundaryTrim> trim_narrow_parts(const TriMesh& mesh, double width) {
   const EdgeTopology topology = build_edge_topology(mesh);
-  std::vector<int> boundary;
-  std::vector<char> on_boundary(mesh.num_vertices(), 0);
-  for (size_t e = 0; e < topology.edge_vertices.size(); ++e)
-    if (topology.edge_faces[e][1] < 0)
-      for (int v : topology.edge_vertices[e])
-        if (!on_boundary[v]) on_boundary[v] = 1, boundary.push_back(v);
+  const std::vector<int> boundary = boundary_loop(mesh);
   // Erosion by width / 2 (the centres: vertices at least that far from the boundary), then
   // dilation by as much (the vertices within width / 2 of a centre); a face goes when a corner is
   // left out. As path distances come in whole edges, a boundary vertex is seldom within reach, so

@@ -83,6 +83,13 @@ int requested_quad_count(const QuadTarget& target) {
   return target.resolution ? (*target.resolution)[0] * (*target.resolution)[1] : target.target_count;
 }
 
+// The side of a square quad of the requested count's mean area on `mesh`'s surface.
+double quad_size(const TriMesh& mesh, const QuadTarget& target) {
+  double surface_area = 0;
+  for (double a : face_areas(mesh)) surface_area += a;
+  return std::sqrt(surface_area / std::max(1, requested_quad_count(target)));
+}
+
 // The mesh as a validated TriMesh (input_vertex: its vertex -> the file's), or InputError for a
 // mesh that is no disk or a spec that does not fit it.
 TriMesh checked_mesh(const PolygonSoup& soup, const PipelineSpec& spec, std::vector<int>& input_vertex) {
@@ -119,10 +126,7 @@ std::string file_vertex_name(const std::vector<int>& input_vertex, int v) {
 RectangleMap map_mesh_to_rectangle(const PolygonSoup& soup, const TriMesh& mesh, const std::vector<int>& input_vertex,
                                    const PipelineSpec& spec, const ProgressSink& progress, std::stop_token stop) {
   ConformalOptions conformal;
-  const int quad_count = requested_quad_count(spec.quads);
-  double surface_area = 0;
-  for (double a : face_areas(mesh)) surface_area += a;
-  conformal.corner_scale = std::sqrt(surface_area / std::max(1, quad_count));
+  conformal.corner_scale = quad_size(mesh, spec.quads);
   if (spec.corners) {
     std::vector<int> compact(soup.num_vertices(), -1);
     for (int i = 0; i < mesh.num_vertices(); ++i) compact[input_vertex[i]] = i;
@@ -924,9 +928,7 @@ PipelineResult run_pipeline(const PolygonSoup& soup, const PipelineSpec& spec,
     // and a warning say how much.
     // Not when the OT ran out of iterations: that is the spec's budget, not the mesh's shape.
     if (whole.stage() == std::string("ot")) throw;
-    double area = 0;
-    for (double a : face_areas(input.mesh)) area += a;
-    const double width = std::sqrt(area / std::max(1, requested_quad_count(spec.quads)));
+    const double width = quad_size(input.mesh, spec.quads);
     BoundaryTrim trim;
     const std::optional<CheckedInput> trimmed = without_narrow_parts(input, spec, width, trim);
     if (!trimmed) throw;
