@@ -22,16 +22,16 @@ struct SharedRun {
   PipelineResult result;
 };
 
-// A shared scan through the rectangle layout at 4000 quads with a bump of `amplitude` on its most
-// protruding vertex (0: uniform rho); nullopt, with the reason printed, without ../shared.
-std::optional<SharedRun> rectangle_run(const char* what, const std::string& mesh, double amplitude,
-                                       std::optional<double> tolerance = std::nullopt) {
+// A shared scan through `layout` at 4000 quads with a bump of `amplitude` on its most protruding
+// vertex (0: uniform rho); nullopt, with the reason printed, without ../shared.
+std::optional<SharedRun> shared_run(const char* what, const std::string& mesh, double amplitude, Layout layout,
+                                    std::optional<double> tolerance = std::nullopt) {
   const auto data = testing::shared_data_or_skip(what);
   if (!data) return std::nullopt;
   const PolygonSoup soup = read_polygon_soup(*data + "/meshes/" + mesh);
   SharedRun run;
   run.spec = testing::bump_spec(soup, amplitude, 4000);
-  run.spec.layout = Layout::rectangle;
+  run.spec.layout = layout;
   if (tolerance) run.spec.solver.tolerance = *tolerance;
   run.result = run_pipeline(soup, run.spec);
   return run;
@@ -228,7 +228,7 @@ TEST_CASE("pipeline: layout auto keeps the layout with fewer folded quads (cowhe
 }
 
 TEST_CASE("pipeline: human_brain_48k rectangle, 9:1 bump, 4000 quads: no folded quad on its thin ridges") {
-  const auto run = rectangle_run("pipeline human_brain ridges", "human_brain_48k.obj", 8.0);
+  const auto run = shared_run("pipeline human_brain ridges", "human_brain_48k.obj", 8.0, Layout::rectangle);
   if (!run) return;
   const PipelineResult& r = run->result;
   testing::check_result(r, run->spec, false);
@@ -244,7 +244,7 @@ TEST_CASE("pipeline: human_brain_48k rectangle, 9:1 bump, 4000 quads: no folded 
 // scaled Jacobian -0.094, 141 degrees of warp) that no fold-repair round undoes; the pipeline then
 // tries the grid one column and one row finer, which cross the crease elsewhere.
 TEST_CASE("pipeline: aphrodite_sub_221k rectangle, 9:1 bump: a finer grid where the requested one stays folded") {
-  const auto run = rectangle_run("pipeline aphrodite_sub crease", "aphrodite_sub_221k.obj.gz", 8.0, 1e-3);
+  const auto run = shared_run("pipeline aphrodite_sub crease", "aphrodite_sub_221k.obj.gz", 8.0, Layout::rectangle, 1e-3);
   if (!run) return;
   const PipelineResult& r = run->result;
   testing::check_result(r, run->spec, false);
@@ -288,7 +288,7 @@ TEST_CASE("pipeline: cowhead_15k O-grid without post-passes: another template wh
 // to zero.)
 TEST_CASE("repair_stretch in the pipeline: camelhead_11k's rectangle has no folded quad at 4000 quads") {
   // Tolerance 1e-3: bench_pipeline's, where the folds were counted.
-  const auto run = rectangle_run("repair_stretch camelhead", "camelhead_11k.obj", 0.0, 1e-3);
+  const auto run = shared_run("repair_stretch camelhead", "camelhead_11k.obj", 0.0, Layout::rectangle, 1e-3);
   if (!run) return;
   const PipelineResult& r = run->result;
   CHECK(r.report.quality.non_positive_jacobian == 0);
@@ -299,13 +299,10 @@ TEST_CASE("repair_stretch in the pipeline: camelhead_11k's rectangle has no fold
 // degrees) leaves 81 quads outside the gates after the post-passes, the third-ranked (45 degrees)
 // 35 (session 10). The best three are post-passed and the one with the fewest outside is kept.
 TEST_CASE("pipeline: the O-grid keeps the post-passed turn with the fewest quads outside the gates (human_brain_48k)") {
-  const auto data = testing::shared_data_or_skip("O-grid turn by post-passed gates");
-  if (!data) return;
-  const PolygonSoup soup = read_polygon_soup(*data + "/meshes/human_brain_48k.obj");
-  PipelineSpec spec = testing::bump_spec(soup, 0.0, 4000);
-  spec.layout = Layout::ogrid;
-  const PipelineResult r = run_pipeline(soup, spec);
-  const QuadQuality q = testing::check_ogrid_result(r, spec, 1.0);
+  const auto run = shared_run("O-grid turn by post-passed gates", "human_brain_48k.obj", 0.0, Layout::ogrid);
+  if (!run) return;
+  const PipelineResult& r = run->result;
+  const QuadQuality q = testing::check_ogrid_result(r, run->spec, 1.0);
   MESSAGE("turn " << r.report.ogrid_rotation_deg << " deg, " << q.failing_any_gate << " quads outside the gates");
   CHECK(q.non_positive_jacobian == 0);
   CHECK(q.failing_any_gate < 81);
