@@ -396,32 +396,59 @@ constexpr double kCrowdedGapShare = 0.1;
 constexpr int kOGridRotations = 6;
 // Where quads stay folded, the template at this many further turns (after the other templates).
 constexpr int kOGridRetryTurns = 2;
-// The best-ranked turns that all go through the post-passes where the first leaves quads outside
-// the gates; the one with the fewest outside is kept. The plain pull-back's ranking is a good but
-// not perfect guide: over the 9 shared meshes x {uniform, 9:1 bump} (4000 quads, auto) the first
-// turn alone left 3451 quads outside the gates, the best two 3321, the best three 3218, the best
-// of all six 3175 (cowhead_15k bump 651 -> 556, human_brain_48k uniform 81 -> 35).
+// The default shape's best-ranked turns that all go through the post-passes where the first
+// pick leaves quads outside the gates; the one with the fewest outside is kept. The plain
+// pull-back's ranking is a good but not perfect guide: over the 9 shared meshes x {uniform, 9:1
+// bump} (4000 quads, auto, the default shape only) the first turn alone left 3451 quads outside
+// the gates, the best two 3321, the best three 3218, the best of all six 3175 (cowhead_15k bump
+// 651 -> 556, human_brain_48k uniform 81 -> 35).
 constexpr int kOGridRivalTurns = 3;
+// Beside them, the best-ranked picks of the other shapes (ogrid_shapes). Across shapes the plain
+// ranking misleads more: the best three picks of all shapes alone (the same 18 runs) lost to the
+// default shape's best three on three runs (human_brain_48k uniform 35 -> 70, camelhead_11k
+// uniform 185 -> 209, cowhead_15k bump 556 -> 647) while winning on six.
+constexpr int kOGridRivalShapes = 2;
 
 OGridTemplate rotate_ogrid_deg(const OGridTemplate& grid, double deg) {
   return rotate_ogrid(grid, deg * std::numbers::pi / 180);
 }
 
-// The turns of `grid` as (quads outside the gates, degrees), ordered by the quads their plain
-// pull-back through uv leaves outside the gates, fewest first (ties: the smaller turn, so a mesh
-// with nothing to gain keeps the unturned template).
-std::vector<std::pair<long, double>> turns_by_failing_deg(const TriMesh& mesh, const std::vector<Eigen::Vector2d>& uv,
-                                                          const std::vector<int>& boundary, const OGridTemplate& grid,
-                                                          double radius) {
-  std::vector<std::pair<long, double>> failing_turn;
-  for (int k = 0; k < kOGridRotations; ++k) {
-    const double deg = 90.0 * k / kOGridRotations;
-    const OGridTemplate turned = rotate_ogrid_deg(grid, deg);
-    failing_turn.emplace_back(summarize_gates(pull_back_ogrid(mesh, uv, boundary, turned, radius)).failing_any, deg);
+// One O-grid template: which of the shapes (ogrid_shapes' order) at which turn.
+struct OGridPick {
+  int shape = 0;
+  double deg = 0;
+};
+
+// Every turn of shapes[first..] as (quads its plain pull-back through uv leaves outside the
+// gates, pick), appended to `ranking`, which is then ordered fewest first (ties keep the order
+// given: earlier shapes, then smaller turns, so a mesh with nothing to gain keeps the default
+// unturned template).
+void rank_picks(const TriMesh& mesh, const std::vector<Eigen::Vector2d>& uv, const std::vector<int>& boundary,
+                const std::vector<OGridTemplate>& shapes, size_t first, double radius,
+                std::vector<std::pair<long, OGridPick>>& ranking) {
+  for (size_t s = first; s < shapes.size(); ++s)
+    for (int k = 0; k < kOGridRotations; ++k) {
+      const double deg = 90.0 * k / kOGridRotations;
+      const OGridTemplate turned = rotate_ogrid_deg(shapes[s], deg);
+      ranking.emplace_back(summarize_gates(pull_back_ogrid(mesh, uv, boundary, turned, radius)).failing_any,
+                           OGridPick{static_cast<int>(s), deg});
+    }
+  std::stable_sort(ranking.begin(), ranking.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+}
+
+// The ranked picks reordered so that those the post-passes get come first, in ranked order: the
+// default shape's first kOGridRivalTurns and the other shapes' first kOGridRivalShapes.
+std::vector<OGridPick> post_passed_first(const std::vector<std::pair<long, OGridPick>>& ranking) {
+  std::vector<OGridPick> first, rest;
+  int default_shape = 0, other_shapes = 0;
+  for (const auto& [failing, pick] : ranking) {
+    int& taken = pick.shape == 0 ? default_shape : other_shapes;
+    const bool post_passed = taken < (pick.shape == 0 ? kOGridRivalTurns : kOGridRivalShapes);
+    (post_passed ? first : rest).push_back(pick);
+    taken += post_passed;
   }
-  std::stable_sort(failing_turn.begin(), failing_turn.end(),
-                   [](const auto& a, const auto& b) { return a.first < b.first; });
-  return failing_turn;
+  first.insert(first.end(), rest.begin(), rest.end());
+  return first;
 }
 
 // OT, vertex placement, boundary snapping, untangling, pull-back and the report's measures.
@@ -643,8 +670,10 @@ void run_ogrid_layout(const PolygonSoup& soup, const TriMesh& mesh, const std::v
   stages.on_boundary.assign(map.mesh.num_vertices(), 0);
   for (int v : map.boundary) stages.on_boundary[v] = 1;
 
-  const auto [n, m] = ogrid_resolution(spec.quads.target_count);
-  OGridTemplate grid = make_ogrid(n, m);
+  // The default shape alone until its plain pull-back leaves quads outside the gates; then the
+  // other shapes too, built once.
+  const std::vector<std::array<int, 2>> shapes = ogrid_shapes(spec.quads.target_count);
+  std::vector<OGridTemplate> grids{make_ogrid(shapes[0][0], shapes[0][1])};
   report.domain = stages.problem.domain.bounds();
   stages.snap_boundary = [&](std::vector<Eigen::Vector2d>& uv) {
     snap_to_circle(uv, map.boundary, Eigen::Vector2d::Zero(), radius);
@@ -655,59 +684,78 @@ void run_ogrid_layout(const PolygonSoup& soup, const TriMesh& mesh, const std::v
   stages.slide_boundary = [radius](int, const Eigen::Vector2d& p) -> std::optional<Eigen::Vector2d> {
     return Eigen::Vector2d(p.normalized() * radius);
   };
-  // Turns by the plain pull-back's gate failures, chosen after OT (snapshots during OT use the
-  // unturned template); turns_deg is that ranking with the kept turn first.
-  std::vector<double> ranked_deg(1, 0.0), turns_deg(1, 0.0);
-  auto turned = [&](const OGridTemplate& g, int turn) { return rotate_ogrid_deg(g, turns_deg[turn]); };
+  // Templates ranked by the plain pull-back's gate failures, chosen after OT (snapshots during OT
+  // use the default unturned template). `primary` is the kept pick; turns_deg its shape's turns
+  // in ranked order, the kept one first (the retries' further turns).
+  std::vector<OGridPick> ranked{OGridPick{}};
+  OGridPick primary;
+  std::vector<double> turns_deg(1, 0.0);
+  auto keep_pick = [&](const OGridPick& pick) {
+    primary = pick;
+    turns_deg.assign(1, pick.deg);
+    for (const OGridPick& p : ranked)
+      if (p.shape == pick.shape && p.deg != pick.deg) turns_deg.push_back(p.deg);
+  };
+  auto pull_back_pick = [&](const OGridPick& pick, const std::vector<Eigen::Vector2d>& uv, PullbackStats* stats) {
+    return pull_back_ogrid(map.mesh, uv, map.boundary, rotate_ogrid_deg(grids[pick.shape], pick.deg), radius, stats);
+  };
   stages.pull_back = [&](const std::vector<Eigen::Vector2d>& uv, PullbackStats* stats) {
-    return pull_back_ogrid(map.mesh, uv, map.boundary, turned(grid, 0), radius, stats);
+    return pull_back_pick(primary, uv, stats);
   };
   stages.choose_orientation = [&](const std::vector<Eigen::Vector2d>& uv) {
-    const auto ranked = turns_by_failing_deg(map.mesh, uv, map.boundary, grid, radius);
-    ranked_deg.clear();
-    for (const auto& [failing, deg] : ranked) ranked_deg.push_back(deg);
-    turns_deg = ranked_deg;
-    return ranked.front().first > 0;  // the first turn's plain pull-back leaves quads outside the gates
+    std::vector<std::pair<long, OGridPick>> ranking;
+    rank_picks(map.mesh, uv, map.boundary, grids, 0, radius, ranking);
+    if (ranking.front().first > 0) {
+      for (size_t s = 1; s < shapes.size(); ++s) grids.push_back(make_ogrid(shapes[s][0], shapes[s][1]));
+      rank_picks(map.mesh, uv, map.boundary, grids, 1, radius, ranking);
+    }
+    ranked = post_passed_first(ranking);
+    keep_pick(ranked.front());
+    return ranking.front().first > 0;  // the first pick's plain pull-back leaves quads outside the gates
   };
-  for (int k = 1; k < kOGridRivalTurns; ++k)
+  for (int k = 1; k < kOGridRivalTurns + kOGridRivalShapes; ++k)
     stages.rival_pull_backs.push_back([&, k](const std::vector<Eigen::Vector2d>& uv, PullbackStats* stats) {
-      const double deg = ranked_deg[std::min<size_t>(k, ranked_deg.size() - 1)];
-      return pull_back_ogrid(map.mesh, uv, map.boundary, rotate_ogrid_deg(grid, deg), radius, stats);
+      return pull_back_pick(ranked[std::min<size_t>(k, ranked.size() - 1)], uv, stats);
     });
-  stages.keep_rival = [&](int k) {
-    turns_deg = ranked_deg;
-    std::rotate(turns_deg.begin(), turns_deg.begin() + k + 1, turns_deg.begin() + k + 2);
-  };
+  stages.keep_rival = [&](int k) { keep_pick(ranked[std::min<size_t>(k + 1, ranked.size() - 1)]); };
   // As the rectangle's other grids where quads stay folded: one ring layer more or less, one cell
   // more or less along the square (cowhead_15k's noisy variant, uniform rho: 1 folded quad on
-  // 36 x 19 and on 36 x 20 and 37 x 19; none on 36 x 18); then the template at the next two turns
-  // (cowhead_15k's round crop, 9:1 bump: 1 folded quad with every template at the first turn,
-  // none at 15 degrees; human_brain_48k's ragged crop, uniform: 6 at 30 degrees, 2 at 0 and 15).
-  // Each template's cells have equal area, so the density promise holds for any of them.
+  // 36 x 19 and on 36 x 20 and 37 x 19; none on 36 x 18); then the kept shape at its next two
+  // ranked turns (cowhead_15k's round crop, 9:1 bump: 1 folded quad with every template at the
+  // first turn, none at 15 degrees; human_brain_48k's ragged crop, uniform: 6 at 30 degrees, 2 at
+  // 0 and 15). Each template's cells have equal area, so the density promise holds for any of them.
   struct Variant {
-    int n, m, turn;
+    int dn, dm, turn;
   };
   std::vector<Variant> variants;
+  // (A shape make_ogrid takes one line off the default is one line off every other shape too:
+  // they have a smaller square and more ring layers.)
   for (const auto [dn, dm] : {std::array{0, 1}, std::array{1, 0}, std::array{0, -1}, std::array{-1, 0}})
-    if (is_ogrid_shape(n + dn, m + dm)) variants.push_back({n + dn, m + dm, 0});
-  for (int turn = 1; turn <= kOGridRetryTurns && turn < kOGridRotations; ++turn) variants.push_back({n, m, turn});
+    if (is_ogrid_shape(shapes[0][0] + dn, shapes[0][1] + dm)) variants.push_back({dn, dm, 0});
+  for (int turn = 1; turn <= kOGridRetryTurns && turn < kOGridRotations; ++turn) variants.push_back({0, 0, turn});
+  // The template a variant of the kept pick stands for; a shape one line off that make_ogrid does
+  // not take stands for the kept shape itself.
+  auto variant_deg = [&](const Variant& v) { return turns_deg[std::min<size_t>(v.turn, turns_deg.size() - 1)]; };
+  auto variant_template = [&](const Variant& v) {
+    const OGridTemplate& base = grids[primary.shape];
+    const bool other_shape = (v.dn != 0 || v.dm != 0) && is_ogrid_shape(base.n + v.dn, base.m + v.dm);
+    return rotate_ogrid_deg(other_shape ? make_ogrid(base.n + v.dn, base.m + v.dm) : base, variant_deg(v));
+  };
   for (const Variant& v : variants)
     stages.alternative_pull_backs.push_back([&, v](const std::vector<Eigen::Vector2d>& uv, PullbackStats* stats) {
-      const OGridTemplate g = v.n == n && v.m == m ? grid : make_ogrid(v.n, v.m);
-      return pull_back_ogrid(map.mesh, uv, map.boundary, turned(g, v.turn), radius, stats);
+      return pull_back_ogrid(map.mesh, uv, map.boundary, variant_template(v), radius, stats);
     });
   stages.smoothing_constraints = [&](const QuadMesh& quads) {
     return disk_constraints(quads, Eigen::Vector2d::Zero(), radius);
   };
   throw_if_squeezed(map.mesh, input_vertex, stages.problem.points, stages.problem.domain);
   const int kept = transport_and_pull_back(stages, spec, progress, stop, snapshots, result);
-  const Variant used = kept < 0 ? Variant{n, m, 0} : variants[kept];
-  if (used.n != n || used.m != m) grid = make_ogrid(used.n, used.m);
-  report.ogrid_n = grid.n;
-  report.ogrid_m = grid.m;
-  report.ogrid_rotation_deg = turns_deg[used.turn];
+  const OGridTemplate used = kept < 0 ? rotate_ogrid_deg(grids[primary.shape], primary.deg) : variant_template(variants[kept]);
+  report.ogrid_n = used.n;
+  report.ogrid_m = used.m;
+  report.ogrid_rotation_deg = kept < 0 ? primary.deg : variant_deg(variants[kept]);
   result.boundary = map.boundary;
-  result.ogrid = turned(grid, used.turn);
+  result.ogrid = used;
   result.disk_radius = radius;
 }
 

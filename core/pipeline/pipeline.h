@@ -104,8 +104,8 @@ struct PipelineReport {
   };
   std::optional<NarrowTrim> narrow_trim;
   int nx = 0, ny = 0;              // layout rectangle: the grid's cells
-  int ogrid_n = 0, ogrid_m = 0;    // layout ogrid: central block n x n, ring blocks n x m
-  double ogrid_rotation_deg = 0;   // layout ogrid: the template's turn (turns_by_failing_deg, then kOGridRivalTurns)
+  int ogrid_n = 0, ogrid_m = 0;    // layout ogrid: central block n x n, ring blocks n x m (ogrid_shapes)
+  double ogrid_rotation_deg = 0;   // layout ogrid: the template's turn (rank_picks, then kOGridRivalTurns)
   int num_quads = 0, num_nodes = 0;
   PullbackStats pullback;
   EquidistributionReport equidistribution;      // before the quality pass; zeros when smoothing is off

@@ -234,6 +234,12 @@ double project_equal_area(std::vector<Eigen::Vector2d>& x, const std::vector<std
   return worst;
 }
 
+// Ring layers that bring an n x n central block to about `total` cells (n^2 + 4 n m).
+int ring_layers_for(int total, int n) {
+  return std::max({1, static_cast<int>(std::lround((total - double(n) * n) / (4.0 * n))),
+                   static_cast<int>(std::ceil(kOGridMinRingRatio * n))});
+}
+
 }  // namespace
 
 std::array<int, 2> ogrid_resolution(int target_count) {
@@ -241,8 +247,7 @@ std::array<int, 2> ogrid_resolution(int target_count) {
   std::array<int, 2> best{1, 1};
   double best_cost = std::numeric_limits<double>::infinity();
   for (int n = 1; n * n < total; ++n) {
-    const int m = std::max({1, static_cast<int>(std::lround((total - double(n) * n) / (4.0 * n))),
-                            static_cast<int>(std::ceil(kOGridMinRingRatio * n))});
+    const int m = ring_layers_for(total, n);
     const double cells = double(n) * n + 4.0 * n * m;
     const double a = std::numbers::pi / cells, h = std::sqrt(a), s = 0.5 * n * h;
     // Outer cells: mean width between the square's spacing and the circle's; radial height from
@@ -256,6 +261,18 @@ std::array<int, 2> ogrid_resolution(int target_count) {
     if (cost < best_cost) best_cost = cost, best = {n, m};
   }
   return best;
+}
+
+std::vector<std::array<int, 2>> ogrid_shapes(int target_count) {
+  const int total = std::max(target_count, 5);
+  std::vector<std::array<int, 2>> shapes{ogrid_resolution(total)};
+  const int n0 = shapes.front()[0];
+  for (const double share : {5.0 / 6, 2.0 / 3, 5.0 / 9, 4.0 / 9}) {
+    const int n = std::max(1, static_cast<int>(std::lround(share * n0)));
+    const int m = ring_layers_for(total, n);
+    if (std::none_of(shapes.begin(), shapes.end(), [n](const auto& s) { return s[0] == n; })) shapes.push_back({n, m});
+  }
+  return shapes;
 }
 
 bool is_ogrid_shape(int n, int m) { return n >= 1 && m >= 1 && m >= kOGridMinRingRatio * n; }

@@ -29,6 +29,14 @@ struct OGridTemplate {
 // template allows (their mean width about their mean radial height). n >= 1, m >= 1.
 std::array<int, 2> ogrid_resolution(int target_count);
 
+// Shapes of about `target_count` cells: ogrid_resolution's first, then smaller central blocks
+// (5/6, 2/3, 5/9 and 4/9 of its n, duplicates dropped) with more ring layers. Why: a smaller
+// square leaves the rings more of the disk, and on scans whose protrusions the conformal map
+// squeezes, the equal-area chart's stretch suits thinner ring cells there (aphrodite_56k uniform,
+// 4000 quads, quads outside the gates: n = 36 / 30 / 24 / 20 / 16: 640 / 521 / 458 / 466 / 488;
+// cowhead_15k's default stays best: 354 / 416 / 482 / 498 / 535).
+std::vector<std::array<int, 2>> ogrid_shapes(int target_count);
+
 struct OGridOptions {
   // Central block sides bowed outward: each side's midpoint moves out by bulge * half_side. 0 is a
   // straight square (corner angles 90/135/135); the default tan(15 deg) / 2 turns each side by

@@ -270,12 +270,15 @@ TEST_CASE("pipeline: cowhead_15k O-grid without post-passes: another template wh
   spec.layout = Layout::ogrid;
   spec.quads.smoothing = false;
   const PipelineResult r = run_pipeline(soup, spec);
-  const auto [n, m] = ogrid_resolution(spec.quads.target_count);
   REQUIRE(r.ogrid.has_value());
-  MESSAGE("template " << r.report.ogrid_n << " x " << r.report.ogrid_m << " (requested " << n << " x " << m
-                      << "), folded quads " << r.report.quality.non_positive_jacobian);
+  MESSAGE("template " << r.report.ogrid_n << " x " << r.report.ogrid_m << ", folded quads "
+                      << r.report.quality.non_positive_jacobian);
   CHECK(r.report.quality.non_positive_jacobian > 0);  // the case this test is about
-  CHECK(std::abs(r.report.ogrid_n - n) + std::abs(r.report.ogrid_m - m) == 1);
+  // One line off one of the ranked shapes (which one the ranking picks is not this test's concern).
+  const auto shapes = ogrid_shapes(spec.quads.target_count);
+  CHECK(std::any_of(shapes.begin(), shapes.end(), [&](const auto& s) {
+    return std::abs(r.report.ogrid_n - s[0]) + std::abs(r.report.ogrid_m - s[1]) == 1;
+  }));
   CHECK(r.ogrid->n == r.report.ogrid_n);
   CHECK(r.ogrid->m == r.report.ogrid_m);
   CHECK(r.report.num_quads == r.report.ogrid_n * r.report.ogrid_n + 4 * r.report.ogrid_n * r.report.ogrid_m);
@@ -308,4 +311,24 @@ TEST_CASE("pipeline: the O-grid keeps the post-passed turn with the fewest quads
   CHECK(q.failing_any_gate < 81);
   REQUIRE(r.ogrid.has_value());
   CHECK(r.ogrid->rotation * 180 / M_PI == doctest::Approx(r.report.ogrid_rotation_deg));
+}
+
+// lion_8k, O-grid, uniform rho, 4000 quads: the default shape (36 x 19) leaves 35 quads outside the
+// gates at its best post-passed turn (session 10); a smaller central block (30 x 19) leaves 22.
+// The shapes are ranked with the turns, and the kept one must be what the report and the result say.
+TEST_CASE("pipeline: the O-grid ranks smaller central blocks beside the turns (lion_8k)") {
+  const auto run = shared_run("O-grid shapes", "lion_8k.obj", 0.0, Layout::ogrid);
+  if (!run) return;
+  const PipelineResult& r = run->result;
+  const QuadQuality q = testing::check_ogrid_result(r, run->spec, 1.0);
+  MESSAGE("template " << r.report.ogrid_n << " x " << r.report.ogrid_m << " at " << r.report.ogrid_rotation_deg
+                      << " deg, " << q.failing_any_gate << " quads outside the gates");
+  const auto shapes = ogrid_shapes(run->spec.quads.target_count);
+  CHECK(r.report.ogrid_n != shapes.front()[0]);
+  CHECK(q.non_positive_jacobian == 0);
+  CHECK(q.failing_any_gate < 35);
+  REQUIRE(r.ogrid.has_value());
+  CHECK(r.ogrid->n == r.report.ogrid_n);
+  CHECK(r.ogrid->m == r.report.ogrid_m);
+  CHECK(r.report.num_quads == r.ogrid->n * r.ogrid->n + 4 * r.ogrid->n * r.ogrid->m);
 }

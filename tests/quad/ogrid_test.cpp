@@ -111,6 +111,23 @@ TEST_CASE("ogrid_resolution: about the target count, outer cells near square") {
   }
 }
 
+TEST_CASE("ogrid_shapes: the default first, then smaller central blocks of about the target count") {
+  for (int target : {20, 100, 1000, 4000, 20000}) {
+    CAPTURE(target);
+    const auto shapes = ogrid_shapes(target);
+    REQUIRE(!shapes.empty());
+    CHECK(shapes.front() == ogrid_resolution(target));
+    for (size_t k = 0; k < shapes.size(); ++k) {
+      const auto [n, m] = shapes[k];
+      CAPTURE(n);
+      CHECK(is_ogrid_shape(n, m));
+      if (k > 0) CHECK(n < shapes[k - 1][0]);
+      CHECK((double(n) * n + 4.0 * n * m) / target == doctest::Approx(1.0).epsilon(0.25));
+    }
+  }
+  CHECK(ogrid_shapes(4000).size() == 5);
+}
+
 TEST_CASE("make_ogrid: structure, equal cell areas, quality, straight square against bowed") {
   for (int target : {20, 50, 150, 200, 500, 1000, 4000, 12000}) {
     const auto [n, m] = ogrid_resolution(target);
