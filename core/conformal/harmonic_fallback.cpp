@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <unordered_map>
 
 #include <Eigen/SparseLU>
 #include <tbb/blocked_range.h>
@@ -196,9 +197,10 @@ void floater_interior(const TriMesh& mesh, const EdgeTopology& topology, const D
   surface_mean_value_interior(mesh, fixed, uv, "Floater fallback");
 }
 
-std::vector<Eigen::Vector2d> arc_length_floater_rectangle(const TriMesh& mesh,
-                                                          const std::array<std::vector<int>, 4>& sides,
-                                                          double width, double height) {
+std::vector<Eigen::Vector2d> floater_rectangle(const TriMesh& mesh, const std::array<std::vector<int>, 4>& sides,
+                                               const std::array<std::vector<double>, 4>& side_arcs,
+                                               const std::vector<std::array<double, 3>>& face_lengths,
+                                               double width, double height, const std::string& what) {
   const int n = mesh.num_vertices();
   const std::array<Eigen::Vector2d, 4> corner{Eigen::Vector2d(0, 0), Eigen::Vector2d(width, 0),
                                               Eigen::Vector2d(width, height), Eigen::Vector2d(0, height)};
@@ -206,7 +208,7 @@ std::vector<Eigen::Vector2d> arc_length_floater_rectangle(const TriMesh& mesh,
   std::vector<char> fixed(n, 0);
   for (int k = 0; k < 4; ++k) {
     const auto& side = sides[k];
-    const std::vector<double> arc = arc_lengths(mesh, side);
+    const std::vector<double>& arc = side_arcs[k];
     const Eigen::Vector2d from = corner[k], to = corner[(k + 1) % 4];
     for (size_t i = 0; i < side.size(); ++i) {
       // A side of zero length (coincident vertices) still needs its vertices in order.
@@ -215,8 +217,46 @@ std::vector<Eigen::Vector2d> arc_length_floater_rectangle(const TriMesh& mesh,
       fixed[side[i]] = 1;
     }
   }
-  surface_mean_value_interior(mesh, fixed, uv, "arc-length Floater map");
+  solve_mean_value_interior(mesh, face_lengths, fixed, uv, what);
   return uv;
+}
+
+std::vector<Eigen::Vector2d> arc_length_floater_rectangle(const TriMesh& mesh,
+                                                          const std::array<std::vector<int>, 4>& sides,
+                                                          double width, double height) {
+  std::array<std::vector<double>, 4> arcs;
+  for (int k = 0; k < 4; ++k) arcs[k] = arc_lengths(mesh, sides[k]);
+  return floater_rectangle(mesh, sides, arcs, surface_face_lengths(mesh), width, height, "arc-length Floater map");
+}
+
+std::vector<Eigen::Vector2d> metric_floater_rectangle(const TriMesh& mesh, const EdgeTopology& topology,
+                                                      const std::array<std::vector<int>, 4>& sides,
+                                                      const std::vector<double>& lengths) {
+  std::vector<std::array<double, 3>> face_lengths(mesh.num_faces());
+  for (int f = 0; f < mesh.num_faces(); ++f)
+    for (int k = 0; k < 3; ++k) face_lengths[f][k] = lengths[topology.face_edges[f][k]];
+  // The metric's lengths of the edges between side vertices, by their vertices (a < b); each
+  // step along a side is one of them.
+  std::vector<char> on_side(mesh.num_vertices(), 0);
+  for (const auto& side : sides)
+    for (int v : side) on_side[v] = 1;
+  std::unordered_map<long long, double> boundary_length;
+  const long long stride = mesh.num_vertices();
+  for (size_t e = 0; e < topology.edge_vertices.size(); ++e) {
+    const auto [a, b] = topology.edge_vertices[e];
+    if (on_side[a] && on_side[b]) boundary_length[a * stride + b] = lengths[e];
+  }
+  std::array<std::vector<double>, 4> arcs;
+  for (int k = 0; k < 4; ++k) {
+    const auto& side = sides[k];
+    arcs[k].assign(side.size(), 0.0);
+    for (size_t i = 1; i < side.size(); ++i) {
+      const auto it = boundary_length.find(std::min(side[i - 1], side[i]) * stride + std::max(side[i - 1], side[i]));
+      arcs[k][i] = arcs[k][i - 1] + (it != boundary_length.end() ? it->second : 0.0);
+    }
+  }
+  const double width = 0.5 * (arcs[0].back() + arcs[2].back()), height = 0.5 * (arcs[1].back() + arcs[3].back());
+  return floater_rectangle(mesh, sides, arcs, face_lengths, width, height, "mean-value map of the flat metric");
 }
 
 }  // namespace otquad::conformal_detail

@@ -48,6 +48,23 @@ void floater_interior(const TriMesh& mesh, const EdgeTopology& topology, const D
 // boundary is long, at the price of area and angle distortion the OT then corrects in area.
 // Bijective when no interior edge joins two vertices of one side (the rectangle refinement's
 // chord splits ensure it); SolverError if the factorisation fails.
+// The rectangle map by Floater's mean-value weights in a given metric: side k's vertices at the
+// cumulative lengths side_arcs[k] (from corner k, scaled to the side), the interior solved with
+// `face_lengths` (per face, the length opposite corner k). `what` names the caller in errors.
+std::vector<Eigen::Vector2d> floater_rectangle(const TriMesh& mesh, const std::array<std::vector<int>, 4>& sides,
+                                               const std::array<std::vector<double>, 4>& side_arcs,
+                                               const std::vector<std::array<double, 3>>& face_lengths,
+                                               double width, double height, const std::string& what);
+
+// floater_rectangle in the flat CETM metric `lengths` (per edge of `topology`): where Newton
+// converged but left triangles that break the triangle inequality, so no layout by unfolding
+// exists, these weights reproduce the flat metric's angles everywhere else (its sides are straight)
+// and stay positive, so the map is still bijective and nearly conformal away from those triangles.
+// Width and height are the means of opposite sides' lengths.
+std::vector<Eigen::Vector2d> metric_floater_rectangle(const TriMesh& mesh, const EdgeTopology& topology,
+                                                      const std::array<std::vector<int>, 4>& sides,
+                                                      const std::vector<double>& lengths);
+
 std::vector<Eigen::Vector2d> arc_length_floater_rectangle(const TriMesh& mesh,
                                                           const std::array<std::vector<int>, 4>& sides,
                                                           double width, double height);

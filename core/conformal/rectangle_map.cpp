@@ -247,8 +247,20 @@ RectangleMap map_to_rectangle(const TriMesh& input, const ConformalOptions& opti
     if (!cetm.converged) {
       report.fallback_reason = "Newton: " + cetm.failure;
     } else if (cetm.degenerate_faces > 0) {
-      report.fallback_reason = "Newton: " + std::to_string(cetm.degenerate_faces) +
-                               " triangle(s) degenerate in the flat metric";
+      const std::string degenerate =
+          "Newton: " + std::to_string(cetm.degenerate_faces) + " triangle(s) degenerate in the flat metric";
+      uv = metric_floater_rectangle(mesh, topology, sides.sides, cetm.lengths);
+      fit = fit_rectangle(uv, sides, surface_area);
+      if (!fit.ok) {
+        report.fallback_reason = degenerate + ", and its mean-value layout: " + fit.failure;
+      } else if (const auto bad = non_positive_faces(mesh.faces, uv); !bad.empty()) {
+        report.fallback_reason = degenerate + ", and its mean-value layout: " + inverted_message(bad);
+      } else {
+        mapped = true;
+        report.path = "cetm-newton+mean-value";
+        const auto [lo, hi] = std::minmax_element(cetm.u.begin(), cetm.u.end());
+        report.log_scale_spread = *hi - *lo;
+      }
     } else {
       uv = layout_from_lengths(mesh, topology, cetm.lengths);
       fit = fit_rectangle(uv, sides, surface_area);

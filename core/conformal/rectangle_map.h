@@ -29,7 +29,9 @@ struct ConformalOptions {
 };
 
 struct ConformalReport {
-  std::string path;             // "cetm-newton", "harmonic" or "harmonic+floater"
+  std::string path;             // "cetm-newton", "cetm-newton+mean-value" (Newton converged but left
+                                // triangles degenerate in the flat metric: the interior by its
+                                // mean-value weights), "harmonic" or "harmonic+floater"
   std::string fallback_reason;  // why Newton was abandoned (empty when it succeeded)
   std::string corner_method;    // "user" or how the automatic choice was made
   std::array<int, 4> corners{};

@@ -7,6 +7,7 @@
 #include <numbers>
 
 #include "core/common/errors.h"
+#include "core/conformal/harmonic_fallback.h"
 #include "core/conformal/rectangle_map.h"
 #include "core/conformal/refine.h"
 #include "core/mesh/mesh_io.h"
@@ -88,6 +89,55 @@ TEST_CASE("map_to_rectangle: a flat rectangle grid maps to a similarity of itsel
   CHECK(worst < 1e-9);
   CHECK(map.report.quasi_conformal.max == doctest::Approx(1.0).epsilon(1e-9));
   CHECK(map.report.log_scale_spread < 1e-9);
+}
+
+// A grid's sides from corner (0, 0) counter-clockwise, and its Euclidean edge lengths.
+std::array<std::vector<int>, 4> grid_sides(int nx, int ny) {
+  auto id = [&](int i, int j) { return j * (nx + 1) + i; };
+  std::array<std::vector<int>, 4> sides;
+  for (int i = 0; i <= nx; ++i) sides[0].push_back(id(i, 0));
+  for (int j = 0; j <= ny; ++j) sides[1].push_back(id(nx, j));
+  for (int i = nx; i >= 0; --i) sides[2].push_back(id(i, ny));
+  for (int j = ny; j >= 0; --j) sides[3].push_back(id(0, j));
+  return sides;
+}
+
+std::vector<double> euclidean_lengths(const TriMesh& mesh, const EdgeTopology& topology) {
+  std::vector<double> lengths;
+  for (const auto& [a, b] : topology.edge_vertices) lengths.push_back((mesh.positions[a] - mesh.positions[b]).norm());
+  return lengths;
+}
+
+TEST_CASE("metric_floater_rectangle: a flat metric is reproduced, a broken one still maps bijectively") {
+  const int nx = 16, ny = 8;
+  const TriMesh grid = testing::grid_mesh(nx, ny, 2.0, 1.0);
+  const EdgeTopology topology = build_edge_topology(grid);
+  const auto sides = grid_sides(nx, ny);
+  std::vector<double> lengths = euclidean_lengths(grid, topology);
+
+  // Mean-value weights reproduce linear functions, so the grid's own flat metric gives the grid.
+  const std::vector<Eigen::Vector2d> flat = conformal_detail::metric_floater_rectangle(grid, topology, sides, lengths);
+  double worst = 0;
+  for (int v = 0; v < grid.num_vertices(); ++v) worst = std::max(worst, (flat[v] - grid.positions[v].head<2>()).norm());
+  CHECK(worst < 1e-9);
+
+  // Interior edges three times too long break the triangle inequality of their triangles (as a
+  // converged CETM metric can): there is no unfolding, but the map stays bijective with the sides
+  // straight and spaced by the metric.
+  int broken = 0;
+  for (size_t e = 0; e < lengths.size(); e += 37) {
+    if (topology.edge_faces[e][1] < 0) continue;  // boundary edges keep the sides' spacing
+    lengths[e] *= 3.0;
+    ++broken;
+  }
+  REQUIRE(broken > 3);
+  const std::vector<Eigen::Vector2d> uv = conformal_detail::metric_floater_rectangle(grid, topology, sides, lengths);
+  CHECK(non_positive_faces(grid.faces, uv).empty());
+  for (int k = 0; k < 4; ++k)
+    for (int v : sides[k]) {
+      if (k % 2 == 0) CHECK(uv[v].y() == doctest::Approx(k == 0 ? 0.0 : 1.0));
+      else CHECK(uv[v].x() == doctest::Approx(k == 1 ? 2.0 : 0.0));
+    }
 }
 
 TEST_CASE("map_to_rectangle: automatic corners of a grid are its corners") {
