@@ -309,7 +309,9 @@ struct LayoutStages {
   std::vector<char> on_boundary;
   std::function<void(std::vector<Eigen::Vector2d>&)> snap_boundary;
   BoundarySlide slide_boundary;  // for untangle: a chord point back onto the boundary
-  using PullBack = std::function<QuadMesh(const std::vector<Eigen::Vector2d>&, PullbackStats*)>;
+  // Through the parameterisation a locator was built on (one locator serves a candidate's
+  // pull-back and post-passes, and all candidates through the same map).
+  using PullBack = std::function<QuadMesh(const ParamLocator&, PullbackStats*)>;
   PullBack pull_back;
   std::function<NodeConstraints(const QuadMesh&)> smoothing_constraints;
   // Other templates of about the requested size, tried in order when quads stay folded (the
@@ -322,7 +324,7 @@ struct LayoutStages {
   // Called once with the parameterisation before its pull-backs: picks the template's orientation
   // where it has one to pick (the O-grid's rotation; empty for the rectangle, tied to its sides),
   // and says whether the rival pull-backs are worth their post-passes.
-  std::function<bool(const std::vector<Eigen::Vector2d>&)> choose_orientation;
+  std::function<bool(const ParamLocator&)> choose_orientation;
   // Pull-backs that also go through the post-passes (the O-grid's next-ranked turns), beside the
   // first; after the first's retries, one with fewer folds, or as many and fewer quads outside the
   // gates, replaces it, and keep_rival(k) is told so.
@@ -419,18 +421,17 @@ struct OGridPick {
   double deg = 0;
 };
 
-// Every turn of shapes[first..] as (quads its plain pull-back through uv leaves outside the
+// Every turn of shapes[first..] as (quads its plain pull-back through the locator's map leaves outside the
 // gates, pick), appended to `ranking`, which is then ordered fewest first (ties keep the order
 // given: earlier shapes, then smaller turns, so a mesh with nothing to gain keeps the default
 // unturned template).
-void rank_picks(const TriMesh& mesh, const std::vector<Eigen::Vector2d>& uv, const std::vector<int>& boundary,
-                const std::vector<OGridTemplate>& shapes, size_t first, double radius,
-                std::vector<std::pair<long, OGridPick>>& ranking) {
+void rank_picks(const ParamLocator& locator, const std::vector<int>& boundary, const std::vector<OGridTemplate>& shapes,
+                size_t first, double radius, std::vector<std::pair<long, OGridPick>>& ranking) {
   for (size_t s = first; s < shapes.size(); ++s)
     for (int k = 0; k < kOGridRotations; ++k) {
       const double deg = 90.0 * k / kOGridRotations;
       const OGridTemplate turned = rotate_ogrid_deg(shapes[s], deg);
-      ranking.emplace_back(summarize_gates(pull_back_ogrid(mesh, uv, boundary, turned, radius)).failing_any,
+      ranking.emplace_back(summarize_gates(pull_back_ogrid(locator, boundary, turned, radius)).failing_any,
                            OGridPick{static_cast<int>(s), deg});
     }
   std::stable_sort(ranking.begin(), ranking.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
@@ -487,7 +488,8 @@ int transport_and_pull_back(const LayoutStages& stages, const PipelineSpec& spec
       if (it.iteration % snapshots.every != 0) return;
       UntangleResult u;
       std::vector<Eigen::Vector2d> uv = conform(positions, &u, nullptr);
-      snapshots.write(it.iteration, stages.pull_back(u.inverted_after == 0 ? repaired(std::move(uv)) : uv, nullptr));
+      if (u.inverted_after == 0) uv = repaired(std::move(uv));
+      snapshots.write(it.iteration, stages.pull_back(ParamLocator(mesh, uv), nullptr));
     };
 
   Timer ot_timer;
@@ -539,15 +541,14 @@ int transport_and_pull_back(const LayoutStages& stages, const PipelineSpec& spec
     }
   };
   // `quiet`: reports no progress (for a pull-back run beside another).
-  auto quads_through = [&](std::vector<Eigen::Vector2d> param, const LayoutStages::PullBack& pull_back,
+  auto quads_through = [&](const ParamLocator& locator, const LayoutStages::PullBack& pull_back,
                            bool quiet = false) {
     Candidate c;
-    c.uv = std::move(param);
-    c.quads = pull_back(c.uv, &c.pullback);
+    c.uv = locator.uv();
+    c.quads = pull_back(locator, &c.pullback);
     if (spec.quads.smoothing) {
       throw_if_stopped(stop);
       if (!quiet) report_progress(progress, {"smoothing", 0, 0});
-      const ParamLocator locator(mesh, c.uv);
       c.equidistribution = equidistribute_quads(c.quads, locator, stages.rho, stages.smoothing_constraints(c.quads));
       QuadSmoothingOptions options;
       options.time_limit_seconds = std::clamp(kQuadStageSeconds - quad_timer.seconds(), 1.0, kSmoothingSeconds);
@@ -562,17 +563,18 @@ int transport_and_pull_back(const LayoutStages& stages, const PipelineSpec& spec
   // The stretch repair removes most folds, but where it moves a wide sheared patch the grid
   // lands differently and can fold elsewhere (human_brain_48k with the bump: 10 -> 13), so when
   // folds remain the unrepaired map gets its own pull-back and the better one is kept.
-  std::vector<Eigen::Vector2d> repaired_uv = repaired(uv);
-  const bool rivals_worth_it = stages.choose_orientation && stages.choose_orientation(repaired_uv);
+  const std::vector<Eigen::Vector2d> repaired_uv = repaired(uv);
+  const ParamLocator repaired_locator(mesh, repaired_uv);
+  const bool rivals_worth_it = stages.choose_orientation && stages.choose_orientation(repaired_locator);
   // The rivals' post-passes are serial, so they run on the other core beside the first's.
   std::vector<std::optional<Candidate>> rivals(stages.rival_pull_backs.size());
   tbb::task_group rival_tasks;
   if (rivals_worth_it)
     for (size_t k = 0; k < rivals.size(); ++k)
-      rival_tasks.run([&, k] { rivals[k] = quads_through(repaired_uv, stages.rival_pull_backs[k], true); });
+      rival_tasks.run([&, k] { rivals[k] = quads_through(repaired_locator, stages.rival_pull_backs[k], true); });
   Candidate chosen;
   try {
-    chosen = quads_through(repaired_uv, stages.pull_back);
+    chosen = quads_through(repaired_locator, stages.pull_back);
   } catch (...) {
     rival_tasks.wait();
     throw;
@@ -580,7 +582,7 @@ int transport_and_pull_back(const LayoutStages& stages, const PipelineSpec& spec
   rival_tasks.wait();
   auto time_left = [&] { return quad_timer.seconds() < kQuadStageSeconds; };
   if (chosen.folded > 0 && time_left()) {
-    Candidate plain = quads_through(std::move(uv), stages.pull_back);
+    Candidate plain = quads_through(ParamLocator(mesh, uv), stages.pull_back);
     if (plain.better_than(chosen)) chosen = std::move(plain);
   }
   // Where a grid line crosses a crease narrower than a quad, the fold can sit beyond what local
@@ -590,7 +592,8 @@ int transport_and_pull_back(const LayoutStages& stages, const PipelineSpec& spec
   for (size_t k = 0; k < stages.alternative_pull_backs.size(); ++k) {
     if (chosen.folded == 0 || !time_left()) break;
     throw_if_stopped(stop);
-    Candidate other = quads_through(chosen.uv, stages.alternative_pull_backs[k]);
+    const std::vector<Eigen::Vector2d> param = chosen.uv;
+    Candidate other = quads_through(ParamLocator(mesh, param), stages.alternative_pull_backs[k]);
     if (other.better_than(chosen)) chosen = std::move(other), kept = static_cast<int>(k);
   }
   // After the retries, so that a first pull-back whose fold a retry removes is judged by its
@@ -696,26 +699,26 @@ void run_ogrid_layout(const PolygonSoup& soup, const TriMesh& mesh, const std::v
     for (const OGridPick& p : ranked)
       if (p.shape == pick.shape && p.deg != pick.deg) turns_deg.push_back(p.deg);
   };
-  auto pull_back_pick = [&](const OGridPick& pick, const std::vector<Eigen::Vector2d>& uv, PullbackStats* stats) {
-    return pull_back_ogrid(map.mesh, uv, map.boundary, rotate_ogrid_deg(grids[pick.shape], pick.deg), radius, stats);
+  auto pull_back_pick = [&](const OGridPick& pick, const ParamLocator& locator, PullbackStats* stats) {
+    return pull_back_ogrid(locator, map.boundary, rotate_ogrid_deg(grids[pick.shape], pick.deg), radius, stats);
   };
-  stages.pull_back = [&](const std::vector<Eigen::Vector2d>& uv, PullbackStats* stats) {
-    return pull_back_pick(primary, uv, stats);
+  stages.pull_back = [&](const ParamLocator& locator, PullbackStats* stats) {
+    return pull_back_pick(primary, locator, stats);
   };
-  stages.choose_orientation = [&](const std::vector<Eigen::Vector2d>& uv) {
+  stages.choose_orientation = [&](const ParamLocator& locator) {
     std::vector<std::pair<long, OGridPick>> ranking;
-    rank_picks(map.mesh, uv, map.boundary, grids, 0, radius, ranking);
+    rank_picks(locator, map.boundary, grids, 0, radius, ranking);
     if (ranking.front().first > 0) {
       for (size_t s = 1; s < shapes.size(); ++s) grids.push_back(make_ogrid(shapes[s][0], shapes[s][1]));
-      rank_picks(map.mesh, uv, map.boundary, grids, 1, radius, ranking);
+      rank_picks(locator, map.boundary, grids, 1, radius, ranking);
     }
     ranked = post_passed_first(ranking);
     keep_pick(ranked.front());
     return ranking.front().first > 0;  // the first pick's plain pull-back leaves quads outside the gates
   };
   for (int k = 1; k < kOGridRivalTurns + kOGridRivalShapes; ++k)
-    stages.rival_pull_backs.push_back([&, k](const std::vector<Eigen::Vector2d>& uv, PullbackStats* stats) {
-      return pull_back_pick(ranked[std::min<size_t>(k, ranked.size() - 1)], uv, stats);
+    stages.rival_pull_backs.push_back([&, k](const ParamLocator& locator, PullbackStats* stats) {
+      return pull_back_pick(ranked[std::min<size_t>(k, ranked.size() - 1)], locator, stats);
     });
   stages.keep_rival = [&](int k) { keep_pick(ranked[std::min<size_t>(k + 1, ranked.size() - 1)]); };
   // As the rectangle's other grids where quads stay folded: one ring layer more or less, one cell
@@ -742,8 +745,8 @@ void run_ogrid_layout(const PolygonSoup& soup, const TriMesh& mesh, const std::v
     return rotate_ogrid_deg(other_shape ? make_ogrid(base.n + v.dn, base.m + v.dm) : base, variant_deg(v));
   };
   for (const Variant& v : variants)
-    stages.alternative_pull_backs.push_back([&, v](const std::vector<Eigen::Vector2d>& uv, PullbackStats* stats) {
-      return pull_back_ogrid(map.mesh, uv, map.boundary, variant_template(v), radius, stats);
+    stages.alternative_pull_backs.push_back([&, v](const ParamLocator& locator, PullbackStats* stats) {
+      return pull_back_ogrid(locator, map.boundary, variant_template(v), radius, stats);
     });
   stages.smoothing_constraints = [&](const QuadMesh& quads) {
     return disk_constraints(quads, Eigen::Vector2d::Zero(), radius);
@@ -788,8 +791,8 @@ void run_rectangle_stages(RectanglePrepared& prepared, const PipelineSpec& spec,
     return p;
   };
   auto grid_pull_back = [&](int gx, int gy) -> LayoutStages::PullBack {
-    return [&, gx, gy](const std::vector<Eigen::Vector2d>& uv, PullbackStats* stats) {
-      return pull_back_grid(map.mesh, uv, domain, map.sides, gx, gy, stats);
+    return [&, gx, gy](const ParamLocator& locator, PullbackStats* stats) {
+      return pull_back_grid(map.mesh, locator.uv(), domain, map.sides, gx, gy, stats);
     };
   };
   stages.pull_back = grid_pull_back(nx, ny);

@@ -96,10 +96,20 @@ BoundaryAngles check_boundary(const std::vector<Eigen::Vector2d>& uv, const std:
 QuadMesh pull_back_ogrid(const TriMesh& mesh, const std::vector<Eigen::Vector2d>& uv, const std::vector<int>& boundary,
                          const OGridTemplate& grid, double radius, PullbackStats* stats) {
   const Timer timer;
+  const ParamLocator locator(mesh, uv);
+  QuadMesh out = pull_back_ogrid(locator, boundary, grid, radius, stats);
+  if (stats) stats->seconds = timer.seconds();
+  return out;
+}
+
+QuadMesh pull_back_ogrid(const ParamLocator& locator, const std::vector<int>& boundary, const OGridTemplate& grid,
+                         double radius, PullbackStats* stats) {
+  const Timer timer;
+  const TriMesh& mesh = locator.mesh();
+  const std::vector<Eigen::Vector2d>& uv = locator.uv();
   if (!(radius > 0) || !std::isfinite(radius))
     throw InputError("bad-radius", "pull_back_ogrid: radius must be positive and finite, got " + std::to_string(radius));
   check_template(grid);
-  const ParamLocator locator(mesh, uv);
   const BoundaryAngles ring = check_boundary(uv, boundary, radius);
   const int nb = static_cast<int>(boundary.size());
   const size_t num_nodes = grid.nodes.size();

@@ -6,6 +6,7 @@
 
 #include "core/mesh/tri_mesh.h"
 #include "core/quad/ogrid.h"
+#include "core/quad/param_locator.h"
 #include "core/quad/quad_mesh.h"
 
 namespace otquad {
@@ -28,5 +29,10 @@ namespace otquad {
 // increasing, or not winding exactly once).
 QuadMesh pull_back_ogrid(const TriMesh& mesh, const std::vector<Eigen::Vector2d>& uv, const std::vector<int>& boundary,
                          const OGridTemplate& grid, double radius = 1.0, PullbackStats* stats = nullptr);
+
+// The same through a locator already built on (mesh, uv), for many templates through one map:
+// building it costs about as much as locating 4000 nodes (aphrodite_sub_221k: 0.05 s each).
+QuadMesh pull_back_ogrid(const ParamLocator& locator, const std::vector<int>& boundary, const OGridTemplate& grid,
+                         double radius = 1.0, PullbackStats* stats = nullptr);
 
 }  // namespace otquad

@@ -74,6 +74,18 @@ TEST_CASE("pull_back_ogrid: flat disk of radius 2, mirrored map, any boundary st
   CHECK(worst < 1e-12);
   CHECK(q.quads[0] == g.quads[0]);
 
+  // Through a locator built once, for several templates: the same mesh as each pull-back alone.
+  const ParamLocator locator(disk, uv);
+  for (const double turn : {0.0, 0.3}) {
+    const OGridTemplate turned = rotate_ogrid(g, turn);
+    const QuadMesh alone = pull_back_ogrid(disk, uv, boundary, turned, 2.0), shared = pull_back_ogrid(locator, boundary, turned, 2.0);
+    CHECK(shared.quads == alone.quads);
+    CHECK(shared.node_triangle == alone.node_triangle);
+    double apart = 0;
+    for (size_t v = 0; v < alone.nodes.size(); ++v) apart = std::max(apart, (shared.nodes[v] - alone.nodes[v]).norm());
+    CHECK(apart == 0.0);
+  }
+
   // Mirrored: uv = (x, -y) reverses orientation; the boundary then runs the other way in uv.
   std::vector<Eigen::Vector2d> mirrored = uv;
   for (auto& p : mirrored) p.y() = -p.y();
