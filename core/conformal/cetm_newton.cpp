@@ -223,6 +223,7 @@ std::vector<int> extended_ordering(const LaplacianSystem& old, int fixed_vertex,
   const std::vector<int>& column = old.column();
   if (fixed_vertex < 0 || fixed_vertex >= static_cast<int>(column.size()) || column[fixed_vertex] >= 0) return {};
   std::vector<int> ordering = old.ordering();
+  if (num_vertices - 1 - static_cast<int>(ordering.size()) > kMaxAppendedColumns) return {};
   if (!ordering.empty())
     for (int c = static_cast<int>(ordering.size()); c < num_vertices - 1; ++c) ordering.push_back(c);
   return ordering;

@@ -68,7 +68,11 @@ std::unique_ptr<LaplacianSystem> make_cetm_system(const TriMesh& mesh, const Edg
 // For the system of the same mesh refined by appending vertices (same fixed vertex): `old`'s
 // ordering with the new columns appended in order, which keeps its fill low and skips the
 // ordering, the expensive part of the analysis (~0.25 s at 221k vertices). Empty when `old` was
-// never analysed, or when `fixed_vertex` is not `old`'s fixed vertex (the columns then differ).
+// never analysed, when `fixed_vertex` is not `old`'s fixed vertex (the columns then differ), or
+// when more than kMaxAppendedColumns vertices were appended: eliminated last, they form a dense
+// block (human_brain_48k's jagged crop, 4447 appended to 33267: 0.85 s per factorization
+// instead of 0.03 s).
+inline constexpr int kMaxAppendedColumns = 500;
 std::vector<int> extended_ordering(const LaplacianSystem& old, int fixed_vertex, int num_vertices);
 
 // The Hessian at u = 0 into `system`'s values, as solve_cetm's first evaluation writes it: a
