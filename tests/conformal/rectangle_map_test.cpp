@@ -91,17 +91,7 @@ TEST_CASE("map_to_rectangle: a flat rectangle grid maps to a similarity of itsel
   CHECK(map.report.log_scale_spread < 1e-9);
 }
 
-// A grid's sides from corner (0, 0) counter-clockwise, and its Euclidean edge lengths.
-std::array<std::vector<int>, 4> grid_sides(int nx, int ny) {
-  auto id = [&](int i, int j) { return j * (nx + 1) + i; };
-  std::array<std::vector<int>, 4> sides;
-  for (int i = 0; i <= nx; ++i) sides[0].push_back(id(i, 0));
-  for (int j = 0; j <= ny; ++j) sides[1].push_back(id(nx, j));
-  for (int i = nx; i >= 0; --i) sides[2].push_back(id(i, ny));
-  for (int j = ny; j >= 0; --j) sides[3].push_back(id(0, j));
-  return sides;
-}
-
+// The mesh's Euclidean edge lengths, in the topology's edge order.
 std::vector<double> euclidean_lengths(const TriMesh& mesh, const EdgeTopology& topology) {
   std::vector<double> lengths;
   for (const auto& [a, b] : topology.edge_vertices) lengths.push_back((mesh.positions[a] - mesh.positions[b]).norm());
@@ -112,7 +102,7 @@ TEST_CASE("metric_floater_rectangle: a flat metric is reproduced, a broken one s
   const int nx = 16, ny = 8;
   const TriMesh grid = testing::grid_mesh(nx, ny, 2.0, 1.0);
   const EdgeTopology topology = build_edge_topology(grid);
-  const auto sides = grid_sides(nx, ny);
+  const auto sides = testing::grid_sides(nx, ny);
   std::vector<double> lengths = euclidean_lengths(grid, topology);
 
   // Mean-value weights reproduce linear functions, so the grid's own flat metric gives the grid.

@@ -11,16 +11,6 @@
 using namespace otquad;
 
 namespace {
-// Sides of an nx x ny grid mesh (vertex (i, j) = j (nx + 1) + i), counter-clockwise from (0, 0).
-std::array<std::vector<int>, 4> grid_sides(int nx, int ny) {
-  auto id = [nx](int i, int j) { return j * (nx + 1) + i; };
-  std::array<std::vector<int>, 4> s;
-  for (int i = 0; i <= nx; ++i) s[0].push_back(id(i, 0));
-  for (int j = 0; j <= ny; ++j) s[1].push_back(id(nx, j));
-  for (int i = nx; i >= 0; --i) s[2].push_back(id(i, ny));
-  for (int j = ny; j >= 0; --j) s[3].push_back(id(0, j));
-  return s;
-}
 std::vector<Eigen::Vector2d> flat_uv(const TriMesh& m) {
   std::vector<Eigen::Vector2d> uv;
   for (const auto& p : m.positions) uv.emplace_back(p.x(), p.y());
@@ -35,7 +25,7 @@ TEST_CASE("snap_to_domain_boundary: corners on corners, sides on sides in strict
   for (auto& p : uv) p = Eigen::Vector2d(3, 2) + 0.8 * (p - Eigen::Vector2d(3, 2));
   std::swap(uv[2].x(), uv[3].x());
   const Box2 domain{Eigen::Vector2d(-0.3, -0.2), Eigen::Vector2d(6.3, 4.2)};
-  const auto sides = grid_sides(6, 4);
+  const auto sides = testing::grid_sides(6, 4);
   snap_to_domain_boundary(uv, domain, sides);
   for (int k = 0; k < 4; ++k) {
     CHECK(uv[sides[k].front()] == domain.corner(k));
@@ -81,7 +71,7 @@ TEST_CASE("untangle: a folded interior vertex is moved back and nothing stays in
   const int centre = 2 * 6 + 2;
   uv[centre] = Eigen::Vector2d(3.9, 3.8);  // far outside its one-ring: folds several triangles
   std::vector<char> boundary(mesh.num_vertices(), 0);
-  for (const auto& side : grid_sides(5, 5))
+  for (const auto& side : testing::grid_sides(5, 5))
     for (int v : side) boundary[v] = 1;
   const auto before = non_positive_faces(mesh.faces, uv).size();
   REQUIRE(before > 0);
@@ -98,7 +88,7 @@ TEST_CASE("untangle: a boundary vertex pushed past its neighbour slides back, co
   // and no interior move can unfold them while it stays there.
   const TriMesh mesh = testing::grid_mesh(5, 5, 5.0, 5.0);
   std::vector<char> boundary(mesh.num_vertices(), 0), corner(mesh.num_vertices(), 0);
-  for (const auto& side : grid_sides(5, 5)) {
+  for (const auto& side : testing::grid_sides(5, 5)) {
     for (int v : side) boundary[v] = 1;
     corner[side.front()] = corner[side.back()] = 1;
   }
@@ -131,7 +121,7 @@ TEST_CASE("untangle: a boundary vertex pushed past its neighbour slides back, co
 namespace {
 std::vector<char> grid_boundary(const TriMesh& mesh, int nx, int ny) {
   std::vector<char> boundary(mesh.num_vertices(), 0);
-  for (const auto& side : grid_sides(nx, ny))
+  for (const auto& side : testing::grid_sides(nx, ny))
     for (int v : side) boundary[v] = 1;
   return boundary;
 }

@@ -28,6 +28,16 @@ TriMesh height_field_mesh(int nx, int ny, double width, double height,
   return mesh;
 }
 
+std::array<std::vector<int>, 4> grid_sides(int nx, int ny) {
+  auto id = [nx](int i, int j) { return j * (nx + 1) + i; };
+  std::array<std::vector<int>, 4> sides;
+  for (int i = 0; i <= nx; ++i) sides[0].push_back(id(i, 0));
+  for (int j = 0; j <= ny; ++j) sides[1].push_back(id(nx, j));
+  for (int i = nx; i >= 0; --i) sides[2].push_back(id(i, ny));
+  for (int j = ny; j >= 0; --j) sides[3].push_back(id(0, j));
+  return sides;
+}
+
 TriMesh grid_mesh(int nx, int ny, double width, double height) {
   return height_field_mesh(nx, ny, width, height, {});
 }
