@@ -101,6 +101,7 @@ PipelineSpec to_spec(const json& d) {
     if (q.contains("target_count")) spec.quads.target_count = q["target_count"];
     if (q.contains("resolution")) spec.quads.resolution = std::array<int, 2>{q["resolution"][0], q["resolution"][1]};
     spec.quads.smoothing = q.value("smoothing", spec.quads.smoothing);
+    spec.quads.max_area_change = q.value("max_area_change", spec.quads.max_area_change);
   }
   if (d.contains("solver")) {
     const json& s = d["solver"];

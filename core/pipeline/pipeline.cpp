@@ -551,6 +551,7 @@ int transport_and_pull_back(const LayoutStages& stages, const PipelineSpec& spec
       if (!quiet) report_progress(progress, {"smoothing", 0, 0});
       c.equidistribution = equidistribute_quads(c.quads, locator, stages.rho, stages.smoothing_constraints(c.quads));
       QuadSmoothingOptions options;
+      options.max_area_change = spec.quads.max_area_change;
       options.time_limit_seconds = std::clamp(kQuadStageSeconds - quad_timer.seconds(), 1.0, kSmoothingSeconds);
       c.smoothing = smooth_quads(c.quads, locator, stages.smoothing_constraints(c.quads), options);
     }

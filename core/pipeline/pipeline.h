@@ -28,9 +28,10 @@ struct QuadTarget {
   std::optional<std::array<int, 2>> resolution; // [nx, ny]
   // The post-passes: quads equidistributed (core/pipeline/quad_equidistribution.h), then the
   // quality pass (core/quad/quad_smoothing.h): nodes moved in the parameter domain to repair
-  // folded and badly shaped quads, each quad's parameter area kept within 25%. Off: the plain
-  // pull-back of the OT map.
+  // folded and badly shaped quads, each quad's parameter area kept within max_area_change of its
+  // area before the pass. Off: the plain pull-back of the OT map.
   bool smoothing = true;
+  double max_area_change = QuadSmoothingOptions{}.max_area_change;
 };
 
 // Where each vertex goes in the parameter domain once OT has converged. The paper moves vertices

@@ -35,6 +35,11 @@ TEST_CASE("parse_spec: layout names map to the pipeline's layouts; the O-grid re
   CHECK(codec::parse_spec(std::string(R"({})")).spec->quads.smoothing);
   CHECK_FALSE(codec::parse_spec(std::string(R"({"quads": {"smoothing": false}})")).spec->quads.smoothing);
   CHECK(has_error_at(codec::parse_spec(std::string(R"({"quads": {"smoothing": 1}})")), "/quads/smoothing"));
+  CHECK(codec::parse_spec(std::string(R"({})")).spec->quads.max_area_change == 0.25);
+  CHECK(codec::parse_spec(std::string(R"({"quads": {"max_area_change": 0.5}})")).spec->quads.max_area_change == 0.5);
+  for (const char* bad : {R"({"quads": {"max_area_change": 0}})", R"({"quads": {"max_area_change": 0.95}})",
+                          R"({"quads": {"max_area_change": "0.3"}})"})
+    CHECK(has_error_at(codec::parse_spec(std::string(bad)), "/quads/max_area_change"));
   // With auto, corners simply pin the rectangle.
   CHECK(codec::parse_spec(std::string(R"({"layout": "auto", "corners": [1, 2, 3, 4]})")).spec.has_value());
 }

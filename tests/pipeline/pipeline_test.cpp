@@ -89,6 +89,24 @@ TEST_CASE("pipeline: the quality post-pass is reported, and off leaves the templ
   testing::check_ogrid_pullback(off.mesh, off.uv, off.boundary, *off.ogrid, off.quads, off.disk_radius);
 }
 
+// The rectangle's corner quads on this smooth boundary are outside the gates, so the pass moves
+// nodes there; the spec's bound must reach it (no quad stays folded, so the wider last attempt
+// for folds does not run).
+TEST_CASE("pipeline: quads.max_area_change bounds the quality post-pass") {
+  const PolygonSoup soup = bundled_face();
+  PipelineSpec spec = testing::bump_spec(soup, 3.0, 600);
+  const PipelineResult wide = run_pipeline(soup, spec);
+  spec.quads.max_area_change = 0.02;
+  const PipelineResult tight = run_pipeline(soup, spec);
+  REQUIRE(wide.report.smoothing.has_value());
+  REQUIRE(tight.report.smoothing.has_value());
+  MESSAGE("largest area change: bound 0.25 " << wide.report.smoothing->max_area_change << ", bound 0.02 "
+                                             << tight.report.smoothing->max_area_change);
+  CHECK(wide.report.smoothing->max_area_change > 0.02);
+  CHECK(tight.report.quality.non_positive_jacobian == 0);
+  CHECK(tight.report.smoothing->max_area_change <= 0.02 + 1e-12);
+}
+
 TEST_CASE("pipeline: centroid placement (the paper's) also gives a valid result") {
   const PolygonSoup soup = bundled_face();
   PipelineSpec spec = testing::bump_spec(soup, 3.0, 800);
