@@ -382,6 +382,10 @@ constexpr double kSmoothingSeconds = 20;
 // (human_brain_48k's 8:1 stretched variant, both layouts of "auto" with two grids each, load ~5).
 constexpr double kQuadStageSeconds = 45;
 
+// The other templates' pull-backs with their post-passes run this many at a time where quads stay
+// folded (human_brain_48k's 8:1 stretched variant, auto, uniform: 6 + 4 of them, ~2.3 s each).
+constexpr size_t kAlternativesAtOnce = 2;
+
 // Boundary vertices closer on the circle than this share of the mean gap are spread before the
 // re-embedding: camelhead_11k stretched 8:1, O-grid, uniform, where untangling left 341 triangles
 // inverted, needed nothing more.
@@ -589,13 +593,30 @@ int transport_and_pull_back(const LayoutStages& stages, const PipelineSpec& spec
   // Where a grid line crosses a crease narrower than a quad, the fold can sit beyond what local
   // node moves repair, but a grid one line off crosses the crease elsewhere: aphrodite_sub_221k
   // with the 9:1 bump, 65 x 62 grid, 1 folded quad; 66 x 62, 65 x 63 and 64 x 62: none.
+  // They run two at a time (the post-passes are serial, and the machine has two cores): each starts
+  // from the same map, so judging a pair in order, the second ignored once the first leaves no
+  // fold, keeps what trying them one after the other would keep.
   int kept = -1;
-  for (size_t k = 0; k < stages.alternative_pull_backs.size(); ++k) {
-    if (chosen.folded == 0 || !time_left()) break;
+  const auto& alternatives = stages.alternative_pull_backs;
+  for (size_t next = 0; next < alternatives.size() && chosen.folded > 0 && time_left();) {
     throw_if_stopped(stop);
+    const size_t count = std::min<size_t>(kAlternativesAtOnce, alternatives.size() - next);
     const std::vector<Eigen::Vector2d> param = chosen.uv;
-    Candidate other = quads_through(ParamLocator(mesh, param), stages.alternative_pull_backs[k]);
-    if (other.better_than(chosen)) chosen = std::move(other), kept = static_cast<int>(k);
+    const ParamLocator locator(mesh, param);
+    std::vector<std::optional<Candidate>> batch(count);
+    tbb::task_group batch_tasks;
+    for (size_t i = 1; i < count; ++i)
+      batch_tasks.run([&, i] { batch[i] = quads_through(locator, alternatives[next + i], true); });
+    try {
+      batch[0] = quads_through(locator, alternatives[next]);
+    } catch (...) {
+      batch_tasks.wait();
+      throw;
+    }
+    batch_tasks.wait();
+    for (size_t i = 0; i < count && chosen.folded > 0; ++i)
+      if (batch[i]->better_than(chosen)) chosen = std::move(*batch[i]), kept = static_cast<int>(next + i);
+    next += count;
   }
   // After the retries, so that a first pull-back whose fold a retry removes is judged by its
   // repaired mesh (cowhead_15k uniform: 1 folded quad and 327 outside the gates, 0 and 354 after
