@@ -425,10 +425,10 @@ struct OGridPick {
   double deg = 0;
 };
 
-// Every turn of shapes[first..] as (quads its plain pull-back through the locator's map leaves outside the
-// gates, pick), appended to `ranking`, which is then ordered fewest first (ties keep the order
-// given: earlier shapes, then smaller turns, so a mesh with nothing to gain keeps the default
-// unturned template).
+// Every turn of shapes[first..] as (quads its plain pull-back through the locator's map leaves
+// outside the gates, pick), appended to `ranking`, which is then ordered fewest first (ties keep
+// the order given: earlier shapes, then smaller turns, so a mesh with nothing to gain keeps the
+// default unturned template).
 void rank_picks(const ParamLocator& locator, const std::vector<int>& boundary, const std::vector<OGridTemplate>& shapes,
                 size_t first, double radius, std::vector<std::pair<long, OGridPick>>& ranking) {
   for (size_t s = first; s < shapes.size(); ++s)
@@ -775,7 +775,8 @@ void run_ogrid_layout(const PolygonSoup& soup, const TriMesh& mesh, const std::v
   };
   throw_if_squeezed(map.mesh, input_vertex, stages.problem.points, stages.problem.domain);
   const int kept = transport_and_pull_back(stages, spec, progress, stop, snapshots, result);
-  const OGridTemplate used = kept < 0 ? rotate_ogrid_deg(grids[primary.shape], primary.deg) : variant_template(variants[kept]);
+  const OGridTemplate used =
+      kept < 0 ? rotate_ogrid_deg(grids[primary.shape], primary.deg) : variant_template(variants[kept]);
   report.ogrid_n = used.n;
   report.ogrid_m = used.m;
   report.ogrid_rotation_deg = kept < 0 ? primary.deg : variant_deg(variants[kept]);
