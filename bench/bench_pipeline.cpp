@@ -1,5 +1,5 @@
 // The whole `otquad run` job on one mesh, timed per stage, as one markdown table row.
-// Usage: bench_pipeline MESH [--bump AMPLITUDE] [--tolerance T] [--quads N] [--layout L] [--ot-points N|all|auto] [--no-smoothing] [--diagnose] [--header]
+// Usage: bench_pipeline MESH [--bump AMPLITUDE] [--tolerance T] [--quads N] [--layout L] [--ot-points N|all|auto] [--no-smoothing] [--max-area-change B] [--diagnose] [--header]
 // --bump puts a Gaussian bump on the most protruding vertex (the nose of a face scan), sigma 8%
 // of the bounding diagonal, so rho goes from 1 to 1 + AMPLITUDE. Run one mesh per process so the
 // peak memory column belongs to that run (bench/pipeline_table.sh does this).
@@ -165,11 +165,11 @@ void diagnose(const PipelineResult& result) {
 int main(int argc, char** argv) {
   app::configure_process_memory(argv);
   if (argc < 2) {
-    std::fprintf(stderr, "usage: bench_pipeline MESH [--bump A] [--tolerance T] [--quads N] [--layout rectangle|ogrid|auto] [--ot-points N|all|auto] [--header]\n");
+    std::fprintf(stderr, "usage: bench_pipeline MESH [--bump A] [--tolerance T] [--quads N] [--layout rectangle|ogrid|auto] [--ot-points N|all|auto] [--no-smoothing] [--max-area-change B] [--diagnose] [--header]\n");
     return 1;
   }
   std::string mesh_path;
-  double bump = 0, tolerance = 1e-3;
+  double bump = 0, tolerance = 1e-3, max_area_change = PipelineSpec{}.quads.max_area_change;
   int quads = 4000;
   bool header = false, diagnostics = false, smoothing = true;
   Layout layout = Layout::rectangle;
@@ -190,6 +190,7 @@ int main(int argc, char** argv) {
     } else if (a == "--header") header = true;
     else if (a == "--diagnose") diagnostics = true;
     else if (a == "--no-smoothing") smoothing = false;
+    else if (a == "--max-area-change" && i + 1 < argc) max_area_change = std::atof(argv[++i]);
     else mesh_path = a;
   }
   if (header) {
@@ -205,6 +206,7 @@ int main(int argc, char** argv) {
     spec.quads.target_count = quads;
     spec.layout = layout;
     spec.quads.smoothing = smoothing;
+    spec.quads.max_area_change = max_area_change;
     spec.ot_points = ot_points;
     if (bump != 0) spec.density.bumps.push_back(testing::nose_bump(soup, bump));
     PipelineResult result;
