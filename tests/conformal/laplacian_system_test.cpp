@@ -233,3 +233,23 @@ TEST_CASE("LaplacianSystem: a refined mesh's system factorizes in the memory it 
   CHECK((first->multiply(first->solve(coarse_rhs)) - coarse_rhs).norm() < 1e-10 * coarse_rhs.norm());
   CHECK((refined->multiply(refined->solve(rhs)) - rhs).norm() < 1e-10 * rhs.norm());
 }
+
+TEST_CASE("extended_ordering: the old ordering with a few appended columns last; none past the cap") {
+  const TriMesh mesh = testing::grid_mesh(12, 9, 1.5, 1.0);
+  const EdgeTopology topology = build_edge_topology(mesh);
+  const auto system = make_cetm_system(mesh, topology, 0);
+  CHECK(extended_ordering(*system, 0, mesh.num_vertices() + 3).empty());  // never analysed
+  fill(*system, topology);
+  REQUIRE(system->factorize() == 0.0);
+  const std::vector<int>& old = system->ordering();
+  REQUIRE(static_cast<int>(old.size()) == mesh.num_vertices() - 1);
+
+  const std::vector<int> few = extended_ordering(*system, 0, mesh.num_vertices() + 3);
+  REQUIRE(few.size() == old.size() + 3);
+  CHECK(std::equal(old.begin(), old.end(), few.begin()));
+  for (int k = 0; k < 3; ++k) CHECK(few[old.size() + k] == static_cast<int>(old.size()) + k);
+  CHECK(extended_ordering(*system, 1, mesh.num_vertices() + 3).empty());  // another fixed vertex
+  CHECK(extended_ordering(*system, 0, mesh.num_vertices() + kMaxAppendedColumns).size() ==
+        old.size() + kMaxAppendedColumns);
+  CHECK(extended_ordering(*system, 0, mesh.num_vertices() + kMaxAppendedColumns + 1).empty());
+}
