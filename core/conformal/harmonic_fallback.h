@@ -41,13 +41,6 @@ void solve_mean_value_interior(const TriMesh& mesh, const std::vector<std::array
 void floater_interior(const TriMesh& mesh, const EdgeTopology& topology, const DiskSides& sides,
                       std::vector<Eigen::Vector2d>& uv);
 
-// A bijective map onto the width x height rectangle that does not squeeze: each side's vertices
-// (sides[k] from corner k to corner k+1, corners at (0,0), (W,0), (W,H), (0,H)) spaced by surface
-// arc length along it, the interior by Floater's mean-value weights. A conformal map shrinks a
-// narrow peninsula exponentially in its length over width; this keeps it about as wide as its
-// boundary is long, at the price of area and angle distortion the OT then corrects in area.
-// Bijective when no interior edge joins two vertices of one side (the rectangle refinement's
-// chord splits ensure it); SolverError if the factorisation fails.
 // The rectangle map by Floater's mean-value weights in a given metric: side k's vertices at the
 // cumulative lengths side_arcs[k] (from corner k, scaled to the side), the interior solved with
 // `face_lengths` (per face, the length opposite corner k). `what` names the caller in errors.
@@ -65,6 +58,13 @@ std::vector<Eigen::Vector2d> metric_floater_rectangle(const TriMesh& mesh, const
                                                       const std::array<std::vector<int>, 4>& sides,
                                                       const std::vector<double>& lengths);
 
+// A bijective map onto the width x height rectangle that does not squeeze: each side's vertices
+// (sides[k] from corner k to corner k+1, corners at (0,0), (W,0), (W,H), (0,H)) spaced by surface
+// arc length along it, the interior by Floater's mean-value weights. A conformal map shrinks a
+// narrow peninsula exponentially in its length over width; this keeps it about as wide as its
+// boundary is long, at the price of area and angle distortion the OT then corrects in area.
+// Bijective when no interior edge joins two vertices of one side (the rectangle refinement's
+// chord splits ensure it); SolverError if the factorisation fails.
 std::vector<Eigen::Vector2d> arc_length_floater_rectangle(const TriMesh& mesh,
                                                           const std::array<std::vector<int>, 4>& sides,
                                                           double width, double height);
