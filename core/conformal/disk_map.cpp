@@ -114,23 +114,6 @@ std::vector<EdgeSplit> ear_splits(const TriMesh& mesh, const std::vector<int>& l
   return splits;
 }
 
-// boundary_edge[i] = edge id of (loop[i], loop[i+1]).
-std::vector<int> loop_edges(const EdgeTopology& topology, const std::vector<int>& loop, int num_vertices) {
-  std::vector<int> position(num_vertices, -1);
-  for (size_t i = 0; i < loop.size(); ++i) position[loop[i]] = static_cast<int>(i);
-  const int nb = static_cast<int>(loop.size());
-  std::vector<int> out(nb, -1);
-  for (size_t e = 0; e < topology.edge_vertices.size(); ++e) {
-    if (topology.edge_faces[e][1] >= 0) continue;
-    const auto [a, b] = topology.edge_vertices[e];
-    const int pa = position[a], pb = position[b];
-    if (pa < 0 || pb < 0) continue;
-    if ((pa + 1) % nb == pb) out[pa] = static_cast<int>(e);
-    else if ((pb + 1) % nb == pa) out[pb] = static_cast<int>(e);
-  }
-  return out;
-}
-
 // kappa_i = 2pi (half the lengths of the two boundary edges at i) / boundary length.
 std::vector<double> boundary_curvature(const std::vector<int>& edges, const std::vector<double>& lengths) {
   const int nb = static_cast<int>(edges.size());
@@ -219,10 +202,8 @@ bool solve_interior(const EdgeTopology& topology, const std::vector<char>& on_bo
 // reproduce its layout exactly, so they keep the conformal map where cotan weights fold.
 void mean_value_interior(const TriMesh& mesh, const EdgeTopology& topology, const std::vector<double>& lengths,
                          const std::vector<char>& on_boundary, std::vector<Eigen::Vector2d>& uv) {
-  std::vector<std::array<double, 3>> face_lengths(mesh.num_faces());
-  for (int f = 0; f < mesh.num_faces(); ++f)
-    for (int k = 0; k < 3; ++k) face_lengths[f][k] = lengths[topology.face_edges[f][k]];
-  solve_mean_value_interior(mesh, face_lengths, on_boundary, uv, "disk map: mean-value system");
+  solve_mean_value_interior(mesh, metric_face_lengths(topology, lengths), on_boundary, uv,
+                            "disk map: mean-value system");
 }
 
 // Moebius normalisation: repeatedly z -> (z - c) / (1 - conj(c) z), c the area-weighted centre of

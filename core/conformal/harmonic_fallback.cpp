@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <unordered_map>
 
 #include <Eigen/SparseLU>
 #include <tbb/blocked_range.h>
@@ -110,6 +109,13 @@ std::vector<std::array<double, 3>> surface_face_lengths(const TriMesh& mesh) {
   std::vector<std::array<double, 3>> lengths(mesh.num_faces());
   for (int f = 0; f < mesh.num_faces(); ++f) lengths[f] = face_lengths(mesh, f);
   return lengths;
+}
+
+std::vector<std::array<double, 3>> metric_face_lengths(const EdgeTopology& topology, const std::vector<double>& lengths) {
+  std::vector<std::array<double, 3>> out(topology.face_edges.size());
+  for (size_t f = 0; f < out.size(); ++f)
+    for (int k = 0; k < 3; ++k) out[f][k] = lengths[topology.face_edges[f][k]];
+  return out;
 }
 
 void solve_mean_value_interior(const TriMesh& mesh, const std::vector<std::array<double, 3>>& face_lengths,
@@ -232,31 +238,25 @@ std::vector<Eigen::Vector2d> arc_length_floater_rectangle(const TriMesh& mesh,
 std::vector<Eigen::Vector2d> metric_floater_rectangle(const TriMesh& mesh, const EdgeTopology& topology,
                                                       const std::array<std::vector<int>, 4>& sides,
                                                       const std::vector<double>& lengths) {
-  std::vector<std::array<double, 3>> face_lengths(mesh.num_faces());
-  for (int f = 0; f < mesh.num_faces(); ++f)
-    for (int k = 0; k < 3; ++k) face_lengths[f][k] = lengths[topology.face_edges[f][k]];
-  // The metric's lengths of the edges between side vertices, by their vertices (a < b); each
-  // step along a side is one of them.
-  std::vector<char> on_side(mesh.num_vertices(), 0);
-  for (const auto& side : sides)
-    for (int v : side) on_side[v] = 1;
-  std::unordered_map<long long, double> boundary_length;
-  const long long stride = mesh.num_vertices();
-  for (size_t e = 0; e < topology.edge_vertices.size(); ++e) {
-    const auto [a, b] = topology.edge_vertices[e];
-    if (on_side[a] && on_side[b]) boundary_length[a * stride + b] = lengths[e];
-  }
+  // The sides joined into the boundary loop (each side ends where the next begins), so each step
+  // along a side is one of its edges.
+  std::vector<int> loop;
+  for (const auto& side : sides) loop.insert(loop.end(), side.begin(), side.end() - 1);
+  const std::vector<int> edges = loop_edges(topology, loop, mesh.num_vertices());
   std::array<std::vector<double>, 4> arcs;
+  size_t step = 0;  // loop position of the side's first vertex
   for (int k = 0; k < 4; ++k) {
     const auto& side = sides[k];
     arcs[k].assign(side.size(), 0.0);
     for (size_t i = 1; i < side.size(); ++i) {
-      const auto it = boundary_length.find(std::min(side[i - 1], side[i]) * stride + std::max(side[i - 1], side[i]));
-      arcs[k][i] = arcs[k][i - 1] + (it != boundary_length.end() ? it->second : 0.0);
+      const int e = edges[(step + i - 1) % edges.size()];
+      arcs[k][i] = arcs[k][i - 1] + (e >= 0 ? lengths[e] : 0.0);
     }
+    step += side.size() - 1;
   }
   const double width = 0.5 * (arcs[0].back() + arcs[2].back()), height = 0.5 * (arcs[1].back() + arcs[3].back());
-  return floater_rectangle(mesh, sides, arcs, face_lengths, width, height, "mean-value map of the flat metric");
+  return floater_rectangle(mesh, sides, arcs, metric_face_lengths(topology, lengths), width, height,
+                           "mean-value map of the flat metric");
 }
 
 }  // namespace otquad::conformal_detail

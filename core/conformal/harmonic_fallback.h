@@ -27,6 +27,9 @@ std::vector<Eigen::Vector2d> mixed_harmonic_rectangle(const TriMesh& mesh, const
 // the surface's own metric).
 std::vector<std::array<double, 3>> surface_face_lengths(const TriMesh& mesh);
 
+// The same for a metric given per edge of `topology` (a CETM metric's lengths).
+std::vector<std::array<double, 3>> metric_face_lengths(const EdgeTopology& topology, const std::vector<double>& lengths);
+
 // Re-solves the vertices with fixed[v] == 0 with Floater's mean-value weights computed from
 // `face_lengths` (per face, the length of the edge opposite corner k), the other vertices' uv
 // being the boundary values. The weights are positive for any triangle shape, so with a convex

@@ -92,6 +92,22 @@ VertexFaces vertex_faces(const TriMesh& mesh) {
   return out;
 }
 
+std::vector<int> loop_edges(const EdgeTopology& topology, const std::vector<int>& loop, int num_vertices) {
+  std::vector<int> position(num_vertices, -1);
+  for (size_t i = 0; i < loop.size(); ++i) position[loop[i]] = static_cast<int>(i);
+  const int nb = static_cast<int>(loop.size());
+  std::vector<int> out(nb, -1);
+  for (size_t e = 0; e < topology.edge_vertices.size(); ++e) {
+    if (topology.edge_faces[e][1] >= 0) continue;
+    const auto [a, b] = topology.edge_vertices[e];
+    const int pa = position[a], pb = position[b];
+    if (pa < 0 || pb < 0) continue;
+    if ((pa + 1) % nb == pb) out[pa] = static_cast<int>(e);
+    else if ((pb + 1) % nb == pa) out[pb] = static_cast<int>(e);
+  }
+  return out;
+}
+
 std::vector<int> boundary_loop(const TriMesh& mesh) {
   const int nv = mesh.num_vertices();
   const int nf = mesh.num_faces();

@@ -23,6 +23,11 @@ EdgeTopology build_edge_topology(const TriMesh& mesh);
 // O(V + F) for bounded vertex degree.
 std::vector<int> boundary_loop(const TriMesh& mesh);
 
+// The boundary edges along a loop of boundary vertices, each vertex once (boundary_loop's, or a
+// disk's sides joined end to end): out[i] is the id in `topology` of the edge (loop[i], loop[i + 1]), the last
+// closing the loop; -1 where those two vertices share no boundary edge. O(V + E).
+std::vector<int> loop_edges(const EdgeTopology& topology, const std::vector<int>& loop, int num_vertices);
+
 // Incident faces per vertex in compressed rows: the faces of v are faces[offsets[v] ..
 // offsets[v + 1]), ascending.
 struct VertexFaces {
