@@ -565,26 +565,35 @@ int transport_and_pull_back(const LayoutStages& stages, const PipelineSpec& spec
     c.min_scaled_jacobian = gates.min_scaled_jacobian;
     return c;
   };
+  // Candidates through one map: the first here (it reports progress), the others as tasks beside
+  // it (the post-passes are serial, and the machine has two cores). Returns once all are done.
+  auto candidates_through = [&](const ParamLocator& locator,
+                                const std::vector<const LayoutStages::PullBack*>& pull_backs) {
+    std::vector<std::optional<Candidate>> out(pull_backs.size());
+    tbb::task_group tasks;
+    for (size_t i = 1; i < pull_backs.size(); ++i)
+      tasks.run([&, i] { out[i] = quads_through(locator, *pull_backs[i], true); });
+    try {
+      out[0] = quads_through(locator, *pull_backs[0]);
+    } catch (...) {
+      tasks.wait();
+      throw;
+    }
+    tasks.wait();
+    return out;
+  };
   // The stretch repair removes most folds, but where it moves a wide sheared patch the grid
   // lands differently and can fold elsewhere (human_brain_48k with the bump: 10 -> 13), so when
   // folds remain the unrepaired map gets its own pull-back and the better one is kept.
   const std::vector<Eigen::Vector2d> repaired_uv = repaired(uv);
   const ParamLocator repaired_locator(mesh, repaired_uv);
   const bool rivals_worth_it = stages.choose_orientation && stages.choose_orientation(repaired_locator);
-  // The rivals' post-passes are serial, so they run on the other core beside the first's.
-  std::vector<std::optional<Candidate>> rivals(stages.rival_pull_backs.size());
-  tbb::task_group rival_tasks;
+  // The rivals run beside the first: firsts[0] is the first's, firsts[k] rival k - 1's.
+  std::vector<const LayoutStages::PullBack*> first_and_rivals{&stages.pull_back};
   if (rivals_worth_it)
-    for (size_t k = 0; k < rivals.size(); ++k)
-      rival_tasks.run([&, k] { rivals[k] = quads_through(repaired_locator, stages.rival_pull_backs[k], true); });
-  Candidate chosen;
-  try {
-    chosen = quads_through(repaired_locator, stages.pull_back);
-  } catch (...) {
-    rival_tasks.wait();
-    throw;
-  }
-  rival_tasks.wait();
+    for (const auto& rival : stages.rival_pull_backs) first_and_rivals.push_back(&rival);
+  std::vector<std::optional<Candidate>> firsts = candidates_through(repaired_locator, first_and_rivals);
+  Candidate chosen = std::move(*firsts[0]);
   auto time_left = [&] { return quad_timer.seconds() < kQuadStageSeconds; };
   if (chosen.folded > 0 && time_left()) {
     Candidate plain = quads_through(ParamLocator(mesh, uv), stages.pull_back);
@@ -593,27 +602,18 @@ int transport_and_pull_back(const LayoutStages& stages, const PipelineSpec& spec
   // Where a grid line crosses a crease narrower than a quad, the fold can sit beyond what local
   // node moves repair, but a grid one line off crosses the crease elsewhere: aphrodite_sub_221k
   // with the 9:1 bump, 65 x 62 grid, 1 folded quad; 66 x 62, 65 x 63 and 64 x 62: none.
-  // They run two at a time (the post-passes are serial, and the machine has two cores): each starts
-  // from the same map, so judging a pair in order, the second ignored once the first leaves no
-  // fold, keeps what trying them one after the other would keep.
+  // They run two at a time (candidates_through): each starts from the same map, so judging a pair
+  // in order, the second ignored once the first leaves no fold, keeps what trying them one after
+  // the other would keep.
   int kept = -1;
   const auto& alternatives = stages.alternative_pull_backs;
   for (size_t next = 0; next < alternatives.size() && chosen.folded > 0 && time_left();) {
     throw_if_stopped(stop);
     const size_t count = std::min<size_t>(kAlternativesAtOnce, alternatives.size() - next);
     const std::vector<Eigen::Vector2d> param = chosen.uv;
-    const ParamLocator locator(mesh, param);
-    std::vector<std::optional<Candidate>> batch(count);
-    tbb::task_group batch_tasks;
-    for (size_t i = 1; i < count; ++i)
-      batch_tasks.run([&, i] { batch[i] = quads_through(locator, alternatives[next + i], true); });
-    try {
-      batch[0] = quads_through(locator, alternatives[next]);
-    } catch (...) {
-      batch_tasks.wait();
-      throw;
-    }
-    batch_tasks.wait();
+    std::vector<const LayoutStages::PullBack*> pull_backs;
+    for (size_t i = 0; i < count; ++i) pull_backs.push_back(&alternatives[next + i]);
+    std::vector<std::optional<Candidate>> batch = candidates_through(ParamLocator(mesh, param), pull_backs);
     for (size_t i = 0; i < count && chosen.folded > 0; ++i)
       if (batch[i]->better_than(chosen)) chosen = std::move(*batch[i]), kept = static_cast<int>(next + i);
     next += count;
@@ -621,9 +621,9 @@ int transport_and_pull_back(const LayoutStages& stages, const PipelineSpec& spec
   // After the retries, so that a first pull-back whose fold a retry removes is judged by its
   // repaired mesh (cowhead_15k uniform: 1 folded quad and 327 outside the gates, 0 and 354 after
   // the retry; the next turn's 0 and 384).
-  for (size_t k = 0; k < rivals.size(); ++k)
-    if (rivals[k] && rivals[k]->better_shaped_than(chosen))
-      chosen = std::move(*rivals[k]), stages.keep_rival(static_cast<int>(k)), kept = -1;
+  for (size_t k = 1; k < firsts.size(); ++k)
+    if (firsts[k]->better_shaped_than(chosen))
+      chosen = std::move(*firsts[k]), stages.keep_rival(static_cast<int>(k - 1)), kept = -1;
   uv = std::move(chosen.uv);
   result.quads = std::move(chosen.quads);
   report.pullback = chosen.pullback;
