@@ -211,6 +211,15 @@ std::vector<std::array<int, 2>> flat_corners(const TriMesh& mesh, const EdgeTopo
 
 }  // namespace
 
+std::vector<double> scaled_lengths(const TriMesh& mesh, const EdgeTopology& topology, double scale) {
+  std::vector<double> lengths(topology.edge_vertices.size());
+  for (size_t e = 0; e < lengths.size(); ++e) {
+    const auto [a, b] = topology.edge_vertices[e];
+    lengths[e] = scale * (mesh.positions[a] - mesh.positions[b]).norm();
+  }
+  return lengths;
+}
+
 std::unique_ptr<LaplacianSystem> make_cetm_system(const TriMesh& mesh, const EdgeTopology& topology,
                                                   int fixed_vertex, std::vector<int> ordering) {
   std::vector<int> column(mesh.num_vertices());

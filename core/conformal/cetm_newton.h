@@ -59,6 +59,9 @@ struct CetmResult {
 
 inline constexpr double kNearFlatAngle = 1e-6;  // radians
 
+// The surface's edge lengths times `scale`, per edge of `topology`: the metric Newton starts from.
+std::vector<double> scaled_lengths(const TriMesh& mesh, const EdgeTopology& topology, double scale);
+
 // The Hessian's system: every vertex but `fixed_vertex` free (its u stays 0: the energy is invariant
 // under a common shift), columns in vertex order, so vertices appended later get the last columns.
 // `ordering`: see LaplacianSystem (e.g. the ordering of the unrefined mesh's system, extended).

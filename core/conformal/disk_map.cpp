@@ -394,11 +394,7 @@ DiskMap map_to_disk(const TriMesh& input, const DiskMapOptions& options, const P
     boundary_edge = loop_edges(topology, loop, mesh.num_vertices());
     on_boundary.assign(mesh.num_vertices(), 0);
     for (int v : loop) on_boundary[v] = 1;
-    lengths0.resize(topology.edge_vertices.size());
-    for (size_t e = 0; e < lengths0.size(); ++e) {
-      const auto [a, b] = topology.edge_vertices[e];
-      lengths0[e] = scale * (mesh.positions[a] - mesh.positions[b]).norm();
-    }
+    lengths0 = scaled_lengths(mesh, topology, scale);
   };
   rebuild();
 

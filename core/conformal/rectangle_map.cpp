@@ -58,15 +58,6 @@ double total_area(const TriMesh& mesh) {
   return std::accumulate(areas.begin(), areas.end(), 0.0);
 }
 
-// Edge lengths times `scale`, per edge of `topology`.
-std::vector<double> scaled_lengths(const TriMesh& mesh, const EdgeTopology& topology, double scale) {
-  std::vector<double> lengths(topology.edge_vertices.size());
-  for (size_t e = 0; e < lengths.size(); ++e) {
-    const auto [a, b] = topology.edge_vertices[e];
-    lengths[e] = scale * (mesh.positions[a] - mesh.positions[b]).norm();
-  }
-  return lengths;
-}
 
 // Whether the edge opposite some (face, corner) of `flat_corners` is on the boundary.
 bool splits_boundary_edge(const EdgeTopology& topology, const std::vector<std::array<int, 2>>& flat_corners) {

@@ -7,6 +7,7 @@
 #include <numbers>
 
 #include "core/common/errors.h"
+#include "core/conformal/cetm_newton.h"
 #include "core/conformal/harmonic_fallback.h"
 #include "core/conformal/rectangle_map.h"
 #include "core/conformal/refine.h"
@@ -91,19 +92,12 @@ TEST_CASE("map_to_rectangle: a flat rectangle grid maps to a similarity of itsel
   CHECK(map.report.log_scale_spread < 1e-9);
 }
 
-// The mesh's Euclidean edge lengths, in the topology's edge order.
-std::vector<double> euclidean_lengths(const TriMesh& mesh, const EdgeTopology& topology) {
-  std::vector<double> lengths;
-  for (const auto& [a, b] : topology.edge_vertices) lengths.push_back((mesh.positions[a] - mesh.positions[b]).norm());
-  return lengths;
-}
-
 TEST_CASE("metric_floater_rectangle: a flat metric is reproduced, a broken one still maps bijectively") {
   const int nx = 16, ny = 8;
   const TriMesh grid = testing::grid_mesh(nx, ny, 2.0, 1.0);
   const EdgeTopology topology = build_edge_topology(grid);
   const auto sides = testing::grid_sides(nx, ny);
-  std::vector<double> lengths = euclidean_lengths(grid, topology);
+  std::vector<double> lengths = conformal_detail::scaled_lengths(grid, topology, 1.0);
 
   // Mean-value weights reproduce linear functions, so the grid's own flat metric gives the grid.
   const std::vector<Eigen::Vector2d> flat = conformal_detail::metric_floater_rectangle(grid, topology, sides, lengths);
